@@ -1,0 +1,114 @@
+"""Small validation helpers shared by the value types (internal)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from bmc.errors import BmcError
+
+
+def finite_array(name: str, value, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
+    """Return ``value`` as a float array, checking that it is finite and of ``shape``.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the message.
+    value : array_like
+        The value to check.
+    shape : tuple of int or None, optional
+        Expected shape; ``None`` entries match any length.
+
+    Returns
+    -------
+    numpy.ndarray
+        A read-only float copy of ``value``.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise BmcError(f"{name}: expected numbers, got {value!r}") from None
+    if shape is not None and (
+        arr.ndim != len(shape)
+        or any(s is not None and s != a for s, a in zip(shape, arr.shape, strict=True))
+    ):
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        raise BmcError(f"{name}: expected shape {want}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise BmcError(
+            f"{name}: expected finite values, found {arr[tuple(bad)]} at index {tuple(bad)}"
+        )
+    arr.setflags(write=False)
+    return arr
+
+
+def check_derivatives(
+    what: str,
+    f: Callable[[np.ndarray], np.ndarray],
+    df: Callable[[np.ndarray], np.ndarray],
+    ddf: Callable[[np.ndarray], np.ndarray],
+    duration: float,
+    n: int = 4001,
+) -> None:
+    """Check that a user callable is C² on ``[0, duration]`` and that its derivatives agree.
+
+    The first and second derivatives are compared with central differences of the function and of
+    its first derivative; a jump in the second derivative is found by refining the grid: for a
+    continuous ``f''`` the largest step between neighbours halves with the grid spacing, for a jump
+    it stays.
+
+    Parameters
+    ----------
+    what : str
+        Name of the callable, for the message.
+    f, df, ddf : callable
+        The function and its first two derivatives, vectorised over a 1-D time array.
+    duration : float
+        End of the interval, s.
+    n : int, optional
+        Samples of the coarse grid.
+
+    Raises
+    ------
+    BmcError
+        If a value is not finite, a derivative disagrees with the differences, or ``f''`` jumps.
+    """
+    t = np.linspace(0.0, duration, 2 * n - 1)
+    h = t[1] - t[0]
+    values = {}
+    for label, g in (("value", f), ("first derivative", df), ("second derivative", ddf)):
+        y = np.asarray(g(t), dtype=float)
+        if y.shape != t.shape:
+            raise BmcError(f"{what}: {label} must map shape {t.shape} to {t.shape}, got {y.shape}")
+        if not np.all(np.isfinite(y)):
+            i = int(np.argmax(~np.isfinite(y)))
+            raise BmcError(f"{what}: {label} is not finite at t = {t[i]:.6g} s")
+        values[label] = y
+    y, dy, ddy = values["value"], values["first derivative"], values["second derivative"]
+    fine = np.max(np.abs(np.diff(ddy)))
+    coarse = np.max(np.abs(np.diff(ddy[::2])))
+    scale = max(float(np.max(np.abs(ddy))), 1e-12)
+    # A continuous second derivative halves its largest neighbour step when the grid is refined;
+    # a jump keeps it. 0.75 separates the two with margin; 1e-3 of the size ignores rounding.
+    if fine > 0.75 * coarse and fine > 1e-3 * scale:
+        i = int(np.argmax(np.abs(np.diff(ddy))))
+        raise BmcError(
+            f"{what}: the second derivative jumps by {fine:.3g} near t = {t[i]:.6g} s; "
+            "condition (9)(ii) requires a C² function"
+        )
+    for label, lower, upper in (("first", y, dy), ("second", dy, ddy)):
+        fd = (lower[2:] - lower[:-2]) / (2.0 * h)
+        # Central differences are exact to O(h² f'''); 1e-4 of the derivative's size leaves room for
+        # that and catches a wrong derivative (an error of a factor or a sign).
+        scale = max(float(np.max(np.abs(upper))), 1e-12)
+        err = np.abs(fd - upper[1:-1])
+        if np.max(err) > 1e-4 * scale + 1e-9:
+            i = int(np.argmax(err)) + 1
+            raise BmcError(
+                f"{what}: the {label} derivative does not match the function at t = {t[i]:.6g} s "
+                f"(difference {err[i - 1]:.3g}); the time scale or primitive must be C² with "
+                "consistent derivatives"
+            )

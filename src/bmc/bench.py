@@ -1,0 +1,68 @@
+"""Benchmarks behind ``bmc bench``: medians of wall time on this machine, never timed in tests."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from bmc.compose import compose, compose_many, p_table
+from bmc.experiments.exact import exact_basis, random_targets
+from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
+from bmc.plants.two_link import TwoLinkArm
+
+__all__ = ["median_seconds", "run"]
+
+
+def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
+    """Median wall time of ``fn()`` over ``repeats`` calls after ``warmup`` calls, s.
+
+    Parameters
+    ----------
+    fn : callable
+        The work to time.
+    repeats : int
+        Timed calls.
+    warmup : int, optional
+        Untimed calls first (compilation, caches).
+
+    Returns
+    -------
+    float
+    """
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def run(quick: bool = False) -> dict:
+    """Run every benchmark and return their figures.
+
+    Parameters
+    ----------
+    quick : bool, optional
+        Fewer repeats (for a smoke test of the command, not for figures).
+
+    Returns
+    -------
+    dict
+        ``compose_ms``: one Table II Case 1 target from a ready p-table (2001-sample primitive
+        grid, 1 kHz output), median. ``compose_per_s``: targets per second, a batch of 200 random
+        targets of the class composed from one p-table at 1 kHz, median over batches.
+    """
+    table = p_table(exact_basis(TwoLinkArm(), table_i()))
+    target = table_ii()[0]
+    batch = random_targets(np.random.default_rng(0), PRIMITIVE, 200)
+    compose_s = median_seconds(lambda: compose(table, target), 20 if quick else 300)
+    batch_s = median_seconds(lambda: compose_many(table, batch), 1 if quick else 7, warmup=1)
+    return {
+        "compose_ms": compose_s * 1e3,
+        "compose_per_s": len(batch) / batch_s,
+        "compose_samples_per_target": int(np.mean([round(m.duration * 1000) + 1 for m in batch])),
+    }

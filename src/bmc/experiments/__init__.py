@@ -1,0 +1,1 @@
+"""The paper's experimental setup and the pipelines that reproduce it."""

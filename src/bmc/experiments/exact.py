@@ -1,0 +1,115 @@
+"""Basis sets and targets whose torques are exact: the inverse dynamics of a known arm.
+
+Used by the embedded demo, the benchmarks and the exactness tests: with exact basis torques,
+eq. (27) must reproduce a target's exact torque to interpolation and integration accuracy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from bmc.compose import BasisMotion, BasisSet
+from bmc.motion import Motion
+from bmc.plants.two_link import TwoLinkArm
+from bmc.primitives import Primitive
+from bmc.structure import PaperTwoLink, Structure
+from bmc.timescale import Polynomial
+
+__all__ = ["exact_basis", "exact_torque", "random_targets"]
+
+
+def exact_torque(arm: TwoLinkArm, motion: Motion, rate: float = 1000.0):
+    """The arm's exact torque along ``motion`` on its real-time grid.
+
+    Parameters
+    ----------
+    arm : TwoLinkArm
+        The arm whose inverse dynamics give the torque.
+    motion : Motion
+        A two-joint motion.
+    rate : float, optional
+        Sample rate, Hz.
+
+    Returns
+    -------
+    trajectory : Trajectory
+        The motion sampled at ``rate``.
+    tau : numpy.ndarray, shape (N, 2)
+        Torque, N·m.
+    """
+    traj = motion.sample(rate)
+    return traj, arm.inverse_dynamics(traj.q, traj.qd, traj.qdd)
+
+
+def exact_basis(
+    arm: TwoLinkArm,
+    motions: Sequence[Motion],
+    rate: float = 1000.0,
+    structure: Structure | None = None,
+) -> BasisSet:
+    """A basis set whose torques are the arm's exact inverse dynamics, sampled at ``rate``.
+
+    Parameters
+    ----------
+    arm : TwoLinkArm
+        The arm.
+    motions : sequence of Motion
+        Basis motions.
+    rate : float, optional
+        Sample rate of the records, Hz.
+    structure : Structure, optional
+        Defaults to :class:`~bmc.structure.PaperTwoLink`.
+
+    Returns
+    -------
+    BasisSet
+    """
+    records = []
+    for m in motions:
+        traj, tau = exact_torque(arm, m, rate)
+        records.append(BasisMotion(m, traj.t, tau, traj.q))
+    return BasisSet(tuple(records), structure or PaperTwoLink())
+
+
+def random_targets(
+    rng: np.random.Generator,
+    primitive: Primitive,
+    count: int,
+    n_joints: int = 2,
+) -> list[Motion]:
+    """Random targets of the paper's class: scales in ±[0.5, 1.3], starts in ±40°, cubic ``r(t)``.
+
+    The time scale's rate ``dr/dt = a + b t + c t²`` is drawn until it stays above 0.4 on
+    ``[0, T]`` (condition 9(iii) with margin) and below 2.5.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Random source.
+    primitive : Primitive
+        The primitive the targets share.
+    count : int
+        How many targets.
+    n_joints : int, optional
+        Joints per target.
+
+    Returns
+    -------
+    list of Motion
+    """
+    big_t = primitive.duration
+    t = np.linspace(0.0, big_t, 201)
+    out = []
+    while len(out) < count:
+        a = rng.uniform(0.5, 2.0)
+        b, c = rng.uniform(-1.5, 1.5, size=2) / np.array([big_t, big_t**2])
+        rate = a + b * t + c * t**2
+        if rate.min() < 0.4 or rate.max() > 2.5:
+            continue
+        scales = rng.uniform(0.5, 1.3, n_joints) * rng.choice([-1.0, 1.0], n_joints)
+        start = np.deg2rad(rng.uniform(-40.0, 40.0, n_joints))
+        ts = Polynomial((0.0, a, b / 2.0, c / 3.0))
+        out.append(Motion(primitive, scales, start, ts, f"random{len(out)}"))
+    return out

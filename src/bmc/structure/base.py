@@ -1,0 +1,65 @@
+"""The interface every dynamics structure implements."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bmc.motion import Motion
+
+__all__ = ["Structure"]
+
+
+class Structure:
+    """Interface of a dynamics structure: regressors ``N_x1``, ``N_x2`` of eq. (19) for a motion.
+
+    Attributes
+    ----------
+    kind : str
+        The name used in basis manifests (``[structure] kind = ...``).
+    n_joints : int
+        Number of joints.
+    unknowns : tuple of str
+        Names of the entries of ``p(t)``, in order.
+    """
+
+    kind: str
+    n_joints: int
+    unknowns: tuple[str, ...]
+
+    @property
+    def n_unknowns(self) -> int:
+        """Length of ``p(t)``.
+
+        Returns
+        -------
+        int
+        """
+        return len(self.unknowns)
+
+    def regressors(self, motion: Motion, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``N_x1(t)`` and ``N_x2(t)`` of eq. (19) for ``motion`` at primitive times ``t``.
+
+        Parameters
+        ----------
+        motion : Motion
+            The motion ``x``.
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        n1, n2 : numpy.ndarray, shape (N, n_joints, n_unknowns)
+        """
+        raise NotImplementedError
+
+    def check_motion(self, motion: Motion, role: str) -> None:
+        """Raise :class:`~bmc.errors.OutsideClassError` if ``motion`` is outside the class.
+
+        Parameters
+        ----------
+        motion : Motion
+            A basis motion or a target.
+        role : str
+            ``"basis motion 'a'"``, ``"target"``…, for the message.
+        """
+        raise NotImplementedError

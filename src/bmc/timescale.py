@@ -1,0 +1,340 @@
+"""Time-scale functions ``r(t)`` that map primitive time to a motion's real time (eqs. 8–11, 16).
+
+A time scale must satisfy conditions (9) on ``[0, T]``: (i) ``r(0) = 0``; (ii) ``r`` is C²;
+(iii) ``0 < dr/dt < inf``. From it come ``alpha = 1 / (dr/dt)`` and ``beta = d²r/dt²`` (eq. 16),
+and the inverse map from real time back to primitive time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+from bmc._checks import check_derivatives, finite_array
+from bmc._interp import stencil
+from bmc.errors import BmcError
+
+__all__ = ["CallableTimeScale", "Linear", "Polynomial", "TimeScale"]
+
+# Condition (9)(i) holds when |r(0)| is below this, s: rounding of coefficients, not a shift.
+_ORIGIN_TOLERANCE_S = 1e-12
+
+
+class TimeScale:
+    """Interface of a time-scale function ``r(t)``; subclasses define :meth:`derivatives`."""
+
+    def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``r``, ``dr/dt`` and ``d²r/dt²`` at primitive times ``t``.
+
+        Parameters
+        ----------
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        r, dr, ddr : numpy.ndarray, shape (N,)
+            Real time (s), its rate (s/s) and its second derivative (1/s).
+        """
+        raise NotImplementedError
+
+    @property
+    def is_linear(self) -> bool:
+        """Whether ``beta = d²r/dt² = 0`` everywhere (the basis motions of eq. 23 need it).
+
+        Returns
+        -------
+        bool
+        """
+        return False
+
+    def alpha_beta(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``alpha = 1/(dr/dt)`` and ``beta = d²r/dt²`` of eq. (16) at primitive times ``t``.
+
+        Parameters
+        ----------
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        alpha, beta : numpy.ndarray, shape (N,)
+            Dimensionless, and 1/s.
+        """
+        _, dr, ddr = self.derivatives(np.asarray(t, dtype=float))
+        return 1.0 / dr, ddr
+
+    def validate(self, duration: float, what: str = "time_scale") -> None:
+        """Check conditions (9) on ``[0, duration]``.
+
+        Parameters
+        ----------
+        duration : float
+            The primitive's duration ``T``, s.
+        what : str, optional
+            Name of the field, for the message.
+
+        Raises
+        ------
+        BmcError
+            Naming the condition that fails and the primitive time where it fails.
+        """
+        r0 = float(self.derivatives(np.zeros(1))[0][0])
+        if abs(r0) > _ORIGIN_TOLERANCE_S:
+            raise BmcError(f"{what}: condition (9)(i) r(0) = 0 fails, r(0) = {r0:.6g} s")
+        self._check_c2(duration, what)
+        t, rate = self._rate_extremes(duration)
+        i = int(np.argmin(rate))
+        if not rate[i] > 0.0:
+            raise BmcError(
+                f"{what}: condition (9)(iii) dr/dt > 0 fails at t = {t[i]:.6g} s "
+                f"(dr/dt = {rate[i]:.6g}); the time scale must increase on [0, {duration:g}] s"
+            )
+
+    def _check_c2(self, duration: float, what: str) -> None:
+        """Check condition (9)(ii); closed forms are C² by construction."""
+
+    def _rate_extremes(self, duration: float) -> tuple[np.ndarray, np.ndarray]:
+        """Primitive times that include the minimum of ``dr/dt`` on ``[0, T]``, and the rates."""
+        t = np.linspace(0.0, duration, 20001)
+        return t, self.derivatives(t)[1]
+
+    def primitive_time(self, real: np.ndarray, duration: float) -> np.ndarray:
+        """Invert ``r``: the primitive times at which ``r(t)`` equals the given real times.
+
+        Newton iteration from a cubic interpolation of ``r``'s inverse, to 1e-13 s or better.
+
+        Parameters
+        ----------
+        real : numpy.ndarray, shape (M,)
+            Real times in ``[0, r(T)]``, s.
+        duration : float
+            The primitive's duration ``T``, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (M,)
+            Primitive times in ``[0, T]``, s.
+        """
+        real = np.asarray(real, dtype=float)
+        grid = np.linspace(0.0, duration, 257)
+        table = self.derivatives(grid)[0]
+        _check_range(real, table[-1])
+        # A cubic through the inverse table starts Newton within ~1e-9 s of the root.
+        t = np.clip(stencil(table, real)(grid), 0.0, duration)
+        for _ in range(50):
+            r, dr, ddr = self.derivatives(t)
+            step = (r - real) / dr
+            t = np.clip(t - step, 0.0, duration)
+            # Newton's next error is about |ddr / (2 dr)| step²; stop once that is below 1e-14 s.
+            if np.max(np.abs(ddr / dr) * step**2, initial=0.0) < 2e-14:
+                break
+        else:
+            raise BmcError("time_scale: the inverse of r(t) did not converge; is r(t) smooth?")
+        # Real times at the ends (to rounding) are the ends: there the motion is at rest.
+        snap = 1e-12 * max(table[-1], 1.0)
+        t = np.where(real >= table[-1] - snap, duration, t)
+        return np.clip(np.where(real <= snap, 0.0, t), 0.0, duration)
+
+    def end_time(self, duration: float) -> float:
+        """The real duration ``r(T)``, s.
+
+        Parameters
+        ----------
+        duration : float
+            The primitive's duration ``T``, s.
+
+        Returns
+        -------
+        float
+        """
+        return float(self.derivatives(np.array([float(duration)]))[0][0])
+
+
+@numba.njit(cache=True)
+def _horner(coefficients, t):  # pragma: no cover - compiled
+    """A polynomial (coefficients lowest power first) and its first two derivatives at ``t``."""
+    r = np.zeros_like(t)
+    dr = np.zeros_like(t)
+    ddr = np.zeros_like(t)
+    for i in range(t.size):
+        x = t[i]
+        v = d = dd = 0.0
+        for k in range(coefficients.size - 1, -1, -1):
+            dd = dd * x + 2.0 * d
+            d = d * x + v
+            v = v * x + coefficients[k]
+        r[i], dr[i], ddr[i] = v, d, dd
+    return r, dr, ddr
+
+
+def _check_range(real: np.ndarray, end: float) -> None:
+    # Real times may stand a rounding error outside [0, r(T)]; further is a caller's mistake.
+    slack = 1e-9 * max(end, 1.0)
+    if real.size and (np.min(real) < -slack or np.max(real) > end + slack):
+        raise BmcError(
+            f"real time: expected values in [0, {end:.9g}] s, got [{np.min(real):.9g}, "
+            f"{np.max(real):.9g}] s"
+        )
+
+
+@dataclass(frozen=True)
+class Linear(TimeScale):
+    """A linear time scale ``r(t) = rate * t`` (the basis motions of eq. 23, ``gamma_i t``).
+
+    Parameters
+    ----------
+    rate : float
+        ``gamma``, positive.
+    """
+
+    rate: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.rate) and self.rate > 0):
+            raise BmcError(f"time_scale.rate: expected a positive number, got {self.rate!r}")
+        object.__setattr__(self, "rate", float(self.rate))
+
+    @property
+    def is_linear(self) -> bool:
+        """Always true: ``beta = 0``.
+
+        Returns
+        -------
+        bool
+        """
+        return True
+
+    def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``rate t``, ``rate`` and ``0`` at primitive times ``t``.
+
+        Parameters
+        ----------
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        r, dr, ddr : numpy.ndarray, shape (N,)
+        """
+        t = np.asarray(t, dtype=float)
+        return self.rate * t, np.full_like(t, self.rate), np.zeros_like(t)
+
+    def primitive_time(self, real: np.ndarray, duration: float) -> np.ndarray:
+        """Return ``real / rate``, exact.
+
+        Parameters
+        ----------
+        real : numpy.ndarray, shape (M,)
+            Real times in ``[0, r(T)]``, s.
+        duration : float
+            The primitive's duration ``T``, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (M,)
+        """
+        real = np.asarray(real, dtype=float)
+        _check_range(real, self.rate * duration)
+        return np.clip(real / self.rate, 0.0, duration)
+
+
+@dataclass(frozen=True)
+class Polynomial(TimeScale):
+    """A polynomial time scale, coefficients lowest power first: ``r(t) = sum c_k t^k``.
+
+    The paper's Case 1, ``0.275 t³ − 0.475 t² + 1.1 t``, is
+    ``Polynomial((0.0, 1.1, -0.475, 0.275))``.
+
+    Parameters
+    ----------
+    coefficients : sequence of float
+        ``c_0, c_1, …``; ``c_0`` must be 0 (condition 9(i)).
+    """
+
+    coefficients: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        c = finite_array("time_scale.coefficients", self.coefficients, (None,))
+        if c.size < 2:
+            raise BmcError(
+                "time_scale.coefficients: expected at least 2 coefficients [c0, c1, ...], "
+                f"got {list(c)}"
+            )
+        object.__setattr__(self, "coefficients", tuple(float(x) for x in c))
+
+    @property
+    def is_linear(self) -> bool:
+        """Whether every coefficient above the first power is zero.
+
+        Returns
+        -------
+        bool
+        """
+        return all(c == 0.0 for c in self.coefficients[2:])
+
+    def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``r``, ``dr/dt`` and ``d²r/dt²`` by Horner's rule at primitive times ``t``.
+
+        Parameters
+        ----------
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        r, dr, ddr : numpy.ndarray, shape (N,)
+        """
+        return _horner(np.asarray(self.coefficients), np.ascontiguousarray(t, dtype=float))
+
+    def _rate_extremes(self, duration: float) -> tuple[np.ndarray, np.ndarray]:
+        # The minimum of a polynomial rate on [0, T] is at an end or where d²r/dt² = 0.
+        c = np.asarray(self.coefficients)
+        rate = np.polynomial.Polynomial(c).deriv()
+        crit = rate.deriv().roots() if c.size > 2 else np.array([])
+        crit = np.real(crit[np.abs(np.imag(crit)) < 1e-12])
+        t = np.concatenate(([0.0, duration], crit[(crit > 0.0) & (crit < duration)]))
+        return t, rate(t)
+
+
+@dataclass(frozen=True)
+class CallableTimeScale(TimeScale):
+    """A user's C² time scale given as vectorised callables ``r``, ``dr/dt``, ``d²r/dt²``.
+
+    Parameters
+    ----------
+    r, dr, ddr : callable
+        Map primitive times (s, shape ``(N,)``) to real time (s) and its derivatives.
+    name : str, optional
+        A label for messages.
+    """
+
+    r: Callable[[np.ndarray], np.ndarray] = field(repr=False)
+    dr: Callable[[np.ndarray], np.ndarray] = field(repr=False)
+    ddr: Callable[[np.ndarray], np.ndarray] = field(repr=False)
+    name: str = "callable"
+
+    def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the user's ``r``, ``dr/dt`` and ``d²r/dt²`` at primitive times ``t``.
+
+        Parameters
+        ----------
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        r, dr, ddr : numpy.ndarray, shape (N,)
+        """
+        t = np.asarray(t, dtype=float)
+        return (
+            np.asarray(self.r(t), dtype=float),
+            np.asarray(self.dr(t), dtype=float),
+            np.asarray(self.ddr(t), dtype=float),
+        )
+
+    def _check_c2(self, duration: float, what: str) -> None:
+        check_derivatives(f"{what} {self.name!r}", self.r, self.dr, self.ddr, duration)
