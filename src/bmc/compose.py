@@ -52,7 +52,7 @@ PATH_TOLERANCE_RAD = 0.05
 _COVER_SLACK_S = 1e-6
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BasisMotion:
     """A basis motion with its recorded (learned) feedforward torque.
 
@@ -125,7 +125,7 @@ class BasisMotion:
         return stencil(self.t, real)(self.tau)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class BasisSet:
     """Basis motions that share one primitive, with the structure they are composed under.
 
@@ -174,7 +174,7 @@ class BasisSet:
         return self.motions[0].motion.primitive
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PTable:
     """``p(t)`` of eq. (26) on a common primitive grid, with its running integral and conditioning.
 
@@ -186,10 +186,9 @@ class PTable:
         The shared primitive.
     t : numpy.ndarray, shape (N,)
         Primitive-time grid on ``[0, T]``, s, uniform.
-    p : numpy.ndarray, shape (N, n_unknowns)
-        ``p(t)``.
-    integral : numpy.ndarray, shape (N, n_unknowns)
-        ``∫_0^t p`` (composite Simpson).
+    series : numpy.ndarray, shape (N, 2 n_unknowns)
+        ``[p(t), ∫_0^t p]`` side by side (the integral by composite Simpson), the vector that
+        ``[N_x1 | N_x2]`` multiplies in eq. (19).
     condition : numpy.ndarray, shape (N,)
         Condition number of ``B(t)`` (2-norm).
     """
@@ -197,12 +196,31 @@ class PTable:
     structure: Structure
     primitive: object
     t: np.ndarray
-    p: np.ndarray
-    integral: np.ndarray
+    series: np.ndarray
     condition: np.ndarray
 
+    @property
+    def p(self) -> np.ndarray:
+        """``p(t)`` of eq. (26).
 
-@dataclass(frozen=True)
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_unknowns)
+        """
+        return self.series[:, : self.structure.n_unknowns]
+
+    @property
+    def integral(self) -> np.ndarray:
+        """``∫_0^t p``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_unknowns)
+        """
+        return self.series[:, self.structure.n_unknowns :]
+
+
+@dataclass(frozen=True, eq=False)
 class Composition:
     """A composed feedforward torque, sampled on the target's real-time grid.
 
@@ -237,26 +255,24 @@ def _solve(b: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, np.where(np.isfinite(cond), cond, np.inf)
 
 
-@numba.njit(cache=True)
-def _eq27(index, weight, p, integral, n1, n2):  # pragma: no cover - compiled
-    """Eq. (27) at each sample: ``N1 p + N2 ∫p`` with ``p`` and ``∫p`` interpolated by a stencil."""
-    size, nj, nu = n1.shape
-    tau = np.zeros((size, nj))
-    pi = np.empty(nu)
-    ii = np.empty(nu)
+@numba.njit(cache=True, fastmath=True)
+def _eq27(index, weight, series, stacked):  # pragma: no cover - compiled
+    """Eq. (27) at each sample: ``[N1 | N2] [p; ∫p]``, the series interpolated by a stencil."""
+    size, nj, nc = stacked.shape
+    tau = np.empty((size, nj))
+    row = np.empty(nc)
     for s in range(size):
-        pi[:] = 0.0
-        ii[:] = 0.0
-        for a in range(4):
-            w = weight[s, a]
-            row = index[s, a]
-            for u in range(nu):
-                pi[u] += w * p[row, u]
-                ii[u] += w * integral[row, u]
+        w0, w1, w2, w3 = weight[s, 0], weight[s, 1], weight[s, 2], weight[s, 3]
+        r0, r1, r2, r3 = index[s, 0], index[s, 1], index[s, 2], index[s, 3]
+        # Unrolled stencil over contiguous columns: the compiler vectorises both loops.
+        for c in range(nc):
+            row[c] = (
+                w0 * series[r0, c] + w1 * series[r1, c] + w2 * series[r2, c] + w3 * series[r3, c]
+            )
         for j in range(nj):
             acc = 0.0
-            for u in range(nu):
-                acc += n1[s, j, u] * pi[u] + n2[s, j, u] * ii[u]
+            for c in range(nc):
+                acc += stacked[s, j, c] * row[c]
             tau[s, j] = acc
     return tau
 
@@ -319,7 +335,7 @@ def p_table(
             "that differ more"
         )
     integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
-    return PTable(structure, basis.primitive, t, p, integral, cond)
+    return PTable(structure, basis.primitive, t, np.hstack((p, integral)), cond)
 
 
 def _check_target(table: PTable, target: Motion) -> None:
@@ -359,9 +375,8 @@ def compose(table: PTable, target: Motion, rate: float = 1000.0) -> Composition:
     _check_target(table, target)
     real = real_time_grid(target.duration, rate)
     prim = target.primitive_time(real)
-    n1, n2 = table.structure.regressors(target, prim)
     at = stencil(table.t, prim)
-    tau = _eq27(at.index, at.weight, table.p, table.integral, n1, n2)
+    tau = _eq27(at.index, at.weight, table.series, table.structure.stacked_regressors(target, prim))
     return Composition(target, real, prim, tau, at(table.condition))
 
 

@@ -43,7 +43,7 @@ def real_time_grid(duration: float, rate: float) -> np.ndarray:
     return np.arange(n + 1) / rate
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Trajectory:
     """Joint trajectory samples, time-major.
 
@@ -79,7 +79,7 @@ class Trajectory:
             )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Motion:
     """A motion ``q_j(r(t)) = scales_j eta(t) + start_j`` of eq. (14).
 
@@ -119,6 +119,18 @@ class Motion:
         object.__setattr__(self, "scales", scales)
         object.__setattr__(self, "start", finite_array(f"{label}.start", self.start, scales.shape))
         self.time_scale.validate(self.primitive.duration, f"{label}.time_scale")
+
+    def __eq__(self, other: object) -> bool:
+        """Whether ``other`` is the same motion: primitive, scales, start, time scale and name."""
+        if not isinstance(other, Motion):
+            return NotImplemented
+        return (
+            self.same_path(other)
+            and self.time_scale == other.time_scale
+            and self.name == other.name
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # equal motions need not hash alike (arrays)
 
     @classmethod
     def from_degrees(

@@ -81,6 +81,8 @@ class Quintic(Primitive):
         """
         s = np.asarray(t, dtype=float) / self.duration
         phi, big_t = self.amplitude, self.duration
+        # Factored forms: exactly 0 speed and acceleration at s = 0 and s = 1 (the motion is at
+        # rest there, and sgn(eta_dot) must be 0), which Horner's rule would miss by rounding.
         eta = phi * s**3 * (10.0 + s * (-15.0 + 6.0 * s))
         eta_dot = phi / big_t * s**2 * (30.0 + s * (-60.0 + 30.0 * s))
         eta_ddot = phi / big_t**2 * s * (60.0 + s * (-180.0 + 120.0 * s))

@@ -10,11 +10,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from bmc._checks import check_derivatives, finite_array
-from bmc._interp import stencil
+from bmc._poly import horner
 from bmc.errors import BmcError
 
 __all__ = ["CallableTimeScale", "Linear", "Polynomial", "TimeScale"]
@@ -105,7 +104,7 @@ class TimeScale:
     def primitive_time(self, real: np.ndarray, duration: float) -> np.ndarray:
         """Invert ``r``: the primitive times at which ``r(t)`` equals the given real times.
 
-        Newton iteration from a cubic interpolation of ``r``'s inverse, to 1e-13 s or better.
+        Newton iteration from an interpolated table of ``r``'s inverse, to 1e-13 s or better.
 
         Parameters
         ----------
@@ -123,8 +122,8 @@ class TimeScale:
         grid = np.linspace(0.0, duration, 257)
         table = self.derivatives(grid)[0]
         _check_range(real, table[-1])
-        # A cubic through the inverse table starts Newton within ~1e-9 s of the root.
-        t = np.clip(stencil(table, real)(grid), 0.0, duration)
+        # Linear interpolation of the inverse table starts Newton within ~1e-5 s of the root.
+        t = np.interp(real, table, grid)
         for _ in range(50):
             r, dr, ddr = self.derivatives(t)
             step = (r - real) / dr
@@ -152,23 +151,6 @@ class TimeScale:
         float
         """
         return float(self.derivatives(np.array([float(duration)]))[0][0])
-
-
-@numba.njit(cache=True)
-def _horner(coefficients, t):  # pragma: no cover - compiled
-    """A polynomial (coefficients lowest power first) and its first two derivatives at ``t``."""
-    r = np.zeros_like(t)
-    dr = np.zeros_like(t)
-    ddr = np.zeros_like(t)
-    for i in range(t.size):
-        x = t[i]
-        v = d = dd = 0.0
-        for k in range(coefficients.size - 1, -1, -1):
-            dd = dd * x + 2.0 * d
-            d = d * x + v
-            v = v * x + coefficients[k]
-        r[i], dr[i], ddr[i] = v, d, dd
-    return r, dr, ddr
 
 
 def _check_range(real: np.ndarray, end: float) -> None:
@@ -288,7 +270,7 @@ class Polynomial(TimeScale):
         -------
         r, dr, ddr : numpy.ndarray, shape (N,)
         """
-        return _horner(np.asarray(self.coefficients), np.ascontiguousarray(t, dtype=float))
+        return horner(np.asarray(self.coefficients), np.ascontiguousarray(t, dtype=float))
 
     def _rate_extremes(self, duration: float) -> tuple[np.ndarray, np.ndarray]:
         # The minimum of a polynomial rate on [0, T] is at an end or where d²r/dt² = 0.

@@ -24,7 +24,7 @@ from bmc.plants.two_link import TwoLinkArm
 __all__ = ["DemoResult", "run"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DemoResult:
     """What the demo produced.
 

@@ -36,6 +36,25 @@ class Structure:
         """
         return len(self.unknowns)
 
+    def stacked_regressors(self, motion: Motion, t: np.ndarray) -> np.ndarray:
+        """Return ``[N_x1(t) | N_x2(t)]`` of eq. (19), side by side, at primitive times ``t``.
+
+        Eq. (19) reads ``tau_x = [N_x1 | N_x2] [p; ∫_0^t p]``; one array keeps the composition's
+        inner loop contiguous.
+
+        Parameters
+        ----------
+        motion : Motion
+            The motion ``x``.
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_joints, 2 n_unknowns)
+        """
+        raise NotImplementedError
+
     def regressors(self, motion: Motion, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return ``N_x1(t)`` and ``N_x2(t)`` of eq. (19) for ``motion`` at primitive times ``t``.
 
@@ -50,7 +69,8 @@ class Structure:
         -------
         n1, n2 : numpy.ndarray, shape (N, n_joints, n_unknowns)
         """
-        raise NotImplementedError
+        both = self.stacked_regressors(motion, t)
+        return both[:, :, : self.n_unknowns], both[:, :, self.n_unknowns :]
 
     def check_motion(self, motion: Motion, role: str) -> None:
         """Raise :class:`~bmc.errors.OutsideClassError` if ``motion`` is outside the class.

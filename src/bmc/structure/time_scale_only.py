@@ -53,8 +53,8 @@ class TimeScaleOnly(Structure):
         """
         return tuple(f"{s}{j + 1}" for s in "ABCD" for j in range(self.n_joints))
 
-    def regressors(self, motion: Motion, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``[alpha² I, alpha I, I, −alpha³ beta I]`` and zeros at primitive times ``t``.
+    def stacked_regressors(self, motion: Motion, t: np.ndarray) -> np.ndarray:
+        """Return ``[alpha² I, alpha I, I, −alpha³ beta I | 0]`` at primitive times ``t``.
 
         Parameters
         ----------
@@ -65,15 +65,15 @@ class TimeScaleOnly(Structure):
 
         Returns
         -------
-        n1, n2 : numpy.ndarray, shape (N, n_joints, 4 n_joints)
+        numpy.ndarray, shape (N, n_joints, 8 n_joints)
         """
         t = np.asarray(t, dtype=float)
         alpha, beta = motion.time_scale.alpha_beta(t)
         nj = self.n_joints
         factors = np.stack((alpha**2, alpha, np.ones_like(alpha), -(alpha**3) * beta), axis=1)
-        eye = np.eye(nj)
-        n1 = np.einsum("nk,ij->nikj", factors, eye).reshape(t.size, nj, 4 * nj)
-        return n1, np.zeros_like(n1)
+        out = np.zeros((t.size, nj, 8 * nj))
+        out[:, :, : 4 * nj] = np.einsum("nk,ij->nikj", factors, np.eye(nj)).reshape(t.size, nj, -1)
+        return out
 
     def check_motion(self, motion: Motion, role: str) -> None:
         """Only motions on the path are in the class.

@@ -19,32 +19,31 @@ __all__ = ["PaperTwoLink"]
 
 
 @numba.njit(cache=True)
-def _regressors(m, n, q2, alpha, beta):  # pragma: no cover - compiled
+def _stacked(sm, sn, q2, alpha, beta):  # pragma: no cover - compiled
     size = q2.size
-    n1 = np.zeros((size, 2, 8))
-    n2 = np.zeros((size, 2, 8))
+    out = np.zeros((size, 2, 16))
     for i in range(size):
         c2, s2 = np.cos(q2[i]), np.sin(q2[i])
         al = alpha[i]
         a2 = al * al
         # eq. (20)
-        n1[i, 0, 0] = m * a2
-        n1[i, 0, 1] = (2.0 * m + n) * a2 * c2
-        n1[i, 0, 2] = n * a2
-        n1[i, 0, 3] = -(2.0 * m * n + n * n) * a2 * s2
-        n1[i, 0, 4] = m * al
-        n1[i, 0, 6] = np.sign(m * al)
-        n1[i, 1, 1] = m * a2 * c2
-        n1[i, 1, 2] = (m + n) * a2
-        n1[i, 1, 3] = m * m * a2 * s2
-        n1[i, 1, 5] = n * al
-        n1[i, 1, 7] = np.sign(n * al)
-        # eq. (21): -alpha³ beta times the inertial columns of eq. (20) without their alpha².
+        out[i, 0, 0] = sm * a2
+        out[i, 0, 1] = (2.0 * sm + sn) * a2 * c2
+        out[i, 0, 2] = sn * a2
+        out[i, 0, 3] = -(2.0 * sm * sn + sn * sn) * a2 * s2
+        out[i, 0, 4] = sm * al
+        out[i, 0, 6] = np.sign(sm * al)
+        out[i, 1, 1] = sm * a2 * c2
+        out[i, 1, 2] = (sm + sn) * a2
+        out[i, 1, 3] = sm * sm * a2 * s2
+        out[i, 1, 5] = sn * al
+        out[i, 1, 7] = np.sign(sn * al)
+        # eq. (21), columns 8-10: -alpha³ beta times eq. (20)'s inertial columns without alpha².
         k = -al * beta[i]
         for j in range(2):
             for u in range(3):
-                n2[i, j, u] = k * n1[i, j, u]
-    return n1, n2
+                out[i, j, 8 + u] = k * out[i, j, u]
+    return out
 
 
 @dataclass(frozen=True)
@@ -67,8 +66,8 @@ class PaperTwoLink(Structure):
         "rho2*sgn(eta_dot)",
     )
 
-    def regressors(self, motion: Motion, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``N_x1(t)`` (eq. 20) and ``N_x2(t)`` (eq. 21) at primitive times ``t``.
+    def stacked_regressors(self, motion: Motion, t: np.ndarray) -> np.ndarray:
+        """Return ``[N_x1 | N_x2]``: eq. (20) in columns 0–7, eq. (21) in columns 8–15.
 
         Parameters
         ----------
@@ -79,13 +78,13 @@ class PaperTwoLink(Structure):
 
         Returns
         -------
-        n1, n2 : numpy.ndarray, shape (N, 2, 8)
+        numpy.ndarray, shape (N, 2, 16)
         """
         t = np.asarray(t, dtype=float)
         m, n = motion.scales
         alpha, beta = motion.time_scale.alpha_beta(t)
         q2 = n * motion.primitive.derivatives(t)[0] + motion.start[1]
-        return _regressors(float(m), float(n), q2, alpha, beta)
+        return _stacked(float(m), float(n), q2, alpha, beta)
 
     def check_motion(self, motion: Motion, role: str) -> None:
         """Two-joint motions of the paper's class are composable; others are not.

@@ -1,0 +1,237 @@
+"""The plant protocol and the values a trial exchanges: a reference in, a trial log out.
+
+One trial follows the axioms of iterative learning control (Arimoto): the arm starts at the
+reference's initial state, runs the hybrid controller of eq. (2) at the control instants
+``t_k = k dt``, and holds each torque ``u_k`` over ``[t_k, t_{k+1})``. ``u_k`` is computed at
+``t_k`` from the *measured* state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+import numpy as np
+
+from bmc.errors import BmcError
+
+if TYPE_CHECKING:
+    from bmc.control import HybridController
+
+__all__ = ["Plant", "Reference", "TrialLog"]
+
+# Control instants must lie on the grid k·dt to this fraction of dt: loose enough for a grid built
+# with linspace (errors ~1e-16·t), tight enough to reject a time base in ms or a wrong rate.
+_GRID_TOLERANCE = 1e-6
+
+
+def _series(owner: str, name: str, value, n: int | None) -> np.ndarray:
+    """Return ``value`` as a finite float array of shape ``(n, 2)`` or raise naming the field."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise BmcError(f"{owner}.{name}: expected an array of numbers, got {value!r:.60}") from None
+    if arr.ndim != 2 or arr.shape[1] != 2 or (n is not None and arr.shape[0] != n):
+        expected = f"({n}, 2)" if n is not None else "(N, 2)"
+        raise BmcError(f"{owner}.{name}: expected shape {expected}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        row = int(np.argwhere(~np.isfinite(arr))[0, 0])
+        raise BmcError(f"{owner}.{name}: expected finite values, got a non-finite one at row {row}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _time(owner: str, value, dt: float | None) -> np.ndarray:
+    """Return ``value`` as a finite 1-D time base, on the grid ``k dt`` when ``dt`` is given."""
+    try:
+        t = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise BmcError(f"{owner}.t: expected an array of numbers, got {value!r:.60}") from None
+    if t.ndim != 1 or t.size < 2:
+        raise BmcError(f"{owner}.t: expected shape (N,) with N >= 2, got {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise BmcError(f"{owner}.t: expected finite values")
+    if dt is not None:
+        grid = dt * np.arange(t.size)
+        k = int(np.argmax(np.abs(t - grid)))
+        if abs(t[k] - grid[k]) > _GRID_TOLERANCE * dt:
+            raise BmcError(
+                f"{owner}.t: expected t[k] = k*dt with dt = {dt:g} s, got t[{k}] = {t[k]:.9g} s"
+            )
+    elif np.any(np.diff(t) <= 0):
+        raise BmcError(f"{owner}.t: expected strictly increasing times")
+    t.setflags(write=False)
+    return t
+
+
+def _check_dt(dt) -> None:
+    ok = isinstance(dt, int | float | np.integer | np.floating) and not isinstance(dt, bool)
+    if not ok or not np.isfinite(dt) or dt <= 0:
+        raise BmcError(f"Reference.dt: expected a finite control period > 0 s, got {dt!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """A reference trajectory ``q_r`` sampled at the control instants ``t_k = k dt``.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Real time of each control instant, s; ``t[k] = k dt`` (the motion starts at 0).
+    q : array_like, shape (N, 2)
+        Reference joint angles ``q_r``, rad.
+    qd : array_like, shape (N, 2)
+        Reference joint velocities ``q̇_r`` with respect to real time, rad/s.
+    dt : float
+        Control period, s (1 ms by default: 1 kHz control).
+    qdd : array_like, shape (N, 2), optional
+        Reference accelerations ``q̈_r``, rad/s². Only the ``oracle`` feedforward (the plant's own
+        inverse dynamics) uses it; without it the oracle differentiates ``qd`` numerically.
+
+    Raises
+    ------
+    BmcError
+        If a field has the wrong shape, a non-finite value, or ``t`` is not the grid ``k dt``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    dt: float = 1e-3
+    qdd: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        dt = self.dt
+        _check_dt(dt)
+        object.__setattr__(self, "dt", float(dt))
+        t = _time("Reference", self.t, self.dt)
+        object.__setattr__(self, "t", t)
+        for name in ("q", "qd"):
+            object.__setattr__(self, name, _series("Reference", name, getattr(self, name), t.size))
+        if self.qdd is not None:
+            object.__setattr__(self, "qdd", _series("Reference", "qdd", self.qdd, t.size))
+
+    @classmethod
+    def from_samples(cls, q, qd, dt: float = 1e-3, qdd=None) -> Reference:
+        """Build a reference from samples at ``t_k = k dt``, making the time base.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (N, 2)
+            Reference angles (rad) and velocities (rad/s) at the control instants.
+        dt : float
+            Control period, s.
+        qdd : array_like, shape (N, 2), optional
+            Reference accelerations, rad/s².
+
+        Returns
+        -------
+        Reference
+        """
+        n = np.shape(q)[0] if np.ndim(q) >= 1 else 0
+        _check_dt(dt)
+        return cls(t=float(dt) * np.arange(n), q=q, qd=qd, dt=dt, qdd=qdd)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of control instants ``N``."""
+        return int(self.t.size)
+
+    @property
+    def duration(self) -> float:
+        """Real time of the last control instant, s."""
+        return float(self.t[-1])
+
+
+@dataclass(frozen=True, eq=False)
+class TrialLog:
+    """What one trial recorded at the control instants.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Control instants, s.
+    q, qd : array_like, shape (N, 2)
+        *Measured* joint angles (rad) and velocities (rad/s): what the controller saw, with encoder
+        quantisation and velocity noise when the plant has them. A real robot's log has these.
+    q_true, qd_true : array_like, shape (N, 2)
+        True joint angles (rad) and velocities (rad/s) of the simulated arm at ``t_k``.
+    torque : array_like, shape (N, 2)
+        Torque applied and held over ``[t_k, t_{k+1})``, N·m: ``feedforward + feedback`` after the
+        controller's and the actuator's torque limits.
+    feedforward : array_like, shape (N, 2)
+        Feedforward part ``τ`` of eq. (2), N·m.
+    feedback : array_like, shape (N, 2)
+        Feedback part ``-K_v Δq̇ - K_p Δq`` of eq. (2) from the measured state, N·m.
+    trial : int
+        Trial index that seeded the noise and selected the friction drift.
+
+    Raises
+    ------
+    BmcError
+        If a field has the wrong shape or a non-finite value.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_true: np.ndarray
+    qd_true: np.ndarray
+    torque: np.ndarray
+    feedforward: np.ndarray
+    feedback: np.ndarray
+    trial: int = 0
+
+    def __post_init__(self) -> None:
+        t = _time("TrialLog", self.t, None)
+        object.__setattr__(self, "t", t)
+        for name in ("q", "qd", "q_true", "qd_true", "torque", "feedforward", "feedback"):
+            object.__setattr__(self, name, _series("TrialLog", name, getattr(self, name), t.size))
+        if isinstance(self.trial, bool) or not isinstance(self.trial, int | np.integer):
+            raise BmcError(f"TrialLog.trial: expected an integer >= 0, got {self.trial!r}")
+        if self.trial < 0:
+            raise BmcError(f"TrialLog.trial: expected an integer >= 0, got {self.trial!r}")
+        object.__setattr__(self, "trial", int(self.trial))
+
+    @property
+    def n_samples(self) -> int:
+        """Number of control instants ``N``."""
+        return int(self.t.size)
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """A plant runs one trial of the hybrid controller of eq. (2) along a reference.
+
+    Implementations: :class:`bmc.plants.analytic.AnalyticPlant` (the analytic arm of eq. 1).
+    """
+
+    def run_trial(
+        self,
+        reference: Reference,
+        feedforward: np.ndarray,
+        controller: HybridController,
+        trial: int = 0,
+    ) -> TrialLog:
+        """Run one trial from the reference's initial state (the ILC reset axiom).
+
+        Parameters
+        ----------
+        reference : Reference
+            The reference ``q_r, q̇_r`` at the control instants ``t_k = k dt``.
+        feedforward : array_like, shape (N, 2)
+            Feedforward torque ``τ`` of eq. (2) at the control instants, N·m.
+        controller : HybridController
+            The gains of eq. (2) and the controller's torque limit.
+        trial : int
+            Trial index, >= 0: seeds the measurement noise and selects the friction drift of this
+            trial, so the same plant seed and trial give the same log.
+
+        Returns
+        -------
+        TrialLog
+            The ``N`` control instants: measured and true state, applied torque and its parts.
+            ``u_k`` is computed at ``t_k`` from the measured state and held over
+            ``[t_k, t_{k+1})``.
+        """
+        ...

@@ -1,0 +1,35 @@
+"""Shared fixtures: the default arm, the paper's basis set with exact torques, and its p-table."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bmc.compose import p_table
+from bmc.experiments.exact import exact_basis
+from bmc.experiments.paper import table_i
+from bmc.plants.two_link import TwoLinkArm
+
+
+@pytest.fixture(scope="session")
+def arm() -> TwoLinkArm:
+    return TwoLinkArm()
+
+
+@pytest.fixture(scope="session")
+def paper_basis(arm):
+    return exact_basis(arm, table_i())
+
+
+@pytest.fixture(scope="session")
+def paper_table(paper_basis):
+    return p_table(paper_basis)
+
+
+def relative_error(composed: np.ndarray, exact: np.ndarray, trim: int = 1) -> float:
+    """Largest error relative to the exact torque's peak, away from the first and last samples.
+
+    The end samples are the torque at rest, where Coulomb friction steps (sgn 0 = 0).
+    """
+    err = np.abs(composed - exact)[trim : len(exact) - trim]
+    return float(err.max() / np.abs(exact).max())

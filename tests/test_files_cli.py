@@ -1,0 +1,318 @@
+"""File formats (DESIGN.md §4) and the ``bmc`` command: exactness through files, and bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bmc.cli import main
+from bmc.experiments.exact import exact_torque
+from bmc.experiments.paper import table_ii
+from bmc.io import load_basis, read_csv, save_basis, save_target
+
+from conftest import relative_error
+
+MANIFEST_HEAD = """[primitive]
+kind = "quintic"
+amplitude_deg = 80.0
+duration_s = 2.0
+"""
+
+
+@pytest.fixture()
+def files(tmp_path, paper_basis):
+    save_basis(tmp_path / "basis" / "basis.toml", paper_basis)
+    for target in table_ii():
+        save_target(tmp_path / f"case{target.name}.toml", target)
+    return tmp_path
+
+
+def _run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _fails(capsys, out_file: Path, *argv, match: str):
+    code, _, err = _run(capsys, *argv)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("bmc: error: "), err
+    assert match in lines[0], lines[0]
+    assert not out_file.exists()
+    assert not list(out_file.parent.glob(f".{out_file.name}*"))  # no temporary left behind
+
+
+@pytest.mark.parametrize("case", range(5))
+def test_compose_through_files(files, capsys, arm, case):
+    target = table_ii()[case]
+    out = files / "tau.csv"
+    code, stdout, _ = _run(
+        capsys, "compose", "--basis", files / "basis" / "basis.toml",
+        "--target", files / f"case{target.name}.toml", "--out", out,
+    )  # fmt: skip
+    assert code == 0 and "samples" in stdout
+    cols = read_csv(out, ["t_s", "tau1_Nm", "tau2_Nm"])
+    traj, exact = exact_torque(arm, target)
+    np.testing.assert_allclose(cols["t_s"], traj.t, atol=1e-12)
+    tau = np.column_stack([cols["tau1_Nm"], cols["tau2_Nm"]])
+    # The issue's bound through files at 1 kHz is 1e-3 of peak; CSVs keep 12 digits, so the
+    # measured error is ~1e-10 and 1e-7 still has a thousandfold margin.
+    assert relative_error(tau, exact) < 1e-7
+
+
+def test_compose_rate(files, capsys):
+    out = files / "tau.csv"
+    code, _, _ = _run(
+        capsys, "compose", "--basis", files / "basis" / "basis.toml",
+        "--target", files / "case4.toml", "--out", out, "--rate", "500",
+    )  # fmt: skip
+    assert code == 0 and read_csv(out, ["t_s"])["t_s"].size == 851  # 1.7 s at 500 Hz
+
+
+def test_round_trip(files, paper_basis):
+    back = load_basis(files / "basis" / "basis.toml")
+    for a, b in zip(back.motions, paper_basis.motions, strict=True):
+        assert a.motion == b.motion  # the manifest keeps every number exactly
+        np.testing.assert_allclose(a.tau, b.tau, rtol=1e-11, atol=1e-12)  # 12 significant digits
+
+
+def test_check(files, capsys):
+    code, out, _ = _run(
+        capsys, "check", "--basis", files / "basis" / "basis.toml", "--target", files / "case1.toml"
+    )
+    assert code == 0
+    assert "min 1092" in out and "max 4249" in out and "composable" in out
+
+
+def _basis_with(tmp_path, files, edit_manifest=None, edit_csv=None, name="a"):
+    src = files / "basis"
+    dst = tmp_path / "edited"
+    dst.mkdir()
+    for f in src.iterdir():
+        text = f.read_text()
+        if f.name == "basis.toml" and edit_manifest:
+            text = edit_manifest(text)
+        if f.name == f"{name}.csv" and edit_csv:
+            text = edit_csv(text)
+        (dst / f.name).write_text(text)
+    return dst / "basis.toml"
+
+
+def _replace_row(text, row, col, value):
+    lines = text.splitlines()
+    fields = lines[row].split(",")
+    fields[col] = value
+    lines[row] = ",".join(fields)
+    return "\n".join(lines) + "\n"
+
+
+BAD_BASIS = {
+    "missing column": (None, lambda t: t.replace("tau2_Nm", "tau_2"), "missing column 'tau2_Nm'"),
+    "nan": (
+        None,
+        lambda t: _replace_row(t, 10, 3, "nan"),
+        "line 11, column tau1_Nm: expected a finite number",
+    ),
+    "inf": (None, lambda t: _replace_row(t, 10, 4, "inf"), "expected a finite number"),
+    "text": (None, lambda t: _replace_row(t, 7, 0, "abc"), "line 8, column t_s: expected a number"),
+    "time not increasing": (
+        None,
+        lambda t: _replace_row(t, 50, 0, "0.0001"),
+        "t_s must increase strictly",
+    ),
+    "time short": (
+        None,
+        lambda t: "\n".join(t.splitlines()[:-100]) + "\n",
+        "t_s must cover [0, 2] s",
+    ),
+    "degrees": (
+        None,
+        lambda t: _replace_row(t, 500, 1, "-40.0"),
+        "do the manifest and the data match",
+    ),
+    "joint count": (
+        lambda m: m.replace("scales = [1.0, 1.4]", "scales = [1.0, 1.4, 1.0]"),
+        None,
+        "start_deg: expected 3 values",
+    ),
+    "non-monotone": (
+        lambda m: m.replace(
+            '{ kind = "linear", rate = 1.0 }',
+            '{ kind = "polynomial", coefficients = [0.0, 1.0, -0.5] }',
+            1,
+        ),
+        None,
+        "(9)(iii) dr/dt > 0 fails at t = 2 s",
+    ),
+    "r(0)": (
+        lambda m: m.replace(
+            '{ kind = "linear", rate = 1.0 }',
+            '{ kind = "polynomial", coefficients = [0.1, 1.0] }',
+            1,
+        ),
+        None,
+        "(9)(i) r(0) = 0 fails",
+    ),
+    "unknown kind": (
+        lambda m: m.replace('kind = "linear"', 'kind = "spline"', 1),
+        None,
+        'expected "linear" or "polynomial"',
+    ),
+    "unknown key": (
+        lambda m: m.replace('name = "a"', 'name = "a"\nweight = 2.0'),
+        None,
+        "unknown key 'weight'",
+    ),
+    "missing key": (
+        lambda m: m.replace("duration_s = 2.0\n", ""),
+        None,
+        "missing key 'duration_s'",
+    ),
+    "degenerate": (
+        lambda m: (
+            m.replace("scales = [1.0, 1.4]", "scales = [1.0, 1.0]")
+            .replace("rate = 1.2", "rate = 1.0")
+            .replace("rate = 1.5", "rate = 1.0")
+        ),
+        None,
+        "degenerates at primitive time",
+    ),
+    "not toml": (lambda m: m + "\n[[[", None, "not valid TOML"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_BASIS))
+def test_bad_basis(tmp_path, files, capsys, kind):
+    edit_manifest, edit_csv, match = BAD_BASIS[kind]
+    if kind == "degenerate":
+        # The CSVs must follow the edited motions, so regenerate them from a consistent set.
+        edit_csv = None
+    manifest = _basis_with(tmp_path, files, edit_manifest, edit_csv)
+    if kind == "degenerate":
+        _regenerate(manifest)
+    out = tmp_path / "out" / "tau.csv"
+    out.parent.mkdir()
+    _fails(
+        capsys,
+        out,
+        "compose",
+        "--basis",
+        manifest,
+        "--target",
+        files / "case1.toml",
+        "--out",
+        out,
+        match=match,
+    )
+
+
+def _regenerate(manifest: Path):
+    import tomllib
+
+    from bmc.experiments.exact import exact_basis
+    from bmc.io import _motion, _primitive, _Table
+    from bmc.plants.two_link import TwoLinkArm
+
+    doc = tomllib.loads(manifest.read_text())
+    prim = _primitive(_Table(doc["primitive"], "p"))
+    motions = [_motion(_Table(m, "m"), prim, "m", m["name"]) for m in doc["motion"]]
+    basis = exact_basis(TwoLinkArm(), motions)
+    for rec in basis.motions:
+        (manifest.parent / f"{rec.motion.name}.csv").unlink()
+    save_basis(manifest, basis)
+
+
+BAD_TARGET = {
+    "three joints": (
+        'scales = [0.8, 1.2, 1.0]\nstart_deg = [0.0, 0.0, 0.0]\ntime_scale = { kind = "linear", rate = 1.0 }\n',
+        "3 joints",
+    ),
+    "non-monotone": (
+        'scales = [0.8, 1.2]\nstart_deg = [0.0, 0.0]\ntime_scale = { kind = "polynomial", coefficients = [0.0, 1.0, -0.6] }\n',
+        "(9)(iii)",
+    ),
+    "nan": (
+        'scales = [0.8, nan]\nstart_deg = [0.0, 0.0]\ntime_scale = { kind = "linear", rate = 1.0 }\n',
+        "finite numbers",
+    ),
+    "missing": (
+        'scales = [0.8, 1.2]\ntime_scale = { kind = "linear", rate = 1.0 }\n',
+        "missing key 'start_deg'",
+    ),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_TARGET))
+def test_bad_target(tmp_path, files, capsys, kind):
+    text, match = BAD_TARGET[kind]
+    target = tmp_path / "t.toml"
+    target.write_text(text)
+    out = tmp_path / "tau.csv"
+    _fails(
+        capsys,
+        out,
+        "compose",
+        "--basis",
+        files / "basis" / "basis.toml",
+        "--target",
+        target,
+        "--out",
+        out,
+        match=match,
+    )
+
+
+def test_target_off_the_tst_path(tmp_path, files, capsys):
+    manifest = _basis_with(
+        tmp_path,
+        files,
+        lambda m: m.replace("[[motion]]", '[structure]\nkind = "time_scale_only"\n\n[[motion]]', 1),
+    )
+    out = tmp_path / "tau.csv"
+    # The Table I motions are not on one path: the structure rejects the basis itself.
+    _fails(
+        capsys,
+        out,
+        "compose",
+        "--basis",
+        manifest,
+        "--target",
+        files / "case1.toml",
+        "--out",
+        out,
+        match="one path only",
+    )
+
+
+def test_missing_file(tmp_path, capsys):
+    out = tmp_path / "tau.csv"
+    _fails(
+        capsys,
+        out,
+        "compose",
+        "--basis",
+        tmp_path / "nope.toml",
+        "--target",
+        tmp_path / "t.toml",
+        "--out",
+        out,
+        match="file not found",
+    )
+
+
+def test_console_script_and_bench(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "bmc", "bench", "--json", "--quick"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    figures = json.loads(proc.stdout)
+    assert figures["compose_ms"] > 0 and figures["compose_per_s"] > 0
