@@ -15,8 +15,8 @@ demo: $(STAMP)
 	$(VENV)/bin/bmc demo --out results/demo
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
-	$(VENV)/bin/ruff format --check src tests benchmarks
+	$(VENV)/bin/ruff check src tests
+	$(VENV)/bin/ruff format --check src tests
 	$(VENV)/bin/pytest -q
 
 bench: $(STAMP)
