@@ -21,6 +21,7 @@ from bmc._checks import finite_array
 from bmc._interp import stencil
 from bmc.errors import BmcError, DegenerateBasisError, OutsideClassError
 from bmc.motion import Motion, real_time_grid
+from bmc.primitives import Primitive
 from bmc.structure import PaperTwoLink, Structure
 
 __all__ = [
@@ -164,7 +165,7 @@ class BasisSet:
             self.structure.check_motion(b.motion, role)
 
     @property
-    def primitive(self):
+    def primitive(self) -> Primitive:
         """The shared primitive.
 
         Returns
@@ -194,10 +195,24 @@ class PTable:
     """
 
     structure: Structure
-    primitive: object
+    primitive: Primitive
     t: np.ndarray
     series: np.ndarray
     condition: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = finite_array("p-table t", self.t, (None,))
+        if t.size < 6 or np.any(np.diff(t) <= 0):
+            raise BmcError("p-table t: expected at least 6 strictly increasing primitive times")
+        object.__setattr__(self, "t", t)
+        nu = self.structure.n_unknowns
+        object.__setattr__(
+            self, "series", finite_array("p-table series", self.series, (t.size, 2 * nu))
+        )
+        cond = np.array(self.condition, dtype=float)
+        if cond.shape != t.shape:
+            raise BmcError(f"p-table condition: expected shape ({t.size},), got {cond.shape}")
+        object.__setattr__(self, "condition", cond)
 
     @property
     def p(self) -> np.ndarray:
