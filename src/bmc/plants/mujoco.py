@@ -1,0 +1,523 @@
+"""MuJoCo as the physics plant: the same protocol as the analytic arm, dynamics bmc did not write.
+
+The shipped model ``bmc/data/pa10_two_link.xml`` is the PA-10-like arm of DESIGN.md §5 with the
+parameters of :class:`~bmc.plants.two_link.TwoLinkArm`: joint ``damping`` for the viscous friction
+``d``, ``frictionloss`` for the Coulomb friction ``ρ``, ``armature`` for the reflected rotor
+inertias (on *both* joints), no gravity, RK4 with one 1 ms physics step per 1 kHz control period.
+
+How it relates to the analytic plant:
+
+- Inertia. MuJoCo's armature adds to the diagonal of ``H``. With armature on, the model equals
+  ``TwoLinkArm(joint2_rotor=True)`` (rotor 1 in ``a11``, rotor 2 in ``H22``); with it off, it
+  equals ``TwoLinkArm(rotor_inertia=(0, 0))``, *not* the default ``TwoLinkArm()``, which folds
+  rotor 1 into ``a11``. The paper-structure arm (rotor 1 only) is not one of the two switches.
+- Viscous friction is MuJoCo's joint damping, integrated explicitly by RK4, as in the analytic
+  plant.
+- Coulomb friction. ``frictionloss`` is a dry-friction *constraint* solved at every RK4 stage:
+  the force is ``-(q̈ + b q̇) / R`` clipped to ``[-ρ, ρ]``, with ``b = 2 / τ_c`` from
+  ``solreffriction`` (``τ_c`` = 20 ms by default) and ``R`` from ``solimpfriction`` (impedance 0.9:
+  while it sticks, the joint behaves ~10 times heavier and creeps with a ~10 ms time constant). It
+  follows the sign of ``q̈ + b q̇``, not of ``q̇``, so it is neither ``ρ sgn(q̇)`` nor the analytic
+  plant's ``ρ tanh(q̇/ε)``: on the paper's motions it equals ``ρ sgn(q̇)`` (to 1e-14 N·m) except
+  where a joint moves slower than ~8e-3 rad/s, the first and last few tens of ms, where the two
+  differ by up to ``2ρ`` (see the tests for the figures).
+- Measurement and saturation are the analytic plant's: the same velocity-noise stream for the same
+  ``(seed, trial)``, encoder rounding, actuator torque limits, and the same friction drift factors
+  (:meth:`~bmc.plants.analytic.AnalyticPlant.friction_factors`) scaling ``damping`` and
+  ``frictionloss``. Stribeck friction has no MuJoCo counterpart and is refused.
+
+A user's MJCF may replace the shipped one if it has exactly two hinge joints and either no
+actuators (torque is applied as ``qfrc_applied``) or two unlimited ``motor`` actuators, one per
+joint (torque is applied as ``ctrl = u / gear``).
+
+Requires the ``mujoco`` package (tested with 4.0.1); it is imported when a plant is made.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+from bmc.control import HybridController, feedback_law, saturate
+from bmc.errors import BmcError
+from bmc.plants.analytic import AnalyticPlant, PlantConditions, _check_trial, _quintic_reference
+from bmc.plants.base import Reference, TrialLog, _series
+
+__all__ = ["DEFAULT_MODEL", "MujocoPlant", "default_model_path", "mujoco_trial_ms"]
+
+DEFAULT_MODEL = "pa10_two_link.xml"
+"""File name of the shipped MJCF in the package's ``bmc/data`` folder."""
+
+# A physics step must divide the control period: to this fraction of the period (a step written
+# in decimals in an MJCF, 0.000333…, is exact to ~1e-16 relative).
+_STEP_TOLERANCE = 1e-9
+
+_HINGE = 3  # mjtJoint.mjJNT_HINGE
+_JOINT_TYPES = {0: "free", 1: "ball", 2: "slide", 3: "hinge"}
+
+
+def _mujoco():
+    """Import mujoco on first use, so the rest of bmc works without it."""
+    try:
+        import mujoco
+    except ImportError:
+        raise BmcError(
+            "MujocoPlant: expected the mujoco package (pip install mujoco), it is not installed"
+        ) from None
+    return mujoco
+
+
+def default_model_path() -> str:
+    """Return the path of the shipped MJCF of the PA-10-like arm (to view or edit a copy).
+
+    Returns
+    -------
+    str
+        Path of ``bmc/data/pa10_two_link.xml`` in the installed package.
+    """
+    return str(resources.files("bmc") / "data" / DEFAULT_MODEL)
+
+
+def _load(model_path) -> tuple[Any, str]:
+    """Load an MJCF file (the shipped one for ``None``); return the model and its path."""
+    mujoco = _mujoco()
+    if model_path is None:
+        path = default_model_path()
+    elif isinstance(model_path, str | os.PathLike):
+        path = os.fspath(model_path)
+    else:
+        raise BmcError(
+            f"MujocoPlant.model_path: expected a path to an MJCF file or None, got {model_path!r}"
+        )
+    if not os.path.isfile(path):
+        raise BmcError(f"MujocoPlant.model_path: expected an MJCF file, no file at {path}")
+    try:
+        model = mujoco.MjModel.from_xml_path(path)
+    except ValueError as exc:  # MuJoCo's parse and compile errors
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BmcError(f"MujocoPlant.model_path: could not load {path}: {first}") from None
+    return model, path
+
+
+def _check_joints(model, path: str) -> None:
+    types = [_JOINT_TYPES.get(int(t), str(int(t))) for t in model.jnt_type]
+    if model.njnt != 2 or model.nv != 2 or any(t != "hinge" for t in types):
+        found = ", ".join(types) if types else "none"
+        raise BmcError(
+            f"MujocoPlant.model_path: expected exactly two hinge joints, found {model.njnt} "
+            f"joint(s) ({found}) in {path}"
+        )
+
+
+def _actuator_gears(model, path: str) -> np.ndarray | None:
+    """Gear of the motor on each joint, ``(2,)``; ``None`` when the model has no actuators."""
+    mujoco = _mujoco()
+    if model.nu == 0:
+        return None
+    where = f"in {path}"
+    if model.nu != 2:
+        raise BmcError(
+            f"MujocoPlant.model_path: expected no actuators or two motors, found {model.nu} {where}"
+        )
+    gears = np.zeros(2)
+    for i in range(2):
+        is_motor = (
+            model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
+            and model.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_NONE
+            and model.actuator_gaintype[i] == mujoco.mjtGain.mjGAIN_FIXED
+            and model.actuator_biastype[i] == mujoco.mjtBias.mjBIAS_NONE
+            and model.actuator_gainprm[i, 0] == 1.0
+        )
+        if not is_motor:
+            raise BmcError(
+                f"MujocoPlant.model_path: expected actuator {i} to be a <motor> on a joint {where}"
+            )
+        if model.actuator_ctrllimited[i] or model.actuator_forcelimited[i]:
+            raise BmcError(
+                f"MujocoPlant.model_path: expected actuator {i} without ctrlrange/forcerange "
+                f"{where}; use PlantConditions.torque_limit for actuator limits"
+            )
+        joint = int(model.actuator_trnid[i, 0])
+        gear = float(model.actuator_gear[i, 0])
+        if gears[joint] != 0.0 or gear == 0.0:
+            raise BmcError(
+                f"MujocoPlant.model_path: expected one motor with a nonzero gear per joint {where}"
+            )
+        gears[joint] = gear
+    return gears
+
+
+def _check_bool(name: str, value) -> None:
+    if not isinstance(value, bool | np.bool_):
+        raise BmcError(f"MujocoPlant.{name}: expected True or False, got {value!r}")
+
+
+def _velocity_noise(conditions: PlantConditions, trial: int, n: int) -> np.ndarray:
+    """The analytic plant's velocity-noise stream of one trial, ``(n, 2)`` rad/s, or ``(0, 2)``.
+
+    The same key ``(seed, trial)`` and the same spawned child as
+    :meth:`AnalyticPlant.run_trial`, so both plants measure with the same noise.
+    """
+    c = conditions
+    if not (c.velocity_noise and c.velocity_noise_std > 0.0):
+        return np.empty((0, 2))
+    seq = np.random.SeedSequence([c.seed, trial]).spawn(2)[1]
+    return c.velocity_noise_std * np.random.default_rng(seq).standard_normal((n, 2))
+
+
+@dataclass(frozen=True, eq=False)
+class MujocoPlant:
+    """A two-hinge MuJoCo model under the hybrid controller of eq. (2), one trial at a time.
+
+    Implements :class:`bmc.plants.base.Plant`. The plant owns its ``MjModel`` and changes its
+    friction fields for each trial's drift, so one plant must not run trials in two threads at once.
+
+    Parameters
+    ----------
+    model_path : str or os.PathLike, optional
+        An MJCF file with exactly two hinge joints; ``None`` for the shipped PA-10-like arm.
+    conditions : PlantConditions
+        Sensor noise, quantisation, friction drift and actuator saturation, applied as in
+        :class:`~bmc.plants.analytic.AnalyticPlant`. ``stribeck`` must be off.
+    frictionloss : bool
+        Keep the model's ``frictionloss`` (MuJoCo's dry friction); ``False`` zeroes it.
+    armature : bool
+        Keep the model's ``armature`` (rotor inertia); ``False`` zeroes it.
+    timestep : float, optional
+        Physics time step, s, > 0; ``None`` for the model's own (1 ms in the shipped model).
+        It must divide the control period of each reference.
+
+    Raises
+    ------
+    BmcError
+        If the file cannot be loaded, does not have exactly two hinge joints, has actuators other
+        than two unlimited motors, or a field has the wrong type or range.
+    """
+
+    model_path: str | os.PathLike | None = None
+    conditions: PlantConditions = field(default_factory=PlantConditions)
+    frictionloss: bool = True
+    armature: bool = True
+    timestep: float | None = None
+    model: Any = field(init=False, repr=False)
+    """The compiled ``mujoco.MjModel`` with the switches applied."""
+    _gears: np.ndarray | None = field(init=False, repr=False)
+    _damping: np.ndarray = field(init=False, repr=False)
+    _frictionloss: np.ndarray = field(init=False, repr=False)
+    _drift: AnalyticPlant = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.conditions, PlantConditions):
+            raise BmcError(
+                "MujocoPlant.conditions: expected a PlantConditions, "
+                f"got {type(self.conditions).__name__}"
+            )
+        if self.conditions.stribeck:
+            raise BmcError(
+                "MujocoPlant.conditions.stribeck: expected False (MuJoCo's joint friction has "
+                "no Stribeck law)"
+            )
+        _check_bool("frictionloss", self.frictionloss)
+        _check_bool("armature", self.armature)
+        model, path = _load(self.model_path)
+        _check_joints(model, path)
+        gears = _actuator_gears(model, path)
+        if self.timestep is not None:
+            h = self.timestep
+            ok = isinstance(h, int | float | np.integer | np.floating) and not isinstance(h, bool)
+            if not ok or not np.isfinite(h) or h <= 0:
+                raise BmcError(f"MujocoPlant.timestep: expected a number > 0 s, got {h!r}")
+            model.opt.timestep = float(h)
+        # Zeroing the fields (not editing the XML) keeps one file for every condition.
+        if not self.frictionloss:
+            model.dof_frictionloss[:] = 0.0
+        if not self.armature:
+            model.dof_armature[:] = 0.0
+        object.__setattr__(self, "model", model)
+        object.__setattr__(self, "_gears", gears)
+        object.__setattr__(self, "_damping", model.dof_damping.copy())
+        object.__setattr__(self, "_frictionloss", model.dof_frictionloss.copy())
+        # Only its friction_factors is used: the drift of a trial, drawn exactly as there.
+        object.__setattr__(self, "_drift", AnalyticPlant(conditions=self.conditions))
+
+    # -- parameters --------------------------------------------------------------------------
+
+    def substeps(self, dt: float) -> int:
+        """Return the number of physics steps per control period.
+
+        Parameters
+        ----------
+        dt : float
+            Control period, s.
+
+        Returns
+        -------
+        int
+            ``dt / timestep``, >= 1.
+
+        Raises
+        ------
+        BmcError
+            If the model's time step is longer than ``dt`` or does not divide it.
+        """
+        h = float(self.model.opt.timestep)
+        k = round(dt / h)
+        if k < 1 or abs(k * h - dt) > _STEP_TOLERANCE * dt:
+            raise BmcError(
+                f"MujocoPlant.timestep: expected a step that divides the control period "
+                f"{dt:g} s, got {h:g} s"
+            )
+        return int(k)
+
+    def friction_factors(self, trial: int = 0) -> np.ndarray:
+        """The friction drift factors of one trial (``ξ`` of eq. 1), as in the analytic plant.
+
+        Parameters
+        ----------
+        trial : int
+            Trial index, >= 0.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2, 2)
+            Row 0 scales ``damping`` of joints 1 and 2, row 1 their ``frictionloss``; all ones
+            when ``conditions.drift`` is off.
+        """
+        return self._drift.friction_factors(trial)
+
+    def _set_friction(self, factors: np.ndarray) -> None:
+        self.model.dof_damping[:] = self._damping * factors[0]
+        self.model.dof_frictionloss[:] = self._frictionloss * factors[1]
+
+    # -- models on numpy arrays --------------------------------------------------------------
+
+    def inverse_dynamics(self, q, qd, qdd, trial: int | None = None) -> np.ndarray:
+        """Joint torque that realises ``(q, q̇, q̈)`` on the model: ``mujoco.mj_inverse``.
+
+        Includes the armature, damping and (soft) frictionloss of the model as switched, and
+        whatever else the model holds (gravity, joint limits).
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (N, 2)
+            Joint angles (rad), velocities (rad/s) and accelerations (rad/s²).
+        trial : int, optional
+            Apply this trial's friction drift; ``None`` for the nominal plant.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2)
+            Torque at the joints (``qfrc_inverse``), N·m.
+        """
+        mujoco = _mujoco()
+        q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
+        n = q.shape[0]
+        for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
+            _series("inverse_dynamics", name, x, n)
+        factors = np.ones((2, 2)) if trial is None else self.friction_factors(_check_trial(trial))
+        model = self.model
+        data = mujoco.MjData(model)
+        out = np.empty((n, 2))
+        self._set_friction(factors)
+        try:
+            for i in range(n):
+                data.qpos[:] = q[i]
+                data.qvel[:] = qd[i]
+                data.qacc[:] = qdd[i]
+                mujoco.mj_inverse(model, data)
+                out[i] = data.qfrc_inverse
+        finally:
+            self._set_friction(np.ones((2, 2)))
+        return out
+
+    def oracle(self, reference: Reference) -> np.ndarray:
+        """The ``oracle`` feedforward: the model's nominal inverse dynamics along the reference.
+
+        Sampled at the control instants with ``mj_inverse``, without drift and without regard to
+        the torque being held over each period (DESIGN.md §6).
+
+        Parameters
+        ----------
+        reference : Reference
+            The reference; its ``qdd`` is used when given, otherwise ``q̈_r`` is the second-order
+            finite difference of ``q̇_r``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2)
+            Feedforward torque, N·m.
+        """
+        if not isinstance(reference, Reference):
+            raise BmcError(f"oracle: expected a Reference, got {type(reference).__name__}")
+        qdd = reference.qdd
+        if qdd is None:
+            qdd = np.gradient(reference.qd, reference.dt, axis=0, edge_order=2)
+        return self.inverse_dynamics(reference.q, reference.qd, qdd)
+
+    # -- one trial ---------------------------------------------------------------------------
+
+    def run_trial(
+        self,
+        reference: Reference,
+        feedforward: np.ndarray,
+        controller: HybridController,
+        trial: int = 0,
+    ) -> TrialLog:
+        """Run one trial of eq. (2) on the MuJoCo model from the reference's initial state.
+
+        Parameters
+        ----------
+        reference : Reference
+            The reference ``q_r, q̇_r`` at ``t_k = k dt``; the arm starts at ``q_r[0], q̇_r[0]``
+            (the ILC reset axiom).
+        feedforward : array_like, shape (N, 2)
+            Feedforward torque ``τ`` at the control instants, N·m.
+        controller : HybridController
+            Gains and torque limit of eq. (2).
+        trial : int
+            Trial index, >= 0: with ``conditions.seed`` it fixes the noise and the friction drift.
+
+        Returns
+        -------
+        TrialLog
+            ``u_k`` from the measured state at ``t_k``, held over ``[t_k, t_{k+1})`` for
+            ``dt / timestep`` physics steps.
+
+        Raises
+        ------
+        BmcError
+            On a bad argument, a time step that does not divide ``reference.dt``, or a torque or
+            state that became non-finite or unbounded (MuJoCo's bad-control and
+            bad-acceleration warnings, ``|x| > 1e10``).
+        """
+        mujoco = _mujoco()
+        if not isinstance(reference, Reference):
+            raise BmcError(
+                f"run_trial: reference: expected a Reference, got {type(reference).__name__}"
+            )
+        if not isinstance(controller, HybridController):
+            raise BmcError(
+                "run_trial: controller: expected a HybridController, "
+                f"got {type(controller).__name__}"
+            )
+        trial = _check_trial(trial)
+        n = reference.n_samples
+        ff = _series("run_trial", "feedforward", feedforward, n)
+        dt = reference.dt
+        nstep = self.substeps(dt)
+        c = self.conditions
+        noise = _velocity_noise(c, trial, n)
+        noisy = noise.shape[0] == n
+        q_step = 2.0 * np.pi / c.encoder_counts if c.quantisation else 0.0
+        v_step = q_step / dt
+        act_limit = np.array(c.torque_limit) if c.saturation else np.full(2, np.inf)
+        # The loop runs on Python floats: numpy on 2-vectors costs ~1 µs an operation, which
+        # would double a trial's time. Eq. (2) is still feedback_law and saturate themselves.
+        kv1, kv2 = controller.kv.tolist()
+        kp1, kp2 = controller.kp.tolist()
+        cl1, cl2 = controller.limit_array.tolist()
+        al1, al2 = act_limit.tolist()
+        law = feedback_law.py_func  # plain arithmetic, exact on floats
+        qr, qdr, ffl = reference.q.tolist(), reference.qd.tolist(), ff.tolist()
+        noise_l = noise.tolist() if noisy else None
+
+        model = self.model
+        data = mujoco.MjData(model)
+        data.qpos[:] = reference.q[0]
+        data.qvel[:] = reference.qd[0]
+        gears = self._gears
+        force = data.qfrc_applied if gears is None else data.ctrl
+        g1, g2 = (1.0, 1.0) if gears is None else gears.tolist()
+        qpos, qvel = data.qpos, data.qvel
+        warn = mujoco.mjtWarning
+        bad_ctrl, bad_acc = data.warning[warn.mjWARN_BADCTRL], data.warning[warn.mjWARN_BADQACC]
+        true_log, meas_log, torque_log, fb_log = [], [], [], []
+        self._set_friction(self.friction_factors(trial))
+        try:
+            for k in range(n):
+                x1, x2 = qpos.tolist()
+                v1, v2 = qvel.tolist()
+                true_log.append((x1, x2, v1, v2))
+                if noisy:
+                    v1 += noise_l[k][0]
+                    v2 += noise_l[k][1]
+                if q_step > 0.0:
+                    # The encoder rounds to its count; the velocity to the count over one period.
+                    x1 = math.floor(x1 / q_step + 0.5) * q_step
+                    x2 = math.floor(x2 / q_step + 0.5) * q_step
+                    v1 = math.floor(v1 / v_step + 0.5) * v_step
+                    v2 = math.floor(v2 / v_step + 0.5) * v_step
+                meas_log.append((x1, x2, v1, v2))
+                r, rd, f = qr[k], qdr[k], ffl[k]
+                fb1 = law(kv1, kp1, x1 - r[0], v1 - rd[0])
+                fb2 = law(kv2, kp2, x2 - r[1], v2 - rd[1])
+                u1 = saturate(saturate(f[0] + fb1, cl1), al1)
+                u2 = saturate(saturate(f[1] + fb2, cl2), al2)
+                fb_log.append((fb1, fb2))
+                torque_log.append((u1, u2))
+                if k == n - 1:
+                    break  # the last torque is logged; no state after the trial is needed
+                force[0] = u1 / g1
+                force[1] = u2 / g2
+                mujoco.mj_step(model, data, nstep)
+                # MuJoCo zeroes a huge control and resets the state after a huge acceleration,
+                # and only warns: catch both.
+                if bad_ctrl.number or bad_acc.number:
+                    raise BmcError(
+                        f"run_trial: the simulated state became non-finite or unbounded at t = "
+                        f"{reference.t[k + 1]:.4g} s; expected a feedforward the arm can follow "
+                        "(set torque limits to bound it)"
+                    )
+        finally:
+            self._set_friction(np.ones((2, 2)))
+        true, meas = np.array(true_log), np.array(meas_log)
+        return TrialLog(
+            t=reference.t,
+            q=meas[:, :2],
+            qd=meas[:, 2:],
+            q_true=true[:, :2],
+            qd_true=true[:, 2:],
+            torque=np.array(torque_log),
+            feedforward=ff,
+            feedback=np.array(fb_log),
+            trial=trial,
+        )
+
+
+def mujoco_trial_ms(repeats: int = 20) -> float:
+    """Median wall time of one 2.5 s trial at 1 kHz on the shipped MuJoCo model, ms.
+
+    For ``bmc bench`` (as ``mujoco_trial_ms``): the paper's Case 2 motion (quintic,
+    ``r(t) = 1.25 t``) with the MuJoCo oracle feedforward and the paper's gains, frictionloss
+    and armature on, the model's own time step; the time covers the whole
+    :meth:`MujocoPlant.run_trial` call, after a warm-up.
+
+    Parameters
+    ----------
+    repeats : int
+        Number of timed trials, >= 1.
+
+    Returns
+    -------
+    float
+        Median wall time, ms.
+    """
+    if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
+        raise BmcError(f"mujoco_trial_ms: repeats: expected an integer >= 1, got {repeats!r}")
+    plant = MujocoPlant()
+    reference = _quintic_reference()
+    feedforward = plant.oracle(reference)
+    controller = HybridController()
+    plant.run_trial(reference, feedforward, controller)  # warm the caches
+    times = np.empty(int(repeats))
+    for i in range(times.size):
+        start = time.perf_counter()
+        plant.run_trial(reference, feedforward, controller)
+        times[i] = time.perf_counter() - start
+    return float(np.median(times) * 1e3)
