@@ -11,6 +11,7 @@ from bmc.compose import compose, compose_many, p_table
 from bmc.experiments.exact import exact_basis, random_targets
 from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
 from bmc.plants.analytic import trial_ms
+from bmc.plants.mujoco import mujoco_trial_ms
 from bmc.plants.two_link import TwoLinkArm
 
 __all__ = ["median_seconds", "run"]
@@ -57,7 +58,8 @@ def run(quick: bool = False) -> dict:
         grid, 1 kHz output), median. ``compose_per_s``: targets per second, a batch of 200 random
         targets of the class composed from one p-table at 1 kHz, median over batches.
         ``trial_ms``: one 2.5 s trial (Table II Case 2, oracle feedforward) of the analytic plant
-        at 1 kHz under the hybrid controller, median.
+        at 1 kHz under the hybrid controller, median. ``mujoco_trial_ms``: the same trial on the
+        MuJoCo plant (shipped MJCF, 1 ms physics step), median.
     """
     table = p_table(exact_basis(TwoLinkArm(), table_i()))
     target = table_ii()[0]
@@ -69,4 +71,5 @@ def run(quick: bool = False) -> dict:
         "compose_per_s": len(batch) / batch_s,
         "compose_samples_per_target": int(np.mean([round(m.duration * 1000) + 1 for m in batch])),
         "trial_ms": trial_ms(repeats=10 if quick else 200),
+        "mujoco_trial_ms": mujoco_trial_ms(repeats=2 if quick else 20),
     }
