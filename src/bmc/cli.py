@@ -1,4 +1,4 @@
-"""The ``bmc`` command: compose, check, bench, demo.
+"""The ``bmc`` command: compose, check, bench, demo, learn, ilc init / ilc step.
 
 Every failure prints one line ``bmc: error: …`` to stderr and exits with status 2; ``bmc check``
 exits with 1 when the basis or the target is not composable.
@@ -53,7 +53,54 @@ def _parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the main job on the embedded default")
     p.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder")
+
+    from bmc.plants.analytic import DEMO_CONDITIONS
+
+    p = sub.add_parser(
+        "learn",
+        help="learn the basis torques of a spec by ILC on the simulated arm",
+        description="Learn every motion of SPEC by ILC on the simulated arm; write the basis set, "
+        "learning.json and the learning-curve figure to --out. Rerun on the same --out to resume.",
+    )
+    p.add_argument(
+        "spec", nargs="?", type=Path, default=None,
+        help="learning spec (TOML); the shipped Table I spec when omitted",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument(
+        "--plant-condition", choices=DEMO_CONDITIONS, default="paper",
+        help="simulated plant condition (paper)",
+    )  # fmt: skip
+    p.add_argument("--seed", type=_non_negative, default=0, help="noise and drift seed (0)")
+    p.add_argument("--trials", type=_positive_int, help="trial budget per motion (the spec's)")
+
+    p = sub.add_parser("ilc", help="learn on a real robot, one trial at a time, through files")
+    ilc = p.add_subparsers(dest="ilc_command", required=True)
+    q = ilc.add_parser("init", help="write the reference and the first feedforward")
+    q.add_argument("spec", type=Path, help="learning spec (TOML) with the motion")
+    q.add_argument("--state", required=True, type=Path, help="session folder")
+    q.add_argument("--motion", help="which motion of the spec (when it has several)")
+    q = ilc.add_parser("step", help="read a trial's log, write the next feedforward")
+    q.add_argument("--state", required=True, type=Path, help="session folder")
+    q.add_argument("--log", required=True, type=Path, help="measured log CSV of the trial")
     return parser
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = _non_negative(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
 
 
 def _compose(args) -> int:
@@ -132,6 +179,62 @@ def _demo(args) -> int:
     return 0
 
 
+def _learn(args) -> int:
+    from bmc import report
+    from bmc.experiments import learn
+
+    start = time.perf_counter()
+    result = learn.run(
+        args.out, args.spec, args.plant_condition, args.seed, args.trials, progress=sys.stderr
+    )
+    motions = result.metrics["motions"]
+    floors = {
+        name: m["evaluation"]["oracle_qd_true_rms_rad_s"] or m["evaluation"]["oracle_qd_rms_rad_s"]
+        for name, m in motions.items()
+    }
+    files = report.plot_learning_curves(
+        {name: r.record for name, r in result.results.items()}, args.out / "learning_curves", floors
+    )
+    for name, m in motions.items():
+        ev = m["evaluation"]
+        learned = ev["learned_qd_true_rms_rad_s"] or ev["learned_qd_rms_rad_s"]
+        print(
+            f"motion {name}: {m['status']} after {m['trials']} trials; RMS velocity error "
+            f"{np.hypot(*m['first_qd_rms_rad_s']):.3g} -> {np.hypot(*m['best_qd_rms_rad_s']):.3g} "
+            f"rad/s ({m['fold']:.3g}-fold); fresh trials: learned {np.hypot(*learned):.3g}, "
+            f"oracle {np.hypot(*floors[name]):.3g} rad/s"
+        )
+    print(f"basis: {result.basis_path}; record: {args.out / 'learning.json'}")
+    print(f"figure: {', '.join(str(f) for f in files)}")
+    print(f"done in {time.perf_counter() - start:.1f} s")
+    failed = [n for n, r in result.results.items() if not r.success]
+    if failed:
+        print(f"bmc: error: learning diverged for motion(s) {', '.join(failed)}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _ilc(args) -> int:
+    from bmc import ilc
+
+    if args.ilc_command == "init":
+        first = ilc.init_session(args.spec, args.state, args.motion)
+        print(f"{args.state / 'reference.csv'}: reference; run trial 0 with {first}")
+        return 0
+    report = ilc.step_session(args.state, args.log)
+    e = report.errors
+    print(
+        f"trial {report.trial}: RMS velocity error {e.qd_rms[0]:.3g}, {e.qd_rms[1]:.3g} rad/s; "
+        f"RMS angle error {e.q_rms[0]:.3g}, {e.q_rms[1]:.3g} rad"
+        + (f"; {e.event}" if e.event else "")
+    )
+    if report.status == "running":
+        print(f"next: run trial {report.trial + 1} with {report.next_feedforward}")
+    else:
+        print(f"{report.message}; learned feedforward: {report.next_feedforward}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the ``bmc`` command.
 
@@ -146,7 +249,14 @@ def main(argv: list[str] | None = None) -> int:
         Exit status: 0 success, 1 not composable (``check``), 2 error.
     """
     args = _parser().parse_args(argv)
-    handler = {"compose": _compose, "check": _check, "bench": _bench, "demo": _demo}[args.command]
+    handler = {
+        "compose": _compose,
+        "check": _check,
+        "bench": _bench,
+        "demo": _demo,
+        "learn": _learn,
+        "ilc": _ilc,
+    }[args.command]
     try:
         return handler(args)
     except BmcError as exc:
