@@ -61,7 +61,7 @@ def test_compose_through_files(files, capsys, arm, case):
     traj, exact = exact_torque(arm, target)
     np.testing.assert_allclose(cols["t_s"], traj.t, atol=1e-12)
     tau = np.column_stack([cols["tau1_Nm"], cols["tau2_Nm"]])
-    # The bound through files at 1 kHz is 1e-3 of peak; CSVs keep 12 digits, so the
+    # The bound through files at 1 kHz is 1e-3 of peak; CSVs keep every digit, so the
     # measured error is ~1e-10 and 1e-7 still has a thousandfold margin.
     assert relative_error(tau, exact) < 1e-7
 
@@ -79,7 +79,7 @@ def test_round_trip(files, paper_basis):
     back = load_basis(files / "basis" / "basis.toml")
     for a, b in zip(back.motions, paper_basis.motions, strict=True):
         assert a.motion == b.motion  # the manifest keeps every number exactly
-        np.testing.assert_allclose(a.tau, b.tau, rtol=1e-11, atol=1e-12)  # 12 significant digits
+        np.testing.assert_array_equal(a.tau, b.tau)  # CSVs hold 17 significant digits: exact
 
 
 def test_check(files, capsys):

@@ -20,7 +20,6 @@ from bmc.ilc import (
     NaiveLaw,
     QFilter,
     TrialErrors,
-    _as_written,
     default_spec_path,
     evaluate,
     learn,
@@ -108,16 +107,15 @@ def test_values_validate_and_name_the_field(make, field):
         make()
 
 
-def test_written_rounding_is_what_the_csv_reads_back(tmp_path):
+def test_csv_reads_back_every_double_exactly(tmp_path):
     # Checkpoint resume is exact only if the learner's torque equals its file's content.
     x = (
         np.random.default_rng(1).normal(scale=7.0, size=(500, 2))
         * 10.0 ** np.arange(-6, 4, 0.02)[:, None]
     )
-    w = _as_written(x)
-    write_csv(tmp_path / "x.csv", {"a": w[:, 0], "b": w[:, 1]})
+    write_csv(tmp_path / "x.csv", {"a": x[:, 0], "b": x[:, 1]})
     back = read_csv(tmp_path / "x.csv", ["a", "b"])
-    np.testing.assert_array_equal(np.column_stack((back["a"], back["b"])), w)
+    np.testing.assert_array_equal(np.column_stack((back["a"], back["b"])), x)
 
 
 # ---------------------------------------------------------------------------------------------

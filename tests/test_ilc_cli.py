@@ -101,9 +101,8 @@ def test_step_loop_converges_like_the_in_memory_learner(session, tmp_path, veloc
             state_ = learner.advance(state_, mem_ref, log.q)
         mem_qd = np.array([r.qd_rms for r in state_.record])
     file_qd = np.column_stack((errors["qd1_rms_rad_s"], errors["qd2_rms_rad_s"]))
-    # The file loop sees the reference and logs at 12 significant digits; over 12 contracting
-    # trials that moves the errors by far less than 1e-6 of themselves.
-    np.testing.assert_allclose(file_qd, mem_qd, rtol=1e-6)
+    # CSVs hold exact doubles, so the file loop repeats the in-memory learner to rounding (1e-13).
+    np.testing.assert_allclose(file_qd, mem_qd, rtol=1e-13)
     assert file_qd[-1].max() < file_qd[0].min() / 20  # it learned: ~100-fold in 12 trials
     learned = _feedforward(state / "learned.csv")
     assert learned.shape == (ref.n_samples, 2)

@@ -22,12 +22,13 @@ would exceed the torque limit, and always hands back the best torque it has *tes
 A state is saved as plain files (never pickle): ``state.json`` and one CSV per feedforward,
 ``feedforward_KKK.csv`` (``t_s, tau1_Nm, tau2_Nm``). ``state.json`` is written last, atomically, and
 names its CSVs, so a run killed at any instant leaves the last finished trial's state intact.
-Every torque the learner uses is rounded to the 12 significant digits its CSV holds, so a run
-resumed from its files continues exactly as an uninterrupted one.
+CSVs hold every digit of a double, so a run resumed from its files continues exactly as an
+uninterrupted one.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -78,12 +79,12 @@ STATUSES = ("running", "converged", "budget", "diverged")
 
 _STATE_FORMAT = "bmc-ilc-state"
 _STATE_VERSION = 1
-_SIGNIFICANT = 12  # digits of bmc.io.write_csv: every torque in use is rounded to them
 
 
-def _as_written(x: np.ndarray) -> np.ndarray:
-    """``x`` rounded to what :func:`bmc.io.write_csv` writes and :func:`read_csv` reads back."""
-    return np.char.mod(f"%.{_SIGNIFICANT}g", np.asarray(x, dtype=float)).astype(float)
+@functools.lru_cache(maxsize=16)
+def _butter_sos(order: int, cutoff_hz: float, fs: float) -> np.ndarray:
+    # The same filter serves every trial: design it once.
+    return butter(order, cutoff_hz, fs=fs, output="sos")
 
 
 def _pair(owner: str, name: str, value, *, positive: bool = False, allow_zero: bool = True):
@@ -189,8 +190,7 @@ class QFilter:
                 f"QFilter.cutoff_hz: expected a cutoff below the Nyquist frequency "
                 f"{nyquist:g} Hz, got {self.cutoff_hz:g} Hz"
             )
-        sos = butter(self.order, self.cutoff_hz, fs=1.0 / dt, output="sos")
-        return sosfiltfilt(sos, x, axis=0)
+        return sosfiltfilt(_butter_sos(self.order, self.cutoff_hz, 1.0 / dt), x, axis=0)
 
 
 def measured_velocity(q, dt: float) -> np.ndarray:
@@ -874,7 +874,7 @@ class Learner:
         LearnerState
         """
         n = _integer("Learner.start", "n_samples", n_samples, 2)
-        tau = np.zeros((n, 2)) if tau0 is None else _as_written(tau0)
+        tau = np.zeros((n, 2)) if tau0 is None else np.array(tau0, dtype=float)
         if tau.shape != (n, 2):
             raise BmcError(f"Learner.start: tau0: expected shape ({n}, 2), got {tau.shape}")
         self._check_limit(tau, "tau0")
@@ -954,7 +954,7 @@ class Learner:
         if errors.score > s.growth * best_score:
             event = f"error grew to {errors.score / best_score:.3g}x the best (trial {best_trial})"
         else:
-            tau_next = _as_written(self.law.update(state.tau, reference, q, qd, gain))
+            tau_next = self.law.update(state.tau, reference, q, qd, gain)
             if not np.all(np.isfinite(tau_next)):
                 event = "the next feedforward is not finite"
             else:

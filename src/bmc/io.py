@@ -70,13 +70,13 @@ def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray]) -> None:
     path : path-like
         Destination.
     columns : dict of str to numpy.ndarray, each shape (N,)
-        Column name to values; written with 12 significant digits (1e-12 relative, below any
-        torque or angle resolution).
+        Column name to values; written with 17 significant digits, which read back to the same
+        double exactly (a resumed learning run continues bit for bit).
     """
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
     lines = [",".join(names)]
-    lines.extend(",".join(f"{v:.12g}" for v in row) for row in data)
+    lines.extend(",".join(map(repr, row.tolist())) for row in data)
     atomic_write(path, "\n".join(lines) + "\n")
 
 
