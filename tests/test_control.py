@@ -7,7 +7,8 @@ import pytest
 
 from bmc.control import PAPER_KP, PAPER_KV, HybridController, feedback_law, saturate
 from bmc.errors import BmcError
-from bmc.plants.analytic import AnalyticPlant, PlantConditions, _quintic_reference
+from bmc.plants.analytic import AnalyticPlant, PlantConditions
+from bmc.plants.base import quintic_reference
 
 
 def test_defaults_are_the_papers_gains():
@@ -65,7 +66,7 @@ def test_bad_gains_raise_naming_the_field(kwargs, field):
 def test_loop_uses_the_same_law():
     """The compiled trial loop's feedback and torque equal the controller's numpy methods."""
     plant = AnalyticPlant(conditions=PlantConditions.noise(seed=5))
-    ref = _quintic_reference()
+    ref = quintic_reference()
     c = HybridController(torque_limit=(9.0, 3.0))
     log = plant.run_trial(ref, plant.oracle(ref), c, trial=1)
     # Identical formulas on identical inputs: agreement to rounding of torques ~10 N·m.

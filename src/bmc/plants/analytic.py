@@ -24,8 +24,9 @@ rest, ``∂f/∂v ≈ ρ/ε``, bounds the RK4 substep; :class:`AnalyticPlant` ch
 condition, and three substeps keep a 2.5 s trial well inside its 1 ms budget.
 
 Integration is classical RK4 with ``substeps`` steps per control period, the torque held over the
-period (so each RK4 step sees a smooth right-hand side). Measured angles are rounded to the encoder
-count ``δ = 2π / counts``; measured velocities get white Gaussian noise and are rounded to
+period (so each RK4 step sees a smooth right-hand side). The measurement is
+:func:`bmc.plants.measure.measure`, shared with the MuJoCo plant: measured angles are rounded to the
+encoder count ``δ = 2π / counts``; measured velocities get white Gaussian noise and are rounded to
 ``δ / dt``, the resolution of a velocity counted by the same encoder over one control period.
 """
 
@@ -39,7 +40,8 @@ from numba import njit
 
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
-from bmc.plants.base import Reference, TrialLog, _series
+from bmc.plants.base import Reference, TrialLog, _series, check_trial, quintic_reference
+from bmc.plants.measure import drift_factors, measure, velocity_noise
 from bmc.plants.two_link import TwoLinkArm
 
 __all__ = [
@@ -68,8 +70,9 @@ _A11, _A22, _A, _ROTOR2, _D1, _D2, _RHO1, _RHO2, _EX1, _EX2, _IVS, _IEPS = range
 
 
 # ---------------------------------------------------------------------------------------------
-# Compiled core: friction, forward dynamics of eq. (1), the trial loop. Kept to four small functions
-# because each compiled function costs start-up time.
+# Compiled core: friction, forward dynamics of eq. (1), the trial loop (which measures with
+# bmc.plants.measure.measure). Kept to a few small functions because each compiled function costs
+# start-up time.
 # ---------------------------------------------------------------------------------------------
 
 
@@ -168,19 +171,11 @@ def _trial_loop(
     hh = 0.5 * h
     h6 = h / 6.0
     x1, x2, v1, v2 = q0[0], q0[1], qd0[0], qd0[1]
-    noisy = noise.shape[0] == n
     u = np.empty(2)
     for k in range(n):
         q_t[k, 0], q_t[k, 1], qd_t[k, 0], qd_t[k, 1] = x1, x2, v1, v2
         for j in range(2):
-            qm = q_t[k, j]
-            vm = qd_t[k, j]
-            if noisy:
-                vm += noise[k, j]
-            if q_step > 0.0:
-                # The encoder rounds to its count; the velocity to the count over one period.
-                qm = np.floor(qm / q_step + 0.5) * q_step
-                vm = np.floor(vm / v_step + 0.5) * v_step
+            qm, vm = measure(q_t[k, j], qd_t[k, j], noise[k, j], q_step, v_step)
             q_m[k, j] = qm
             qd_m[k, j] = vm
             fb[k, j] = feedback_law(kv[j], kp[j], qm - qr[k, j], vm - qdr[k, j])
@@ -463,12 +458,8 @@ class AnalyticPlant:
             Row 0 scales the viscous friction of joints 1 and 2, row 1 their Coulomb (and static)
             friction; all ones when ``conditions.drift`` is off.
         """
-        trial = _check_trial(trial)
         c = self.conditions
-        if not c.drift or c.drift_std == 0.0:
-            return np.ones((2, 2))
-        drift_seq = np.random.SeedSequence([c.seed, trial]).spawn(2)[0]
-        return np.exp(c.drift_std * np.random.default_rng(drift_seq).standard_normal((2, 2)))
+        return drift_factors(c.seed, check_trial(trial), c.drift_std if c.drift else 0.0)
 
     def _parameters(self, factors: np.ndarray) -> np.ndarray:
         """The parameter vector of the compiled loop, friction scaled by ``factors``."""
@@ -611,7 +602,7 @@ class AnalyticPlant:
                 "run_trial: controller: expected a HybridController, "
                 f"got {type(controller).__name__}"
             )
-        trial = _check_trial(trial)
+        trial = check_trial(trial)
         n = reference.n_samples
         ff = np.ascontiguousarray(_series("run_trial", "feedforward", feedforward, n))
         dt = reference.dt
@@ -624,11 +615,7 @@ class AnalyticPlant:
             )
         c = self.conditions
         p = self._parameters(self.friction_factors(trial))
-        if c.velocity_noise and c.velocity_noise_std > 0.0:
-            noise_seq = np.random.SeedSequence([c.seed, trial]).spawn(2)[1]
-            noise = c.velocity_noise_std * np.random.default_rng(noise_seq).standard_normal((n, 2))
-        else:
-            noise = np.empty((0, 2))
+        noise = velocity_noise(c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0)
         q_step = 2.0 * np.pi / c.encoder_counts if c.quantisation else 0.0
         act_limit = np.array(c.torque_limit) if c.saturation else np.full(2, np.inf)
         out = [np.empty((n, 2)) for _ in range(6)]
@@ -667,12 +654,6 @@ class AnalyticPlant:
             feedback=fb,
             trial=trial,
         )
-
-
-def _check_trial(trial) -> int:
-    if isinstance(trial, bool) or not isinstance(trial, int | np.integer) or trial < 0:
-        raise BmcError(f"trial: expected an integer >= 0, got {trial!r}")
-    return int(trial)
 
 
 def demo_plant(name: str, seed: int = 0, substeps: int = 3) -> AnalyticPlant:
@@ -714,23 +695,6 @@ def demo_plant(name: str, seed: int = 0, substeps: int = 3) -> AnalyticPlant:
     return AnalyticPlant(TwoLinkArm(joint2_rotor=rotor), make(seed), substeps)
 
 
-def _quintic_reference(
-    scales=(0.8, 1.2), start_deg=(-30.0, 10.0), rate=1.25, phi_deg=80.0, period=2.0, dt=1e-3
-) -> Reference:
-    """A quintic motion (eqs. 6, 14) with a linear time scale ``r(t) = rate t``; Case 2 default."""
-    duration = rate * period
-    n = round(duration / dt) + 1
-    t = dt * np.arange(n)
-    s = np.clip(t / duration, 0.0, 1.0)  # primitive time / T, since r is linear
-    phi = np.deg2rad(phi_deg)
-    eta = phi * (6 * s**5 - 15 * s**4 + 10 * s**3)
-    eta_d = phi * 30 * s**2 * (1 - s) ** 2 / duration
-    eta_dd = phi * 60 * s * (1 - s) * (1 - 2 * s) / duration**2
-    m = np.asarray(scales, dtype=float)
-    q = np.deg2rad(np.asarray(start_deg, dtype=float)) + np.outer(eta, m)
-    return Reference(t=t, q=q, qd=np.outer(eta_d, m), dt=dt, qdd=np.outer(eta_dd, m))
-
-
 def trial_ms(repeats: int = 50) -> float:
     """Median wall time of one 2.5 s trial at 1 kHz on the default plant, ms (``bmc bench``).
 
@@ -751,7 +715,7 @@ def trial_ms(repeats: int = 50) -> float:
     if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
         raise BmcError(f"trial_ms: repeats: expected an integer >= 1, got {repeats!r}")
     plant = AnalyticPlant()
-    reference = _quintic_reference()
+    reference = quintic_reference()
     feedforward = plant.oracle(reference)
     controller = HybridController()
     for _ in range(3):  # compile (or load the cache) and warm the caches

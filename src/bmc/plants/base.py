@@ -18,7 +18,7 @@ from bmc.errors import BmcError
 if TYPE_CHECKING:
     from bmc.control import HybridController
 
-__all__ = ["Plant", "Reference", "TrialLog"]
+__all__ = ["Plant", "Reference", "TrialLog", "check_trial", "quintic_reference"]
 
 # Control instants must lie on the grid k·dt to this fraction of dt: loose enough for a grid built
 # with linspace (errors ~1e-16·t), tight enough to reject a time base in ms or a wrong rate.
@@ -62,6 +62,29 @@ def _time(owner: str, value, dt: float | None) -> np.ndarray:
         raise BmcError(f"{owner}.t: expected strictly increasing times")
     t.setflags(write=False)
     return t
+
+
+def check_trial(trial) -> int:
+    """Check a trial index, the ``trial`` argument of :meth:`Plant.run_trial`.
+
+    Parameters
+    ----------
+    trial : int
+        Trial index: an integer >= 0 (a numpy integer too, not a bool).
+
+    Returns
+    -------
+    int
+        ``trial`` as a Python int.
+
+    Raises
+    ------
+    BmcError
+        If ``trial`` is not an integer >= 0.
+    """
+    if isinstance(trial, bool) or not isinstance(trial, int | np.integer) or trial < 0:
+        raise BmcError(f"trial: expected an integer >= 0, got {trial!r}")
+    return int(trial)
 
 
 def _check_dt(dt) -> None:
@@ -197,6 +220,47 @@ class TrialLog:
     def n_samples(self) -> int:
         """Number of control instants ``N``."""
         return int(self.t.size)
+
+
+def quintic_reference(
+    scales=(0.8, 1.2), start_deg=(-30.0, 10.0), rate=1.25, phi_deg=80.0, period=2.0, dt=1e-3
+) -> Reference:
+    """A quintic motion (eqs. 6, 14) on a linear time scale ``r(t) = rate t``: the test motion.
+
+    The defaults are the paper's Case 2, the motion the plants' benchmarks and tests run. It is
+    built here in closed form, without the composition code (a plant never imports it).
+
+    Parameters
+    ----------
+    scales : array_like, shape (2,)
+        Amplitude scale of the primitive per joint.
+    start_deg : array_like, shape (2,)
+        Initial joint angles, degrees.
+    rate : float
+        Slope of the time scale: the motion lasts ``rate * period`` s.
+    phi_deg : float
+        Amplitude of the primitive, degrees.
+    period : float
+        Duration of the primitive, s.
+    dt : float
+        Control period, s.
+
+    Returns
+    -------
+    Reference
+        The motion at ``t_k = k dt`` with its exact velocities and accelerations.
+    """
+    duration = rate * period
+    n = round(duration / dt) + 1
+    t = dt * np.arange(n)
+    s = np.clip(t / duration, 0.0, 1.0)  # primitive time / T, since r is linear
+    phi = np.deg2rad(phi_deg)
+    eta = phi * (6 * s**5 - 15 * s**4 + 10 * s**3)
+    eta_d = phi * 30 * s**2 * (1 - s) ** 2 / duration
+    eta_dd = phi * 60 * s * (1 - s) * (1 - 2 * s) / duration**2
+    m = np.asarray(scales, dtype=float)
+    q = np.deg2rad(np.asarray(start_deg, dtype=float)) + np.outer(eta, m)
+    return Reference(t=t, q=q, qd=np.outer(eta_d, m), dt=dt, qdd=np.outer(eta_dd, m))
 
 
 @runtime_checkable

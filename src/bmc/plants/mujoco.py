@@ -21,10 +21,10 @@ How it relates to the analytic plant:
   plant's ``ρ tanh(q̇/ε)``: on the paper's motions it equals ``ρ sgn(q̇)`` (to 1e-14 N·m) except
   where a joint moves slower than ~8e-3 rad/s, the first and last few tens of ms, where the two
   differ by up to ``2ρ`` (see the tests for the figures).
-- Measurement and saturation are the analytic plant's: the same velocity-noise stream for the same
-  ``(seed, trial)``, encoder rounding, actuator torque limits, and the same friction drift factors
-  (:meth:`~bmc.plants.analytic.AnalyticPlant.friction_factors`) scaling ``damping`` and
-  ``frictionloss``. Stribeck friction has no MuJoCo counterpart and is refused.
+- Measurement and saturation are the analytic plant's, from the same code
+  (:mod:`bmc.plants.measure`): the same velocity-noise stream for the same ``(seed, trial)``,
+  encoder rounding, actuator torque limits, and the same friction drift factors scaling
+  ``damping`` and ``frictionloss``. Stribeck friction has no MuJoCo counterpart and is refused.
 
 A user's MJCF may replace the shipped one if it has exactly two hinge joints and either no
 actuators (torque is applied as ``qfrc_applied``) or two unlimited ``motor`` actuators, one per
@@ -35,7 +35,6 @@ Requires the ``mujoco`` package (tested with 4.0.1); it is imported when a plant
 
 from __future__ import annotations
 
-import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -46,8 +45,9 @@ import numpy as np
 
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
-from bmc.plants.analytic import AnalyticPlant, PlantConditions, _check_trial, _quintic_reference
-from bmc.plants.base import Reference, TrialLog, _series
+from bmc.plants.analytic import PlantConditions
+from bmc.plants.base import Reference, TrialLog, _series, check_trial, quintic_reference
+from bmc.plants.measure import drift_factors, measure, velocity_noise
 
 __all__ = ["DEFAULT_MODEL", "MujocoPlant", "default_model_path", "mujoco_trial_ms"]
 
@@ -158,19 +158,6 @@ def _check_bool(name: str, value) -> None:
         raise BmcError(f"MujocoPlant.{name}: expected True or False, got {value!r}")
 
 
-def _velocity_noise(conditions: PlantConditions, trial: int, n: int) -> np.ndarray:
-    """The analytic plant's velocity-noise stream of one trial, ``(n, 2)`` rad/s, or ``(0, 2)``.
-
-    The same key ``(seed, trial)`` and the same spawned child as
-    :meth:`AnalyticPlant.run_trial`, so both plants measure with the same noise.
-    """
-    c = conditions
-    if not (c.velocity_noise and c.velocity_noise_std > 0.0):
-        return np.empty((0, 2))
-    seq = np.random.SeedSequence([c.seed, trial]).spawn(2)[1]
-    return c.velocity_noise_std * np.random.default_rng(seq).standard_normal((n, 2))
-
-
 @dataclass(frozen=True, eq=False)
 class MujocoPlant:
     """A two-hinge MuJoCo model under the hybrid controller of eq. (2), one trial at a time.
@@ -210,7 +197,6 @@ class MujocoPlant:
     _gears: np.ndarray | None = field(init=False, repr=False)
     _damping: np.ndarray = field(init=False, repr=False)
     _frictionloss: np.ndarray = field(init=False, repr=False)
-    _drift: AnalyticPlant = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.conditions, PlantConditions):
@@ -243,8 +229,6 @@ class MujocoPlant:
         object.__setattr__(self, "_gears", gears)
         object.__setattr__(self, "_damping", model.dof_damping.copy())
         object.__setattr__(self, "_frictionloss", model.dof_frictionloss.copy())
-        # Only its friction_factors is used: the drift of a trial, drawn exactly as there.
-        object.__setattr__(self, "_drift", AnalyticPlant(conditions=self.conditions))
 
     # -- parameters --------------------------------------------------------------------------
 
@@ -289,7 +273,8 @@ class MujocoPlant:
             Row 0 scales ``damping`` of joints 1 and 2, row 1 their ``frictionloss``; all ones
             when ``conditions.drift`` is off.
         """
-        return self._drift.friction_factors(trial)
+        c = self.conditions
+        return drift_factors(c.seed, check_trial(trial), c.drift_std if c.drift else 0.0)
 
     def _set_friction(self, factors: np.ndarray) -> None:
         self.model.dof_damping[:] = self._damping * factors[0]
@@ -320,7 +305,7 @@ class MujocoPlant:
         n = q.shape[0]
         for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
             _series("inverse_dynamics", name, x, n)
-        factors = np.ones((2, 2)) if trial is None else self.friction_factors(_check_trial(trial))
+        factors = np.ones((2, 2)) if trial is None else self.friction_factors(trial)
         model = self.model
         data = mujoco.MjData(model)
         out = np.empty((n, 2))
@@ -406,14 +391,13 @@ class MujocoPlant:
                 "run_trial: controller: expected a HybridController, "
                 f"got {type(controller).__name__}"
             )
-        trial = _check_trial(trial)
+        trial = check_trial(trial)
         n = reference.n_samples
         ff = _series("run_trial", "feedforward", feedforward, n)
         dt = reference.dt
         nstep = self.substeps(dt)
         c = self.conditions
-        noise = _velocity_noise(c, trial, n)
-        noisy = noise.shape[0] == n
+        noise = velocity_noise(c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0)
         q_step = 2.0 * np.pi / c.encoder_counts if c.quantisation else 0.0
         v_step = q_step / dt
         act_limit = np.array(c.torque_limit) if c.saturation else np.full(2, np.inf)
@@ -425,7 +409,9 @@ class MujocoPlant:
         al1, al2 = act_limit.tolist()
         law = feedback_law.py_func  # plain arithmetic, exact on floats
         qr, qdr, ffl = reference.q.tolist(), reference.qd.tolist(), ff.tolist()
-        noise_l = noise.tolist() if noisy else None
+        noise_l = noise.tolist()
+        # Without quantisation and noise, measure is the identity: skip its calls (~1 ms a trial).
+        sensed = q_step > 0.0 or bool(noise.any())
 
         model = self.model
         data = mujoco.MjData(model)
@@ -444,15 +430,12 @@ class MujocoPlant:
                 x1, x2 = qpos.tolist()
                 v1, v2 = qvel.tolist()
                 true_log.append((x1, x2, v1, v2))
-                if noisy:
-                    v1 += noise_l[k][0]
-                    v2 += noise_l[k][1]
-                if q_step > 0.0:
-                    # The encoder rounds to its count; the velocity to the count over one period.
-                    x1 = math.floor(x1 / q_step + 0.5) * q_step
-                    x2 = math.floor(x2 / q_step + 0.5) * q_step
-                    v1 = math.floor(v1 / v_step + 0.5) * v_step
-                    v2 = math.floor(v2 / v_step + 0.5) * v_step
+                if sensed:
+                    # The compiled measure, not its py_func: with quantisation on, a call to it
+                    # costs half of what the py_func's np.floor on Python floats does.
+                    e1, e2 = noise_l[k]
+                    x1, v1 = measure(x1, v1, e1, q_step, v_step)
+                    x2, v2 = measure(x2, v2, e2, q_step, v_step)
                 meas_log.append((x1, x2, v1, v2))
                 r, rd, f = qr[k], qdr[k], ffl[k]
                 fb1 = law(kv1, kp1, x1 - r[0], v1 - rd[0])
@@ -511,7 +494,7 @@ def mujoco_trial_ms(repeats: int = 20) -> float:
     if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
         raise BmcError(f"mujoco_trial_ms: repeats: expected an integer >= 1, got {repeats!r}")
     plant = MujocoPlant()
-    reference = _quintic_reference()
+    reference = quintic_reference()
     feedforward = plant.oracle(reference)
     controller = HybridController()
     plant.run_trial(reference, feedforward, controller)  # warm the caches
