@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import TextIO
 
 import numpy as np
-from scipy.signal import butter, sosfiltfilt
+from scipy.signal import butter, sosfilt, sosfilt_zi
 
 from bmc.control import HybridController
 from bmc.errors import BmcError, FileFormatError
@@ -82,9 +82,20 @@ _STATE_VERSION = 1
 
 
 @functools.lru_cache(maxsize=16)
-def _butter_sos(order: int, cutoff_hz: float, fs: float) -> np.ndarray:
-    # The same filter serves every trial: design it once.
-    return butter(order, cutoff_hz, fs=fs, output="sos")
+def _butter_sos(order: int, cutoff_hz: float, fs: float) -> tuple[np.ndarray, np.ndarray, int]:
+    # The same filter serves every trial: design it, its initial state and its padding once.
+    sos = butter(order, cutoff_hz, fs=fs, output="sos")
+    pad = 3 * (2 * len(sos) + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0))))
+    return sos, sosfilt_zi(sos), pad
+
+
+def _filtfilt(x: np.ndarray, sos: np.ndarray, zi: np.ndarray, pad: int) -> np.ndarray:
+    """``scipy.signal.sosfiltfilt(sos, x, axis=0)`` (odd padding) with the filter's state cached."""
+    # Odd extension at both ends, as sosfiltfilt's default padding.
+    ext = np.concatenate((2 * x[0] - x[pad:0:-1], x, 2 * x[-1] - x[-2 : -pad - 2 : -1]))
+    y = sosfilt(sos, ext, axis=0, zi=zi[:, :, None] * ext[0])[0]
+    y = sosfilt(sos, y[::-1], axis=0, zi=zi[:, :, None] * y[-1])[0]
+    return y[::-1][pad:-pad]
 
 
 def _pair(owner: str, name: str, value, *, positive: bool = False, allow_zero: bool = True):
@@ -190,7 +201,8 @@ class QFilter:
                 f"QFilter.cutoff_hz: expected a cutoff below the Nyquist frequency "
                 f"{nyquist:g} Hz, got {self.cutoff_hz:g} Hz"
             )
-        return sosfiltfilt(_butter_sos(self.order, self.cutoff_hz, 1.0 / dt), x, axis=0)
+        x2 = x.reshape(x.shape[0], -1)
+        return _filtfilt(x2, *_butter_sos(self.order, self.cutoff_hz, 1.0 / dt)).reshape(x.shape)
 
 
 def measured_velocity(q, dt: float) -> np.ndarray:
