@@ -32,6 +32,8 @@ def _positive_rate(text: str) -> float:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from bmc.experiments.demo import CONDITIONS as demo_conditions
+
     parser = argparse.ArgumentParser(
         prog="bmc", description="Feedforward torques by basis-motion torque composition."
     )
@@ -51,8 +53,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quick", action="store_true", help="few repeats: a smoke test, not figures")
 
-    p = sub.add_parser("demo", help="the main job on the embedded default")
+    p = sub.add_parser("demo", help="the paper's experiment on the embedded default arm")
     p.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder")
+    p.add_argument(
+        "--conditions",
+        default=",".join(demo_conditions),
+        help=f"comma-separated plant conditions (default: all of {','.join(demo_conditions)})",
+    )
+    p.add_argument("--seed", type=_non_negative, default=0, help="seed of noise and drift (0)")
 
     from bmc.plants.analytic import DEMO_CONDITIONS
 
@@ -168,14 +176,17 @@ def _bench(args) -> int:
 def _demo(args) -> int:
     from bmc import report
     from bmc.experiments import demo
+    from bmc.io import atomic_write
 
     start = time.perf_counter()
-    result = demo.run(args.out)
-    files = report.plot_compositions(
-        result.table, result.compositions, result.exact, args.out / "composed_torques"
-    )
-    print(f"figure: {', '.join(str(f) for f in files)}")
-    print(f"done in {time.perf_counter() - start:.1f} s; outputs in {args.out}")
+    conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    result = demo.run(args.out, conditions=conditions, seed=args.seed)
+    print("[report] figures and report")
+    files = report.write_demo_report(result, args.out)
+    metrics = dict(result.metrics, timing={"total_s": time.perf_counter() - start})
+    atomic_write(args.out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
+    print(f"report: {args.out / 'report.html'} ({len(files)} files)")
+    print(f"done in {metrics['timing']['total_s']:.1f} s; outputs in {args.out}")
     return 0
 
 

@@ -137,3 +137,434 @@ def plot_learning_curves(
     axes[0, 0].set_ylabel("RMS velocity error [rad/s]")
     axes[0, 0].legend(fontsize=6)
     return save_figure(fig, path)
+
+
+# ---------------------------------------------------------------------------------------------
+# The demo's figures (the paper's Figs. 5-8) and its report.
+
+#: Line style of each method in comparison figures.
+METHOD_STYLE = {
+    "BMC": {"color": "C0"},
+    "CTM": {"color": "C3"},
+    "ILC": {"color": "C2"},
+    "PD": {"color": "C7"},
+    "oracle": {"color": "k", "ls": ":"},
+}
+
+
+def plot_tracking(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> list[Path]:
+    """Figs. 5 and 7: joint angles and velocities against the desired ones, a column per case.
+
+    Parameters
+    ----------
+    runs : sequence of (str, Reference, TrialLog)
+        Case name, its reference and the trial to show.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    n = len(runs)
+    fig, axes = plt.subplots(2, n, figsize=(3.4 * n, 5.0), constrained_layout=True, squeeze=False)
+    for col, (case, ref, log) in enumerate(runs):
+        for j in range(ref.q.shape[1]):
+            kw = {"color": f"C{j}"}
+            axes[0, col].plot(ref.t, np.rad2deg(ref.q[:, j]), lw=4, alpha=0.25, **kw)
+            axes[0, col].plot(
+                log.t, np.rad2deg(log.q_true[:, j]), lw=1, label=f"joint {j + 1}", **kw
+            )
+            axes[1, col].plot(ref.t, ref.qd[:, j], lw=4, alpha=0.25, **kw)
+            axes[1, col].plot(log.t, log.qd_true[:, j], lw=1, **kw)
+        axes[0, col].set_title(f"Case {case}", fontsize=9)
+        axes[1, col].set_xlabel("time [s]")
+        for ax in axes[:, col]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("angle [deg]")
+    axes[1, 0].set_ylabel("velocity [rad/s]")
+    axes[0, 0].legend(fontsize=7, title="wide: desired", title_fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_torque_split(log, path: str | os.PathLike, title: str) -> list[Path]:
+    """Fig. 6: the feedforward and feedback parts of the torque of one trial, per joint.
+
+    Parameters
+    ----------
+    log : TrialLog
+        The trial.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    nj = log.feedforward.shape[1]
+    fig, axes = plt.subplots(nj, 1, figsize=(7, 2.3 * nj), constrained_layout=True, sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(log.t, log.feedforward[:, j], color="C0", label="feedforward")
+        ax.plot(log.t, log.feedback[:, j], color="C3", label="feedback")
+        ax.set_ylabel(f"joint {j + 1} [N·m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_error_norms(
+    panels: Sequence[tuple], path: str | os.PathLike, title: str, log_scale: bool = True
+) -> list[Path]:
+    """Fig. 8: the norm of the velocity error over time, a line per method, a panel per condition.
+
+    Parameters
+    ----------
+    panels : sequence of (str, Reference, dict of str to TrialLog)
+        Panel title, the reference, and method name to trial.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+    log_scale : bool, optional
+        Logarithmic error axis.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    n = len(panels)
+    fig, axes = plt.subplots(1, n, figsize=(3.3 * n, 3.0), constrained_layout=True, squeeze=False)
+    for ax, (name, ref, logs) in zip(axes[0], panels, strict=True):
+        for method, log in logs.items():
+            err = np.linalg.norm(log.qd_true - ref.qd, axis=1)
+            ax.plot(log.t, err, lw=1, label=method, **METHOD_STYLE.get(method, {}))
+        if log_scale:
+            ax.set_yscale("log")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("|velocity error| [rad/s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_conditioning(tables: Mapping[str, PTable], path: str | os.PathLike) -> list[Path]:
+    """``cond B(t)`` over primitive time, a line per basis set.
+
+    Parameters
+    ----------
+    tables : mapping of str to PTable
+        Label to p-table.
+    path : path-like
+        Destination without extension.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    fig, ax = plt.subplots(figsize=(6, 3), constrained_layout=True)
+    for label, table in tables.items():
+        ax.semilogy(table.t, table.condition, lw=1, label=label)
+    ax.set_xlabel("primitive time t [s]")
+    ax.set_ylabel("cond B(t)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A Markdown table.
+
+    Parameters
+    ----------
+    header : sequence of str
+        Column titles.
+    rows : sequence of sequence of str
+        Cells.
+
+    Returns
+    -------
+    str
+    """
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _inline_html(text: str) -> str:
+    import html
+    import re
+
+    out = html.escape(text)
+    out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
+    return re.sub(r"`(.+?)`", r"<code>\1</code>", out)
+
+
+def write_document(
+    folder: str | os.PathLike, name: str, title: str, blocks: Sequence[tuple[str, object]]
+) -> list[Path]:
+    """Write a report as Markdown and as one self-contained HTML page (figures embedded).
+
+    Parameters
+    ----------
+    folder : path-like
+        Output folder; figures are referred to relative to it.
+    name : str
+        File stem: ``<name>.md`` and ``<name>.html``.
+    title : str
+        Title.
+    blocks : sequence of (str, object)
+        ``("h2", text)``, ``("p", text)``, ``("table", (header, rows))`` or ``("figure", (path,
+        caption))`` with ``path`` a PNG inside ``folder``. Text may use ``**bold**`` and
+        ```code```.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The two files.
+    """
+    import base64
+
+    from bmc.io import atomic_write
+
+    folder = Path(folder)
+    md = [f"# {title}", ""]
+    body = [f"<h1>{_inline_html(title)}</h1>"]
+    for kind, value in blocks:
+        if kind in ("h2", "h3"):
+            md += [("## " if kind == "h2" else "### ") + value, ""]
+            body.append(f"<{kind}>{_inline_html(value)}</{kind}>")
+        elif kind == "p":
+            md += [value, ""]
+            body.append(f"<p>{_inline_html(value)}</p>")
+        elif kind == "table":
+            header, rows = value
+            md += [markdown_table(header, rows), ""]
+            cells = "".join(f"<th>{_inline_html(h)}</th>" for h in header)
+            trs = "".join(
+                "<tr>" + "".join(f"<td>{_inline_html(c)}</td>" for c in row) + "</tr>"
+                for row in rows
+            )
+            body.append(f"<table><thead><tr>{cells}</tr></thead><tbody>{trs}</tbody></table>")
+        elif kind == "figure":
+            path, caption = value
+            rel = Path(path).relative_to(folder).as_posix()
+            md += [f"![{caption}]({rel})", "", f"*{caption}*", ""]
+            data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
+            body.append(
+                f'<figure><img alt="{_inline_html(caption)}" src="data:image/png;base64,{data}">'
+                f"<figcaption>{_inline_html(caption)}</figcaption></figure>"
+            )
+        else:
+            raise ValueError(f"write_document: unknown block kind {kind!r}")
+    style = (
+        "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
+        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+        "text-align:right}th{background:#eee}img{max-width:100%}figcaption{font-size:90%;color:#555}"
+        "code{background:#f3f3f3;padding:0 3px}"
+    )
+    page = (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{_inline_html(title)}'
+        f"</title><style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
+    )
+    md_path, html_path = folder / f"{name}.md", folder / f"{name}.html"
+    atomic_write(md_path, "\n".join(md))
+    atomic_write(html_path, page)
+    return [md_path, html_path]
+
+
+#: The condition whose runs Figs. 5-7 show: every effect on, as on a real arm.
+FIGURE_CONDITION = "realistic"
+
+
+def _ratio_phrase(a: float, b: float) -> str:
+    return f"{b / a:.2g}x lower" if a < b else f"{a / b:.2g}x higher"
+
+
+def comparison_sentence(cases: Mapping, method: str, baseline: str, key: str = "vel_rms") -> str:
+    """One plain sentence: in which cases ``method`` beats ``baseline`` and by how much.
+
+    Parameters
+    ----------
+    cases : mapping
+        ``{case: {method: {metric: value}}}`` as in ``metrics.json``.
+    method, baseline : str
+        Methods compared.
+    key : str, optional
+        Metric.
+
+    Returns
+    -------
+    str
+    """
+    wins = [c for c, row in cases.items() if row[method][key] < row[baseline][key]]
+    parts = [
+        f"case {c}: {_ratio_phrase(row[method][key], row[baseline][key])}"
+        for c, row in cases.items()
+    ]
+    return (
+        f"{method} beats {baseline} in {len(wins)} of {len(cases)} cases "
+        f"({method}'s {key} against {baseline}'s — " + "; ".join(parts) + ")."
+    )
+
+
+def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
+    """Figures (PNG + SVG) and the report (Markdown + HTML) of :func:`bmc.experiments.demo.run`.
+
+    Parameters
+    ----------
+    result : bmc.experiments.demo.DemoResult
+        The demo's result.
+    out : path-like
+        Output folder; figures go to ``out/figures``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Every file written.
+    """
+    out = Path(out)
+    figs = out / "figures"
+    conds = result.conditions
+    metrics = result.metrics["conditions"]
+    shown = FIGURE_CONDITION if FIGURE_CONDITION in conds else next(iter(conds))
+    c = conds[shown]
+    written: list[Path] = []
+
+    def bmc_runs(names):
+        return [(n, c.cases[n].reference, c.cases[n].logs["BMC"]) for n in names if n in c.cases]
+
+    written += plot_tracking(
+        bmc_runs(("1", "2", "3")), figs / "fig5_cases123", f"Fig. 5 — BMC, Cases 1–3 ({shown})"
+    )
+    if "1" in c.cases:
+        written += plot_torque_split(
+            c.cases["1"].logs["BMC"], figs / "fig6_case1_torque", f"Fig. 6 — BMC, Case 1 ({shown})"
+        )
+    written += plot_tracking(
+        bmc_runs(("4", "5")), figs / "fig7_cases45", f"Fig. 7 — BMC, Cases 4–5 ({shown})"
+    )
+    panels = [
+        (name, res.cases["4"].reference, {m: res.cases["4"].logs[m] for m in ("BMC", "CTM", "ILC")})
+        for name, res in conds.items()
+        if "4" in res.cases
+    ]
+    written += plot_error_norms(
+        panels, figs / "fig8_case4_error", "Fig. 8 — Case 4, velocity error"
+    )
+    written += plot_conditioning(
+        {"Table I basis (learned, " + shown + ")": c.table}, figs / "condition_number"
+    )
+    written += plot_learning_curves(
+        {n: r.record for n, r in c.basis_learning.items()}, figs / "learning_curves"
+    )
+
+    methods = ("BMC", "CTM", "ILC", "PD", "oracle")
+    blocks: list[tuple[str, object]] = [
+        (
+            "p",
+            "The paper's experiment (Sekimoto, Kawamura et al., Section IV) in simulation on the "
+            "embedded PA-10-like arm: the four Table I basis motions are learned by ILC, the five "
+            "Table II targets are composed from them (BMC, eq. 27) and compared with the "
+            "computed-torque method (CTM, eq. 5 with constants identified from the same basis "
+            "trials), ILC learned on each target, PD feedback alone, and the plant's own inverse "
+            "dynamics (oracle, simulation only). Every method runs the same evaluation trial "
+            "(same noise and friction drift). Errors are on the true joint states over the whole "
+            "motion, both joints together, in rad and rad/s.",
+        ),
+        (
+            "p",
+            f"With exact basis torques, composition reproduces every target's exact torque to "
+            f"{result.exact_error:.1e} of its peak: what follows is due to the learned data, "
+            "not to the arithmetic.",
+        ),
+        ("h2", "Summary: BMC against CTM, per condition"),
+    ]
+    for name, m in metrics.items():
+        cases = m["cases"]
+        blocks.append(("p", f"**{name}**: " + comparison_sentence(cases, "BMC", "CTM")))
+    blocks.append(
+        (
+            "p",
+            "Plain composition by eq. (26) solves an 8×8 system with cond B(t) "
+            f"{c.table.condition.min():.0f}–{c.table.condition.max():.0f} ({shown}) at every "
+            "instant, so the learned basis torques' errors (the Q-filter's rounding of the Coulomb "
+            "step where the arm starts and stops, the residue of learning, noise) reach the "
+            "composed torque amplified. The table compares the composed torque with the torque ILC "
+            "learned on the same target: the difference is largest in the last tenth of the "
+            "motion, where every basis motion comes to rest.",
+        )
+    )
+    rows = []
+    for n, run in c.cases.items():
+        diff = np.linalg.norm(run.logs["BMC"].feedforward - c.target_learning[n].tau, axis=1)
+        tail = int(0.9 * diff.size)
+        peak = float(np.abs(c.target_learning[n].tau).max())
+        rows.append(
+            [
+                n,
+                f"{np.sqrt(np.mean(diff[:tail] ** 2)):.3g}",
+                f"{np.sqrt(np.mean(diff[tail:] ** 2)):.3g}",
+                f"{diff.max():.3g}",
+                f"{peak:.3g}",
+            ]
+        )
+    header = [
+        "case",
+        "RMS, first 90 % [N·m]",
+        "RMS, last 10 % [N·m]",
+        "max [N·m]",
+        "peak ILC [N·m]",
+    ]
+    blocks.append(("table", (header, rows)))
+    for key, label in (
+        ("vel_rms", "velocity RMS error [rad/s]"),
+        ("pos_rms", "angle RMS error [rad]"),
+    ):
+        blocks.append(("h2", f"{label[0].upper()}{label[1:]}, per condition"))
+        for name, m in metrics.items():
+            rows = []
+            for case, row in m["cases"].items():
+                best = min(row[k][key] for k in methods)
+                rows.append(
+                    [case]
+                    + [
+                        f"**{row[k][key]:.2e}**" if row[k][key] == best else f"{row[k][key]:.2e}"
+                        for k in methods
+                    ]
+                )
+            blocks += [("h3", name), ("table", (["case", *methods], rows))]
+    blocks.append(("h2", "CTM's identified constants"))
+    names = list(next(iter(metrics.values()))["identification"])
+    rows = [[n] + [f"{m['identification'][k]:.4g}" for k in names] for n, m in metrics.items()]
+    blocks.append(("table", (["condition", *names], rows)))
+    blocks.append(("h2", f"Figures ({shown} condition unless stated)"))
+    for path, caption in (
+        (
+            "fig5_cases123",
+            "Fig. 5: joint angles and velocities with BMC, Cases 1–3 (wide: desired).",
+        ),
+        ("fig6_case1_torque", "Fig. 6: feedforward and feedback torque with BMC, Case 1."),
+        ("fig7_cases45", "Fig. 7: joint angles and velocities with BMC, Cases 4–5."),
+        (
+            "fig8_case4_error",
+            "Fig. 8: velocity error norm in Case 4, BMC against CTM and ILC, every condition.",
+        ),
+        ("condition_number", "Condition number of B(t) of the learned Table I basis."),
+        ("learning_curves", "ILC learning curves of the basis motions."),
+    ):
+        png = figs / f"{path}.png"
+        if png.exists():
+            blocks.append(("figure", (png, caption)))
+    written += write_document(
+        out, "report", "bmc demo: the paper's experiment in simulation", blocks
+    )
+    return written

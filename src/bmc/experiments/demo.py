@@ -1,27 +1,148 @@
-"""The embedded default job: compose the five Table II targets from an exact Table I basis set.
+"""The product's main job: the paper's experiment (Section IV) in simulation, with baselines.
 
-Until the simulated arm and learning exist, the basis torques are the default arm's exact inverse
-dynamics (DESIGN.md §5, paper-structure condition). The pipeline goes through the files a user
-would hand to ``bmc compose``: it writes the basis set, reads it back, composes every target and
-compares each composed torque with the arm's exact torque.
+For each plant condition, the four Table I basis motions are learned by ILC on the simulated arm;
+the five Table II targets are then run with five feedforwards, each evaluated on the same trial
+(the same noise and friction drift):
+
+``BMC``
+    composed from the learned basis torques (eq. 27);
+``CTM``
+    the computed-torque method, eq. (5) with constants identified by least squares from the
+    basis-motion trial logs — the very trials whose torques BMC composes, so both see the same data;
+``ILC``
+    learned directly on the target with the same learner (what learning reaches on it);
+``PD``
+    no feedforward;
+``oracle``
+    the simulated plant's own inverse dynamics along the reference at the control instants
+    (simulation only: the reference a good feedforward comes close to).
+
+Errors are measured on the true (not the measured) joint states, over the whole motion, both
+joints together: ``vel_rms = sqrt(mean_k |Δq̇_k|²)``, ``vel_max = max_k |Δq̇_k|`` with ``|·|`` the
+Euclidean norm over joints, and likewise for angles.
 """
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable
-from dataclasses import dataclass
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from bmc.compose import Composition, PTable, compose, p_table
+from bmc.compose import BasisMotion, BasisSet, PTable, compose, p_table
+from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
-from bmc.experiments.paper import table_i, table_ii
-from bmc.io import atomic_write, load_basis, load_target, save_basis, save_target, write_torque
+from bmc.experiments.paper import table_ii
+from bmc.identify import THETA_NAMES, Identification, ctm_torque, estimate
+from bmc.ilc import IlcSpec, Learner, LearningResult, default_spec_path, learn, load_spec
+from bmc.io import save_basis
+from bmc.plants.analytic import demo_plant
+from bmc.plants.base import Reference, TrialLog
 from bmc.plants.two_link import TwoLinkArm
 
-__all__ = ["DemoResult", "run"]
+__all__ = [
+    "CONDITIONS",
+    "DEMO_TRIALS",
+    "EVALUATION_TRIAL",
+    "METHODS",
+    "CaseRun",
+    "ConditionResult",
+    "DemoResult",
+    "run",
+    "tracking_metrics",
+]
+
+#: Plant conditions of the robustness matrix (see :func:`bmc.plants.analytic.demo_plant`).
+CONDITIONS = ("paper", "noise", "stribeck", "rotor", "realistic")
+
+#: Feedforwards compared on every target.
+METHODS = ("BMC", "CTM", "ILC", "PD", "oracle")
+
+#: Trial budget of every learning run in the demo (basis motions and targets alike). The shipped
+#: spec's 40 leave the slow ending of Case 1 (dr/dt = 2.5 at t = T) at ~6x the oracle's velocity
+#: error; at 100 every run reaches its floor or stops on convergence first.
+DEMO_TRIALS = 100
+
+#: The trial index every method is evaluated on: no learning run reaches it, and the plant keys
+#: noise and drift by trial, so every method meets the same disturbance.
+EVALUATION_TRIAL = 1_000_000
+
+
+def tracking_metrics(log: TrialLog, reference: Reference) -> dict[str, float]:
+    """Tracking errors of one trial on the true joint states, both joints together.
+
+    Parameters
+    ----------
+    log : TrialLog
+        The trial.
+    reference : Reference
+        Its reference.
+
+    Returns
+    -------
+    dict
+        ``vel_rms``, ``vel_max`` (rad/s), ``pos_rms``, ``pos_max`` (rad).
+    """
+    dv = np.linalg.norm(log.qd_true - reference.qd, axis=1)
+    dq = np.linalg.norm(log.q_true - reference.q, axis=1)
+    return {
+        "vel_rms": float(np.sqrt(np.mean(dv**2))),
+        "vel_max": float(dv.max()),
+        "pos_rms": float(np.sqrt(np.mean(dq**2))),
+        "pos_max": float(dq.max()),
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class CaseRun:
+    """One target under one condition: its reference, and a trial per method.
+
+    Parameters
+    ----------
+    reference : Reference
+        The target's reference at the control rate.
+    logs : dict of str to TrialLog
+        Method name to its evaluation trial.
+    metrics : dict of str to dict
+        Method name to :func:`tracking_metrics`.
+    """
+
+    reference: Reference
+    logs: dict[str, TrialLog]
+    metrics: dict[str, dict[str, float]]
+
+
+@dataclass(frozen=True, eq=False)
+class ConditionResult:
+    """Everything one plant condition produced.
+
+    Parameters
+    ----------
+    name : str
+        The condition.
+    table : PTable
+        The p-table of the learned basis set.
+    basis_learning : dict of str to LearningResult
+        ILC on each basis motion.
+    target_learning : dict of str to LearningResult
+        ILC on each target.
+    identification : Identification
+        CTM's parameter estimate from the basis-motion trials.
+    cases : dict of str to CaseRun
+        Table II case name to its runs.
+    learn_s : float
+        Wall time of the condition, s.
+    """
+
+    name: str
+    table: PTable
+    basis_learning: dict[str, LearningResult]
+    target_learning: dict[str, LearningResult]
+    identification: Identification
+    cases: dict[str, CaseRun]
+    learn_s: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,33 +151,128 @@ class DemoResult:
 
     Parameters
     ----------
-    table : PTable
-        The p-table of the basis set read back from its files.
-    compositions : list of Composition
-        One per Table II case, in order.
-    exact : list of numpy.ndarray, each shape (M, 2)
-        The arm's exact torque of each case, N·m.
+    spec : IlcSpec
+        The learning spec (basis motions, controller, learner).
+    conditions : dict of str to ConditionResult
+        Per plant condition.
+    exact_error : float
+        Largest error, relative to peak, of the five targets composed from *exact* basis torques
+        of the paper-structure arm: what composition itself contributes.
     metrics : dict
-        Per case: peak torque, largest error relative to the peak (all samples, and away from the
-        first and last sample), and the worst condition number along the target.
+        The ``metrics.json`` document without its ``timing``.
     """
 
-    table: PTable
-    compositions: list[Composition]
-    exact: list[np.ndarray]
+    spec: IlcSpec
+    conditions: dict[str, ConditionResult]
+    exact_error: float
     metrics: dict
 
 
-def run(out: Path, rate: float = 1000.0, progress: Callable[[str], None] = print) -> DemoResult:
-    """Run the demo and write its files under ``out``.
+def _exact_error(spec: IlcSpec, targets: Sequence) -> float:
+    arm = TwoLinkArm()
+    table = p_table(exact_basis(arm, spec.motions, spec.rate))
+    worst = 0.0
+    for target in targets:
+        exact = exact_torque(arm, target, spec.rate)[1]
+        err = np.abs(compose(table, target, spec.rate).tau - exact)
+        worst = max(worst, float(err.max() / np.abs(exact).max()))
+    return worst
+
+
+def _run_condition(
+    name: str,
+    spec: IlcSpec,
+    targets: Sequence,
+    seed: int,
+    trials: int,
+    out: Path | None,
+    progress: Callable[[str], None],
+) -> ConditionResult:
+    start = time.perf_counter()
+    plant = demo_plant(name, seed=seed)
+    controller = spec.controller
+    learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
+
+    def learned(motion) -> tuple[Reference, LearningResult, TrialLog]:
+        ref = spec.reference(motion)
+        result = learn(plant, ref, learner, controller)
+        if not result.success:
+            raise BmcError(f"demo [{name}]: learning {motion.name!r} failed: {result.message}")
+        # The trial that tested the best torque, replayed: the log a user would keep.
+        log = plant.run_trial(ref, result.tau, controller, trial=result.best_trial)
+        return ref, result, log
+
+    basis_learning, records, logs = {}, [], []
+    for motion in spec.motions:
+        ref, result, log = learned(motion)
+        basis_learning[motion.name] = result
+        records.append(BasisMotion(motion, ref.t, result.tau, log.q))
+        logs.append(log)
+        progress(
+            f"  [{name}] basis {motion.name}: {result.trials} trials, "
+            f"{result.fold:.3g}-fold velocity-error reduction"
+        )
+    basis = BasisSet(tuple(records))
+    if out is not None:
+        save_basis(out / "basis" / name / "basis.toml", basis)
+    table = p_table(basis)
+    identification = estimate(logs)
+
+    target_learning, cases = {}, {}
+    for target in targets:
+        ref, ilc, _ = learned(target)
+        target_learning[target.name] = ilc
+        feedforwards = {
+            "BMC": compose(table, target, spec.rate).tau,
+            "CTM": ctm_torque(identification, ref, spec.rate),
+            "ILC": ilc.tau,
+            "PD": np.zeros_like(ref.q),
+            "oracle": plant.oracle(ref),
+        }
+        runs = {
+            method: plant.run_trial(ref, tau, controller, trial=EVALUATION_TRIAL)
+            for method, tau in feedforwards.items()
+        }
+        metrics = {method: tracking_metrics(log, ref) for method, log in runs.items()}
+        cases[target.name] = CaseRun(ref, runs, metrics)
+        progress(
+            f"  [{name}] case {target.name}: velocity RMS error BMC "
+            f"{metrics['BMC']['vel_rms']:.2e}, CTM {metrics['CTM']['vel_rms']:.2e}, "
+            f"ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
+        )
+    return ConditionResult(
+        name,
+        table,
+        basis_learning,
+        target_learning,
+        identification,
+        cases,
+        time.perf_counter() - start,
+    )
+
+
+def run(
+    out: Path | None = None,
+    spec: IlcSpec | None = None,
+    conditions: Sequence[str] = CONDITIONS,
+    seed: int = 0,
+    trials: int = DEMO_TRIALS,
+    progress: Callable[[str], None] = print,
+) -> DemoResult:
+    """Run the paper's experiment on the default arm for every condition.
 
     Parameters
     ----------
-    out : pathlib.Path
-        Output folder: ``basis/`` (manifest + CSVs), ``targets/`` (TOML), ``case<k>_tau.csv``,
-        ``metrics.json``.
-    rate : float, optional
-        Sample rate of basis records and outputs, Hz.
+    out : pathlib.Path, optional
+        When given, the learned basis sets are written to ``out/basis/<condition>/``.
+    spec : IlcSpec, optional
+        Basis motions, controller and learner; the shipped Table I spec by default.
+    conditions : sequence of str, optional
+        Plant conditions, from :data:`CONDITIONS`.
+    seed : int, optional
+        Seed of the plants' noise and drift.
+    trials : int, optional
+        Trial budget of every learning run (:data:`DEMO_TRIALS`).
     progress : callable, optional
         Receives one line per stage.
 
@@ -64,39 +280,31 @@ def run(out: Path, rate: float = 1000.0, progress: Callable[[str], None] = print
     -------
     DemoResult
     """
-    out = Path(out)
-    arm = TwoLinkArm()
-    progress("[1/3] exact basis torques of Table I on the default arm -> basis/basis.toml")
-    save_basis(out / "basis" / "basis.toml", exact_basis(arm, table_i(), rate))
-    basis = load_basis(out / "basis" / "basis.toml")
-    table = p_table(basis)
-    progress(
-        f"[2/3] p-table: cond B(t) min {table.condition.min():.0f}, "
-        f"median {np.median(table.condition):.0f}, max {table.condition.max():.0f}"
-    )
-    comps, exacts, cases = [], [], {}
-    for target in table_ii():
-        path = out / "targets" / f"case{target.name}.toml"
-        save_target(path, target)
-        target = load_target(path, basis.primitive)
-        comp = compose(table, target, rate)
-        write_torque(out / f"case{target.name}_tau.csv", comp)
-        _, tau = exact_torque(arm, target, rate)
-        err = np.abs(comp.tau - tau).max(axis=1)
-        peak = float(np.abs(tau).max())
-        cases[target.name] = {
-            "duration_s": target.duration,
-            "peak_Nm": peak,
-            "max_error_rel": float(err.max() / peak),
-            "max_error_rel_inner": float(err[1:-1].max() / peak),
-            "max_condition": float(comp.condition.max()),
-        }
-        comps.append(comp)
-        exacts.append(tau)
-        progress(
-            f"[3/3] case {target.name}: composed {comp.t.size} samples, "
-            f"max error {cases[target.name]['max_error_rel']:.2e} of peak {peak:.2f} N·m"
-        )
-    metrics = {"cases": cases, "rate_Hz": rate}
-    atomic_write(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
-    return DemoResult(table, comps, exacts, metrics)
+    spec = spec if spec is not None else load_spec(default_spec_path())
+    unknown = [c for c in conditions if c not in CONDITIONS]
+    if unknown or not conditions:
+        raise BmcError(f"demo conditions: expected some of {', '.join(CONDITIONS)}, got {unknown}")
+    targets = table_ii()
+    exact = _exact_error(spec, targets)
+    progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
+    results = {}
+    for i, name in enumerate(conditions, start=1):
+        progress(f"[2/2] condition {name} ({i}/{len(conditions)}): learn, compose, identify, run")
+        results[name] = _run_condition(name, spec, targets, seed, trials, out, progress)
+    metrics = {
+        "conditions": {
+            name: {
+                "cases": {case: run.metrics for case, run in res.cases.items()},
+                "identification": dict(
+                    zip(THETA_NAMES, map(float, res.identification.theta), strict=True)
+                ),
+                "max_condition_B": float(res.table.condition.max()),
+            }
+            for name, res in results.items()
+        },
+        "exact_composition_error": exact,
+        "seed": seed,
+        "trials": trials,
+        "evaluation_trial": EVALUATION_TRIAL,
+    }
+    return DemoResult(spec, results, exact, metrics)

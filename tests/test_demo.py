@@ -1,0 +1,54 @@
+"""A reduced demo end to end (the paper condition only): its files and what physics guarantees."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from bmc.cli import main
+from bmc.experiments.demo import METHODS
+
+
+@pytest.fixture(scope="module")
+def demo_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    assert main(["demo", "--out", str(out), "--conditions", "paper"]) == 0
+    return out
+
+
+def test_files(demo_out):
+    metrics = json.loads((demo_out / "metrics.json").read_text())
+    assert metrics["timing"]["total_s"] > 0
+    cases = metrics["conditions"]["paper"]["cases"]
+    assert sorted(cases) == ["1", "2", "3", "4", "5"]
+    for row in cases.values():
+        assert sorted(row) == sorted(METHODS)
+        for m in row.values():
+            assert sorted(m) == ["pos_max", "pos_rms", "vel_max", "vel_rms"]
+    for stem in ("fig5_cases123", "fig6_case1_torque", "fig7_cases45", "fig8_case4_error"):
+        for ext in ("png", "svg"):
+            assert (demo_out / "figures" / f"{stem}.{ext}").stat().st_size > 1000
+    # The learned basis set is a plain-text basis set that bmc compose reads.
+    assert (demo_out / "basis" / "paper" / "basis.toml").exists()
+    assert main(["check", "--basis", str(demo_out / "basis" / "paper" / "basis.toml")]) == 0
+
+
+def test_report_embeds_every_figure(demo_out):
+    html = (demo_out / "report.html").read_text()
+    images = re.findall(r'<img [^>]*src="data:image/png;base64,[A-Za-z0-9+/=]{1000,}"', html)
+    md = (demo_out / "report.md").read_text()
+    assert len(images) == md.count("![") == 6
+    assert "BMC beats CTM in" in md  # the plain comparison, per condition
+
+
+def test_physics_in_the_paper_condition(demo_out):
+    """With the paper's structure and no noise, learning on the target itself is best among the
+    methods a real robot can run, and feedback alone is worst."""
+    cases = json.loads((demo_out / "metrics.json").read_text())["conditions"]["paper"]["cases"]
+    for case, row in cases.items():
+        for key in ("vel_rms", "pos_rms"):
+            for other in ("BMC", "CTM", "PD"):
+                assert row["ILC"][key] <= row[other][key], (case, key, other)
+            assert row["PD"][key] == max(row[m][key] for m in METHODS), (case, key)
