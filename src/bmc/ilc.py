@@ -28,7 +28,6 @@ uninterrupted one.
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import math
@@ -40,10 +39,10 @@ from pathlib import Path
 from typing import TextIO
 
 import numpy as np
-from scipy.signal import butter, sosfilt, sosfilt_zi
 
 from bmc.control import HybridController
 from bmc.errors import BmcError, FileFormatError
+from bmc.filtering import zero_phase_lowpass
 from bmc.io import _load_toml, _motion, _primitive, _Table, atomic_write, read_csv, write_csv
 from bmc.motion import Motion
 from bmc.plants.base import Plant, Reference
@@ -79,23 +78,6 @@ STATUSES = ("running", "converged", "budget", "diverged")
 
 _STATE_FORMAT = "bmc-ilc-state"
 _STATE_VERSION = 1
-
-
-@functools.lru_cache(maxsize=16)
-def _butter_sos(order: int, cutoff_hz: float, fs: float) -> tuple[np.ndarray, np.ndarray, int]:
-    # The same filter serves every trial: design it, its initial state and its padding once.
-    sos = butter(order, cutoff_hz, fs=fs, output="sos")
-    pad = 3 * (2 * len(sos) + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0))))
-    return sos, sosfilt_zi(sos), pad
-
-
-def _filtfilt(x: np.ndarray, sos: np.ndarray, zi: np.ndarray, pad: int) -> np.ndarray:
-    """``scipy.signal.sosfiltfilt(sos, x, axis=0)`` (odd padding) with the filter's state cached."""
-    # Odd extension at both ends, as sosfiltfilt's default padding.
-    ext = np.concatenate((2 * x[0] - x[pad:0:-1], x, 2 * x[-1] - x[-2 : -pad - 2 : -1]))
-    y = sosfilt(sos, ext, axis=0, zi=zi[:, :, None] * ext[0])[0]
-    y = sosfilt(sos, y[::-1], axis=0, zi=zi[:, :, None] * y[-1])[0]
-    return y[::-1][pad:-pad]
 
 
 def _pair(owner: str, name: str, value, *, positive: bool = False, allow_zero: bool = True):
@@ -195,14 +177,7 @@ class QFilter:
         x = np.asarray(x, dtype=float)
         if self.cutoff_hz is None:
             return x
-        nyquist = 0.5 / dt
-        if self.cutoff_hz >= nyquist:
-            raise BmcError(
-                f"QFilter.cutoff_hz: expected a cutoff below the Nyquist frequency "
-                f"{nyquist:g} Hz, got {self.cutoff_hz:g} Hz"
-            )
-        x2 = x.reshape(x.shape[0], -1)
-        return _filtfilt(x2, *_butter_sos(self.order, self.cutoff_hz, 1.0 / dt)).reshape(x.shape)
+        return zero_phase_lowpass(x, dt, self.cutoff_hz, self.order, "QFilter.cutoff_hz")
 
 
 def measured_velocity(q, dt: float) -> np.ndarray:

@@ -72,6 +72,27 @@ class Structure:
         both = self.stacked_regressors(motion, t)
         return both[:, :, : self.n_unknowns], both[:, :, self.n_unknowns :]
 
+    def shapes(self, primitive, t: np.ndarray) -> np.ndarray | None:
+        """The known time profile of each entry of ``p(t)``, when the structure has one.
+
+        Eq. (22) writes every entry of ``p`` as an unknown constant times a known function of the
+        primitive (``a11 η̈``, ``a η̇²``, ``rho1 sgn η̇``, …). Robust composition
+        (:mod:`bmc.robust`) regularises ``p(t)`` toward that form. Structures without such a form
+        return ``None``.
+
+        Parameters
+        ----------
+        primitive : Primitive
+            The shared primitive.
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_unknowns), or None
+        """
+        return None
+
     def check_motion(self, motion: Motion, role: str) -> None:
         """Raise :class:`~bmc.errors.OutsideClassError` if ``motion`` is outside the class.
 

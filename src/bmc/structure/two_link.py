@@ -86,6 +86,24 @@ class PaperTwoLink(Structure):
         q2 = n * motion.primitive.derivatives(t)[0] + motion.start[1]
         return _stacked(float(m), float(n), q2, alpha, beta)
 
+    def shapes(self, primitive, t: np.ndarray) -> np.ndarray:
+        """Eq. (22)'s profiles: ``[η̈, η̈, η̈, η̇², η̇, η̇, sgn η̇, sgn η̇]``.
+
+        Parameters
+        ----------
+        primitive : Primitive
+            The shared primitive.
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 8)
+        """
+        _, d, dd = primitive.derivatives(np.asarray(t, dtype=float))
+        sgn = np.sign(d)
+        return np.stack((dd, dd, dd, d * d, d, d, sgn, sgn), axis=1)
+
     def check_motion(self, motion: Motion, role: str) -> None:
         """Two-joint motions of the paper's class are composable; others are not.
 
