@@ -19,7 +19,7 @@ def test_equals_sosfiltfilt(shape):
 
 
 def test_bad_cutoff_and_short_signal():
-    with pytest.raises(BmcError, match="Q.cutoff: expected a cutoff in \\(0, 500\\) Hz"):
+    with pytest.raises(BmcError, match=r"Q\.cutoff: expected a cutoff in \(0, 500\) Hz"):
         zero_phase_lowpass(np.zeros(100), 1e-3, 600.0, what="Q.cutoff")
-    with pytest.raises(BmcError, match="more than 27 samples"):
+    with pytest.raises(BmcError, match="more than 15 samples"):
         zero_phase_lowpass(np.zeros(10), 1e-3, 20.0)
