@@ -32,6 +32,7 @@ __all__ = [
     "BasisSet",
     "Composition",
     "PTable",
+    "basis_system",
     "compose",
     "compose_many",
     "p_table",
@@ -69,12 +70,17 @@ class BasisMotion:
         Recorded joint angles, rad. When given they must follow the motion to within
         :data:`PATH_TOLERANCE_RAD`, which catches a manifest that does not match its data (or
         angles in degrees).
+    tau_error : numpy.ndarray, shape (n_joints,), optional
+        Estimated RMS error of the recorded torque per joint, N·m (e.g. from the learning record).
+        Robust composition weighs the motion's rows by its inverse; the predicted band of a
+        composed torque grows with it.
     """
 
     motion: Motion
     t: np.ndarray
     tau: np.ndarray
     q: np.ndarray | None = None
+    tau_error: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         label = f"basis motion {self.motion.name!r}"
@@ -91,6 +97,13 @@ class BasisMotion:
         tau = finite_array(f"{label}: tau", self.tau, (t.size, self.motion.n_joints))
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "tau", tau)
+        if self.tau_error is not None:
+            err = finite_array(f"{label}: tau_error_Nm", self.tau_error, (self.motion.n_joints,))
+            if np.any(err <= 0):
+                raise BmcError(
+                    f"{label}: tau_error_Nm: expected values > 0 N·m, got {err.tolist()}"
+                )
+            object.__setattr__(self, "tau_error", err)
         if self.q is not None:
             q = finite_array(f"{label}: q", self.q, tau.shape)
             object.__setattr__(self, "q", q)
@@ -214,6 +227,30 @@ class PTable:
             raise BmcError(f"p-table condition: expected shape ({t.size},), got {cond.shape}")
         object.__setattr__(self, "condition", cond)
 
+    @classmethod
+    def from_p(cls, structure: Structure, primitive: Primitive, t, p, condition) -> PTable:
+        """A p-table from ``p(t)``: its running integral by composite Simpson.
+
+        Parameters
+        ----------
+        structure : Structure
+            The structure ``p`` belongs to.
+        primitive : Primitive
+            The shared primitive.
+        t : numpy.ndarray, shape (N,)
+            Uniform primitive-time grid, s.
+        p : numpy.ndarray, shape (N, n_unknowns)
+            ``p(t)``.
+        condition : numpy.ndarray, shape (N,)
+            Condition number of ``B(t)``.
+
+        Returns
+        -------
+        PTable
+        """
+        integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
+        return cls(structure, primitive, t, np.hstack((p, integral)), condition)
+
     @property
     def p(self) -> np.ndarray:
         """``p(t)`` of eq. (26).
@@ -292,6 +329,38 @@ def _eq27(index, weight, series, stacked):  # pragma: no cover - compiled
     return tau
 
 
+def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (24) at primitive times ``t``: ``B(t)`` and ``tau_BM(t)`` with ``tau_BM = B p``.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        Basis motions with torques; each must have ``N_x2 = 0`` (a linear time scale under the
+        paper's structure) so that eq. (24) holds instant by instant.
+    t : numpy.ndarray, shape (N,)
+        Primitive times, s.
+
+    Returns
+    -------
+    b : numpy.ndarray, shape (N, n_motions n_joints, n_unknowns)
+        The rows ``N_i1(t)`` of every basis motion, stacked (eq. 25).
+    y : numpy.ndarray, shape (N, n_motions n_joints)
+        The basis torques at the real times ``r_i(t)``, N·m, stacked alike.
+    """
+    structure = basis.structure
+    blocks, torques = [], []
+    for b in basis.motions:
+        n1, n2 = structure.regressors(b.motion, t)
+        if np.any(n2 != 0.0):
+            raise BmcError(
+                f"basis motion {b.motion.name!r}: its N_x2 is not zero (a nonlinear time scale "
+                f"under the {structure.kind} structure); eq. (24) needs beta = 0 for basis motions"
+            )
+        blocks.append(n1)
+        torques.append(b.torque_at_primitive_time(t))
+    return np.concatenate(blocks, axis=1), np.concatenate(torques, axis=1)
+
+
 def p_table(
     basis: BasisSet,
     samples: int = DEFAULT_GRID_SAMPLES,
@@ -329,18 +398,7 @@ def p_table(
             f"{structure.n_unknowns} unknowns of the {structure.kind} structure; add basis motions"
         )
     t = np.linspace(0.0, basis.primitive.duration, samples)
-    blocks, torques = [], []
-    for b in basis.motions:
-        n1, n2 = structure.regressors(b.motion, t)
-        if np.any(n2 != 0.0):
-            raise BmcError(
-                f"basis motion {b.motion.name!r}: its N_x2 is not zero (a nonlinear time scale "
-                "under "
-                f"the {structure.kind} structure); eq. (24) needs beta = 0 for basis motions"
-            )
-        blocks.append(n1)
-        torques.append(b.torque_at_primitive_time(t))
-    p, cond = _solve(np.concatenate(blocks, axis=1), np.concatenate(torques, axis=1))
+    p, cond = _solve(*basis_system(basis, t))
     worst = int(np.argmax(cond))
     if not cond[worst] <= max_condition:
         raise DegenerateBasisError(
@@ -349,8 +407,7 @@ def p_table(
             "choose basis motions "
             "that differ more"
         )
-    integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
-    return PTable(structure, basis.primitive, t, np.hstack((p, integral)), cond)
+    return PTable.from_p(structure, basis.primitive, t, p, cond)
 
 
 def _check_target(table: PTable, target: Motion) -> None:

@@ -1,0 +1,234 @@
+"""Robust composition of learned, noisy basis torques (beyond the paper).
+
+The plain solve of eq. (26) treats every instant on its own, and with ``cond B(t)`` in the
+thousands it turns the small errors of learned torques (the Q-filter's rounding of the Coulomb
+step where the arm starts and stops, the residue of learning, noise) into composed-torque errors
+many times larger. The paper names filtering of basis torques as the open problem. Here ``p(t)``
+on the whole primitive grid is the minimiser of
+
+``Σ_t w_t² |W (B(t) p(t) − tau_BM(t))|² + λ² Σ_t |(p(t) − Φ(t) c) / s|²``
+
+- ``Φ(t) c`` is eq. (22)'s own form of ``p``: a known profile per entry (``η̈``, ``η̇²``, ``η̇``,
+  ``sgn η̇``) times a constant, with ``c`` fitted by weighted least squares to the same basis
+  torques; ``s`` is each entry's physical size (``|c_u| max |Φ_u|``), so ``λ`` is in N·m.
+- ``W`` weighs each basis torque by the inverse of its estimated error (``BasisMotion.tau_error``):
+  weighted least squares for a basis of any size, the minimum one included.
+- ``w_t`` fades the instants where the primitive is near rest (speed below ``rest_speed`` of its
+  peak): there the learned torques carry the rounded Coulomb step and ``p`` falls back on its
+  eq. (22) form, whose Coulomb entries are the step ``rho sgn η̇`` itself. This is the treatment of
+  the friction step where the arm starts and stops.
+- ``λ`` is chosen from the data by leave-one-motion-out cross-validation: each basis motion in
+  turn is composed from the others and compared with its own recorded torque.
+
+``λ → 0`` (with ``w = 1``) is the plain eq. (26); ``λ → ∞`` is eq. (22) with fitted constants.
+Optionally the basis torques are low-pass filtered (zero-phase) first.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from bmc._checks import finite_array
+from bmc.compose import DEFAULT_GRID_SAMPLES, BasisSet, PTable, basis_system
+from bmc.errors import BmcError
+from bmc.filtering import zero_phase_lowpass
+
+__all__ = ["RobustSettings", "RobustTable", "robust_p_table"]
+
+
+@dataclass(frozen=True)
+class RobustSettings:
+    """How robust composition regularises, weighs and chooses its weight.
+
+    Parameters
+    ----------
+    weights : sequence of float
+        Candidate regularisation weights ``λ``, N·m, all > 0; cross-validation picks one.
+    rest_speed : float
+        Fraction of the primitive's peak speed below which instants fade (``w_t = speed /
+        rest_speed``), in [0, 1). Default 0.1: the Q-filter's rounding of the Coulomb step spans
+        the first and last ~5 % of a basis motion, where the quintic's speed is below ~10 % of
+        its peak. 0 turns the fading off.
+    prefilter_hz : float or None
+        Zero-phase low-pass of every basis torque before composition, Hz; ``None`` for none.
+    samples : int
+        Samples of the primitive grid of the table.
+    cv_samples : int
+        Samples of the (coarser) grid cross-validation runs on.
+    """
+
+    weights: tuple[float, ...] = tuple(np.logspace(-3.0, 3.0, 13))
+    rest_speed: float = 0.1
+    prefilter_hz: float | None = None
+    samples: int = DEFAULT_GRID_SAMPLES
+    cv_samples: int = 401
+
+    def __post_init__(self) -> None:
+        w = finite_array("RobustSettings.weights", self.weights, (None,))
+        if w.size < 1 or np.any(w <= 0):
+            raise BmcError(f"RobustSettings.weights: expected one or more values > 0, got {w}")
+        object.__setattr__(self, "weights", tuple(float(x) for x in w))
+        if not (0.0 <= self.rest_speed < 1.0):
+            raise BmcError(
+                f"RobustSettings.rest_speed: expected a value in [0, 1), got {self.rest_speed!r}"
+            )
+        if self.prefilter_hz is not None and not self.prefilter_hz > 0:
+            raise BmcError(
+                "RobustSettings.prefilter_hz: expected a cutoff > 0 Hz or None, "
+                f"got {self.prefilter_hz!r}"
+            )
+        for name in ("samples", "cv_samples"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= 11):
+                raise BmcError(f"RobustSettings.{name}: expected an integer >= 11, got {value!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class RobustTable:
+    """A robust p-table and how it was chosen.
+
+    Parameters
+    ----------
+    table : PTable
+        The p-table; :func:`bmc.compose.compose` composes from it as from a plain one.
+    weight : float
+        The chosen ``λ``, N·m.
+    weights : numpy.ndarray, shape (K,)
+        The candidates.
+    cv_error : numpy.ndarray, shape (K,)
+        Leave-one-motion-out RMS error of each candidate, N·m (weighted as the fit).
+    coefficients : numpy.ndarray, shape (n_unknowns,)
+        ``c``: eq. (22)'s constants fitted to the basis torques.
+    scale : numpy.ndarray, shape (n_unknowns,)
+        ``s``: each entry's physical size.
+    """
+
+    table: PTable
+    weight: float
+    weights: np.ndarray
+    cv_error: np.ndarray
+    coefficients: np.ndarray
+    scale: np.ndarray
+
+
+def _fading(basis: BasisSet, t: np.ndarray, rest_speed: float) -> np.ndarray:
+    speed = np.abs(basis.primitive.derivatives(t)[1])
+    speed /= speed.max()
+    return np.ones_like(speed) if rest_speed == 0 else np.minimum(speed / rest_speed, 1.0)
+
+
+def _row_weights(basis: BasisSet) -> np.ndarray:
+    sigma = np.concatenate(
+        [np.ones(b.motion.n_joints) if b.tau_error is None else b.tau_error for b in basis.motions]
+    )
+    return sigma.mean() / sigma
+
+
+def _fit(b, y, shapes, w, rows):
+    """``c`` of eq. (22) by weighted least squares over all instants, on the given rows."""
+    a = (b[:, rows] * shapes[:, None, :]) * w[:, None, None]
+    c, *_ = np.linalg.lstsq(
+        a.reshape(-1, a.shape[2]), (y[:, rows] * w[:, None]).ravel(), rcond=None
+    )
+    return c
+
+
+def _ridge(b, y, shapes, w, c, scale, weight, rows):
+    """The per-instant minimiser of the objective (module note) for a fixed ``c``."""
+    bw = b[:, rows] * w[:, None, None]
+    yw = y[:, rows] * w[:, None]
+    d = (weight / scale) ** 2
+    lhs = np.einsum("nij,nik->njk", bw, bw) + np.diag(d)[None]
+    rhs = np.einsum("nij,ni->nj", bw, yw) + d * shapes * c
+    return np.linalg.solve(lhs, rhs[..., None])[..., 0]
+
+
+def _system(basis: BasisSet, samples: int, settings: RobustSettings):
+    t = np.linspace(0.0, basis.primitive.duration, samples)
+    b, y = basis_system(basis, t)
+    shapes = basis.structure.shapes(basis.primitive, t)
+    rw = np.repeat(_row_weights(basis)[None], t.size, axis=0)
+    return t, b * rw[:, :, None], y * rw, shapes, _fading(basis, t, settings.rest_speed)
+
+
+def _scale(c: np.ndarray, shapes: np.ndarray) -> np.ndarray:
+    s = np.abs(c) * np.abs(shapes).max(axis=0)
+    # An entry whose constant fits to zero still needs a finite size: 1e-6 of the largest.
+    return np.maximum(s, 1e-6 * s.max())
+
+
+def _prefiltered(basis: BasisSet, cutoff_hz: float) -> BasisSet:
+    motions = []
+    for b in basis.motions:
+        dt = float(np.median(np.diff(b.t)))
+        if np.max(np.abs(np.diff(b.t) - dt)) > 1e-6 * dt:
+            raise BmcError(
+                f"basis motion {b.motion.name!r}: prefiltering needs a uniform t_s, got steps "
+                f"from {np.diff(b.t).min():.6g} to {np.diff(b.t).max():.6g} s"
+            )
+        tau = zero_phase_lowpass(b.tau, dt, cutoff_hz, what="RobustSettings.prefilter_hz")
+        motions.append(replace(b, tau=tau))
+    return replace(basis, motions=tuple(motions))
+
+
+def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> RobustTable:
+    """Robust ``p(t)``: regularised toward eq. (22)'s form, weight chosen by cross-validation.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        Basis motions with (learned) torques, under a structure with eq. (22) profiles
+        (:meth:`~bmc.structure.Structure.shapes`), e.g. the paper's two-link structure. Each
+        motion's ``tau_error``, when given, weighs its rows.
+    settings : RobustSettings, optional
+        Candidate weights, rest fading, prefilter, grids.
+
+    Returns
+    -------
+    RobustTable
+
+    Raises
+    ------
+    BmcError
+        If the structure has no eq. (22) form, or the basis has fewer than two motions.
+    """
+    settings = settings if settings is not None else RobustSettings()
+    structure = basis.structure
+    if structure.shapes(basis.primitive, np.zeros(1)) is None:
+        raise BmcError(
+            f"robust composition: the {structure.kind} structure has no eq. (22) form of p to "
+            "regularise toward; use the plain p_table"
+        )
+    if len(basis.motions) < 2:
+        raise BmcError("robust composition: expected two or more basis motions to cross-validate")
+    if settings.prefilter_hz is not None:
+        basis = _prefiltered(basis, settings.prefilter_hz)
+    nj = structure.n_joints
+    every = np.arange(len(basis.motions) * nj)
+
+    # Leave one motion out: compose it from the others and compare with its own torque.
+    t, b, y, shapes, w = _system(basis, settings.cv_samples, settings)
+    sq = np.zeros(len(settings.weights))
+    for i in range(len(basis.motions)):
+        held = every[i * nj : (i + 1) * nj]
+        rest = np.setdiff1d(every, held)
+        c = _fit(b, y, shapes, w, rest)
+        scale = _scale(c, shapes)
+        for k, weight in enumerate(settings.weights):
+            p = _ridge(b, y, shapes, w, c, scale, weight, rest)
+            pred = np.einsum("nij,nj->ni", b[:, held], p)
+            sq[k] += np.sum((w[:, None] * (pred - y[:, held])) ** 2)
+    cv = np.sqrt(sq / (w.size * every.size))
+    best = int(np.argmin(cv))
+
+    t, b, y, shapes, w = _system(basis, settings.samples, settings)
+    c = _fit(b, y, shapes, w, every)
+    scale = _scale(c, shapes)
+    p = _ridge(b, y, shapes, w, c, scale, settings.weights[best], every)
+    s = np.linalg.svd(basis_system(basis, t)[0], compute_uv=False)
+    with np.errstate(divide="ignore"):
+        cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    table = PTable.from_p(structure, basis.primitive, t, p, cond)
+    return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)

@@ -1,0 +1,114 @@
+"""Robust composition: exact where the data are exact, and far less noise where they are not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bmc.compose import BasisMotion, BasisSet, compose, p_table
+from bmc.errors import BmcError
+from bmc.experiments.exact import exact_basis, exact_torque
+from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
+from bmc.filtering import zero_phase_lowpass
+from bmc.motion import Motion
+from bmc.robust import RobustSettings, robust_p_table
+from bmc.structure import TimeScaleOnly
+from bmc.timescale import Linear
+
+from conftest import relative_error
+
+
+def _noisy(basis, sigma, seed, smooth_hz=None):
+    """The basis with Gaussian torque noise of std ``sigma`` N·m (optionally low-passed)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for b in basis.motions:
+        noise = rng.normal(scale=sigma, size=b.tau.shape)
+        if smooth_hz is not None:
+            noise = zero_phase_lowpass(noise, 1e-3, smooth_hz)
+            noise *= sigma / noise.std(axis=0)
+        out.append(BasisMotion(b.motion, b.t, b.tau + noise, b.q))
+    return BasisSet(tuple(out))
+
+
+@pytest.mark.parametrize("case", range(5))
+def test_exact_data_stay_exact(arm, paper_basis, case):
+    # Exact torques fit eq. (22)'s form exactly, so the prior and the data agree: the same 1e-8 of
+    # peak as the plain solve (interpolation and Simpson rounding, measured ~1e-10).
+    table = robust_p_table(paper_basis).table
+    target = table_ii()[case]
+    assert relative_error(compose(table, target).tau, exact_torque(arm, target)[1]) < 1e-8
+
+
+def test_noise_is_not_amplified(arm, paper_basis):
+    # 0.01 N·m of smooth noise (the size of a learned torque's interior error) on every basis torque.
+    noisy = _noisy(paper_basis, 0.01, seed=3, smooth_hz=5.0)
+    plain, robust = p_table(noisy), robust_p_table(noisy)
+    worst_plain = worst_robust = 0.0
+    for target in table_ii():
+        exact = exact_torque(arm, target)[1]
+        worst_plain = max(worst_plain, relative_error(compose(plain, target).tau, exact))
+        worst_robust = max(worst_robust, relative_error(compose(robust.table, target).tau, exact))
+    # Plain composition amplifies the noise by cond B (~1e3); the robust one keeps it near its own
+    # size (0.01 N·m against ~24 N·m peaks, 4e-4). Measured: plain 0.11, robust 3.8e-4.
+    assert worst_robust < worst_plain / 10
+    assert worst_robust < 5e-3
+    # The weight is chosen from the candidates' interior, not pinned at an end.
+    assert robust.weights[0] < robust.weight <= robust.weights[-1]
+
+
+def test_weights_follow_the_torque_error(arm):
+    """Weighted least squares: a fifth, much noisier motion hurts less once its error is given."""
+    motions = [
+        *table_i(),
+        Motion.from_degrees(PRIMITIVE, (0.7, 1.3), (-20.0, 15.0), Linear(1.3), "e"),
+    ]
+    exact = exact_basis(arm, motions)
+    noisy = _noisy(exact, 0.002, seed=5, smooth_hz=5.0)
+    rng = np.random.default_rng(6)
+    recs = list(noisy.motions)
+    bad = recs[4]
+    recs[4] = BasisMotion(
+        bad.motion, bad.t, bad.tau + rng.normal(scale=0.5, size=bad.tau.shape), bad.q
+    )
+    unweighted = BasisSet(tuple(recs))
+    weighted = BasisSet(
+        tuple(
+            BasisMotion(
+                r.motion, r.t, r.tau, r.q, tau_error=(0.5, 0.5) if i == 4 else (0.002, 0.002)
+            )
+            for i, r in enumerate(recs)
+        )
+    )
+    target = table_ii()[0]
+    truth = exact_torque(arm, target)[1]
+    err_u = relative_error(compose(robust_p_table(unweighted).table, target).tau, truth)
+    err_w = relative_error(compose(robust_p_table(weighted).table, target).tau, truth)
+    assert err_w < err_u / 2  # measured 3.4e-4 unweighted, 5.8e-5 weighted (6x)
+
+
+def test_prefilter_and_its_errors(paper_basis):
+    table = robust_p_table(paper_basis, RobustSettings(prefilter_hz=30.0))
+    assert table.table.p.shape == (2001, 8)
+    with pytest.raises(BmcError, match="prefilter_hz"):
+        robust_p_table(paper_basis, RobustSettings(prefilter_hz=900.0))
+
+
+def test_needs_a_structure_with_a_form(arm):
+    motions = [Motion(PRIMITIVE, (1.0, 1.0), (0.0, 0.0), Linear(r), f"m{r}") for r in (1.0, 1.2)]
+    basis = exact_basis(arm, motions, structure=TimeScaleOnly(motions[0]))
+    with pytest.raises(BmcError, match=r"no eq\. \(22\) form"):
+        robust_p_table(basis)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"weights": (0.0, 1.0)}, "weights"),
+        ({"rest_speed": 1.0}, "rest_speed"),
+        ({"samples": 5}, "samples"),
+    ],
+)
+def test_bad_settings(kwargs, field):
+    with pytest.raises(BmcError, match=f"RobustSettings.{field}"):
+        RobustSettings(**kwargs)
