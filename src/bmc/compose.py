@@ -31,11 +31,13 @@ __all__ = [
     "BasisMotion",
     "BasisSet",
     "Composition",
+    "ErrorModel",
     "PTable",
     "basis_system",
     "compose",
     "compose_many",
     "p_table",
+    "row_errors",
 ]
 
 #: Samples of the common primitive grid on ``[0, T]`` (1 ms steps for the paper's ``T = 2 s``).
@@ -189,6 +191,53 @@ class BasisSet:
 
 
 @dataclass(frozen=True, eq=False)
+class ErrorModel:
+    """How errors of the basis torques reach ``p(t)``: what a predicted band is built from.
+
+    Parameters
+    ----------
+    sensitivity : numpy.ndarray, shape (N, n_unknowns, n_rows)
+        ``∂p(t) / ∂tau_BM(t)`` at each grid instant (``B(t)^+`` for the plain solve of eq. 26).
+    row_error : numpy.ndarray, shape (n_rows,)
+        Estimated RMS error of each basis torque row, N·m (``BasisMotion.tau_error``; 0 where
+        unknown).
+    prior_sensitivity : numpy.ndarray, shape (N, n_unknowns, n_unknowns), optional
+        ``∂p(t) / ∂c`` for robust composition's fitted constants ``c``.
+    coefficient_covariance : numpy.ndarray, shape (n_unknowns, n_unknowns), optional
+        Covariance of ``c`` for independent row errors of size ``row_error``.
+    model_t : numpy.ndarray, shape (K,), optional
+        Primitive times of ``model_error``, s.
+    model_error : numpy.ndarray, shape (K, n_joints), optional
+        RMS error of composition that the row errors do not explain, per joint, N·m: the excess
+        of leave-one-motion-out residuals over their predicted size.
+    """
+
+    sensitivity: np.ndarray
+    row_error: np.ndarray
+    prior_sensitivity: np.ndarray | None = None
+    coefficient_covariance: np.ndarray | None = None
+    model_t: np.ndarray | None = None
+    model_error: np.ndarray | None = None
+
+
+def row_errors(basis: BasisSet) -> np.ndarray:
+    """Each basis torque row's estimated error, N·m: ``tau_error`` stacked, 0 where unknown.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The basis set.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_motions n_joints,)
+    """
+    return np.concatenate(
+        [np.zeros(b.motion.n_joints) if b.tau_error is None else b.tau_error for b in basis.motions]
+    )
+
+
+@dataclass(frozen=True, eq=False)
 class PTable:
     """``p(t)`` of eq. (26) on a common primitive grid, with its running integral and conditioning.
 
@@ -205,6 +254,8 @@ class PTable:
         ``[N_x1 | N_x2]`` multiplies in eq. (19).
     condition : numpy.ndarray, shape (N,)
         Condition number of ``B(t)`` (2-norm).
+    errors : ErrorModel, optional
+        How basis-torque errors reach ``p``; :func:`bmc.uncertainty.band` needs it.
     """
 
     structure: Structure
@@ -212,6 +263,7 @@ class PTable:
     t: np.ndarray
     series: np.ndarray
     condition: np.ndarray
+    errors: ErrorModel | None = None
 
     def __post_init__(self) -> None:
         t = finite_array("p-table t", self.t, (None,))
@@ -228,7 +280,15 @@ class PTable:
         object.__setattr__(self, "condition", cond)
 
     @classmethod
-    def from_p(cls, structure: Structure, primitive: Primitive, t, p, condition) -> PTable:
+    def from_p(
+        cls,
+        structure: Structure,
+        primitive: Primitive,
+        t,
+        p,
+        condition,
+        errors: ErrorModel | None = None,
+    ) -> PTable:
         """A p-table from ``p(t)``: its running integral by composite Simpson.
 
         Parameters
@@ -243,13 +303,15 @@ class PTable:
             ``p(t)``.
         condition : numpy.ndarray, shape (N,)
             Condition number of ``B(t)``.
+        errors : ErrorModel, optional
+            How basis-torque errors reach ``p``.
 
         Returns
         -------
         PTable
         """
         integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
-        return cls(structure, primitive, t, np.hstack((p, integral)), condition)
+        return cls(structure, primitive, t, np.hstack((p, integral)), condition, errors)
 
     @property
     def p(self) -> np.ndarray:
@@ -297,14 +359,14 @@ class Composition:
     condition: np.ndarray
 
 
-def _solve(b: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Solve ``b[k] p[k] = y[k]`` for every instant by SVD: least squares, and the condition."""
+def _solve(b: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve ``b[k] p[k] = y[k]`` at every instant by SVD: least squares, ``b^+``, the condition."""
     u, s, vt = np.linalg.svd(b, full_matrices=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = s[:, 0] / s[:, -1]
-        coef = np.einsum("nji,nj->ni", u, y) / s
-    p = np.einsum("nij,ni->nj", vt, coef)
-    return p, np.where(np.isfinite(cond), cond, np.inf)
+        pinv = np.einsum("nki,nk,njk->nij", vt, 1.0 / s, u)
+    p = np.einsum("nij,nj->ni", pinv, y)
+    return p, pinv, np.where(np.isfinite(cond), cond, np.inf)
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -398,7 +460,7 @@ def p_table(
             f"{structure.n_unknowns} unknowns of the {structure.kind} structure; add basis motions"
         )
     t = np.linspace(0.0, basis.primitive.duration, samples)
-    p, cond = _solve(*basis_system(basis, t))
+    p, pinv, cond = _solve(*basis_system(basis, t))
     worst = int(np.argmax(cond))
     if not cond[worst] <= max_condition:
         raise DegenerateBasisError(
@@ -407,7 +469,8 @@ def p_table(
             "choose basis motions "
             "that differ more"
         )
-    return PTable.from_p(structure, basis.primitive, t, p, cond)
+    errors = ErrorModel(pinv, row_errors(basis))
+    return PTable.from_p(structure, basis.primitive, t, p, cond, errors)
 
 
 def _check_target(table: PTable, target: Motion) -> None:

@@ -169,8 +169,10 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
             f"start_deg = {_floats(np.rad2deg(m.start))}",
             f"time_scale = {time_scale_to_toml(m.time_scale)}",
             f'data = "{m.name}.csv"',
-            "",
         ]
+        if b.tau_error is not None:
+            parts.append(f"tau_error_Nm = {_floats(b.tau_error)}")
+        parts.append("")
     atomic_write(path, "\n".join(parts))
 
 
@@ -389,6 +391,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         where = f"{path} motion {name!r}"
         motion = _motion(t, primitive, where, name)
         data = path.parent / t.get("data", "string", "CSV path relative to the manifest")
+        tau_error = t.get("tau_error_Nm", "numbers", required=False)
         t.done()
         n = motion.n_joints
         cols = read_csv(
@@ -396,10 +399,10 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
             ["t_s"] + [f"q{j + 1}_rad" for j in range(n)] + [f"tau{j + 1}_Nm" for j in range(n)],
         )
         motions.append(motion)
-        records.append((data, cols))
+        records.append((data, cols, tau_error))
     structure = _structure(structure_table, motions, path)
     basis = []
-    for (data, cols), motion in zip(records, motions, strict=True):
+    for (data, cols, tau_error), motion in zip(records, motions, strict=True):
         n = motion.n_joints
         try:
             basis.append(
@@ -408,6 +411,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
                     cols["t_s"],
                     np.column_stack([cols[f"tau{j + 1}_Nm"] for j in range(n)]),
                     np.column_stack([cols[f"q{j + 1}_rad"] for j in range(n)]),
+                    tau_error,
                 )
             )
         except BmcError as exc:

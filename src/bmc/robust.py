@@ -31,7 +31,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from bmc._checks import finite_array
-from bmc.compose import DEFAULT_GRID_SAMPLES, BasisSet, PTable, basis_system
+from bmc.compose import (
+    DEFAULT_GRID_SAMPLES,
+    BasisSet,
+    ErrorModel,
+    PTable,
+    basis_system,
+    row_errors,
+)
 from bmc.errors import BmcError
 from bmc.filtering import zero_phase_lowpass
 
@@ -119,10 +126,12 @@ def _fading(basis: BasisSet, t: np.ndarray, rest_speed: float) -> np.ndarray:
     return np.ones_like(speed) if rest_speed == 0 else np.minimum(speed / rest_speed, 1.0)
 
 
-def _row_weights(basis: BasisSet) -> np.ndarray:
-    sigma = np.concatenate(
-        [np.ones(b.motion.n_joints) if b.tau_error is None else b.tau_error for b in basis.motions]
-    )
+def _row_weights(sigma: np.ndarray) -> np.ndarray:
+    # Rows of unknown error (0) weigh as the typical known one; with none known, all weigh 1.
+    known = sigma[sigma > 0]
+    if known.size == 0:
+        return np.ones_like(sigma)
+    sigma = np.where(sigma > 0, sigma, np.median(known))
     return sigma.mean() / sigma
 
 
@@ -135,22 +144,48 @@ def _fit(b, y, shapes, w, rows):
     return c
 
 
-def _ridge(b, y, shapes, w, c, scale, weight, rows):
-    """The per-instant minimiser of the objective (module note) for a fixed ``c``."""
+def _ridge(b, y, shapes, w, c, scale, weight, rows, sensitivities=False):
+    """The per-instant minimiser of the objective (module note) for a fixed ``c``.
+
+    With ``sensitivities``, also ``∂p/∂y`` (of the weighted rows) and ``∂p/∂c``.
+    """
     bw = b[:, rows] * w[:, None, None]
     yw = y[:, rows] * w[:, None]
     d = (weight / scale) ** 2
     lhs = np.einsum("nij,nik->njk", bw, bw) + np.diag(d)[None]
     rhs = np.einsum("nij,ni->nj", bw, yw) + d * shapes * c
-    return np.linalg.solve(lhs, rhs[..., None])[..., 0]
+    p = np.linalg.solve(lhs, rhs[..., None])[..., 0]
+    if not sensitivities:
+        return p
+    inv = np.linalg.inv(lhs)
+    dp_dy = np.einsum("njk,nik->nji", inv, bw) * w[:, None, None]
+    dp_dc = inv * (d * shapes)[:, None, :]
+    return p, dp_dy, dp_dc
 
 
 def _system(basis: BasisSet, samples: int, settings: RobustSettings):
     t = np.linspace(0.0, basis.primitive.duration, samples)
     b, y = basis_system(basis, t)
     shapes = basis.structure.shapes(basis.primitive, t)
-    rw = np.repeat(_row_weights(basis)[None], t.size, axis=0)
+    rw = np.repeat(_row_weights(row_errors(basis))[None], t.size, axis=0)
     return t, b * rw[:, :, None], y * rw, shapes, _fading(basis, t, settings.rest_speed)
+
+
+def _coefficient_covariance(b, shapes, w, rw, sigma):
+    """Covariance of the fitted ``c`` for independent errors ``sigma`` on every row and instant."""
+    a = (b * shapes[:, None, :]) * w[:, None, None]  # rows already carry rw
+    a = a.reshape(-1, a.shape[2])
+    gram_inv = np.linalg.pinv(a.T @ a)
+    # y enters the fit as w rw y: a row's error sigma becomes w rw sigma.
+    scale = (np.repeat(w[:, None], rw.size, axis=1) * (rw * sigma)[None]).ravel()
+    middle = (a * scale[:, None] ** 2).T @ a
+    return gram_inv @ middle @ gram_inv
+
+
+def _smooth(x: np.ndarray, width: int) -> np.ndarray:
+    kernel = np.ones(width) / width
+    pad = np.pad(x, ((width // 2, width - 1 - width // 2), (0, 0)), mode="edge")
+    return np.stack([np.convolve(pad[:, j], kernel, mode="valid") for j in range(x.shape[1])], 1)
 
 
 def _scale(c: np.ndarray, shapes: np.ndarray) -> np.ndarray:
@@ -209,8 +244,11 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     every = np.arange(len(basis.motions) * nj)
 
     # Leave one motion out: compose it from the others and compare with its own torque.
-    t, b, y, shapes, w = _system(basis, settings.cv_samples, settings)
+    sigma = row_errors(basis)
+    rw = _row_weights(sigma)
+    t_cv, b, y, shapes, w = _system(basis, settings.cv_samples, settings)
     sq = np.zeros(len(settings.weights))
+    residuals = np.zeros((len(settings.weights), t_cv.size, every.size))
     for i in range(len(basis.motions)):
         held = every[i * nj : (i + 1) * nj]
         rest = np.setdiff1d(every, held)
@@ -218,17 +256,34 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         scale = _scale(c, shapes)
         for k, weight in enumerate(settings.weights):
             p = _ridge(b, y, shapes, w, c, scale, weight, rest)
-            pred = np.einsum("nij,nj->ni", b[:, held], p)
-            sq[k] += np.sum((w[:, None] * (pred - y[:, held])) ** 2)
+            # Residuals in N·m of the raw torque (the rows carry their weights).
+            res = (np.einsum("nij,nj->ni", b[:, held], p) - y[:, held]) / rw[held]
+            residuals[k][:, held] = res
+            # The score weighs rows as the fit does: a noisy motion's own noise must not drown it.
+            sq[k] += np.sum((w[:, None] * res * rw[held]) ** 2)
     cv = np.sqrt(sq / (w.size * every.size))
     best = int(np.argmin(cv))
+
+    # What the row errors do not explain, per joint, pooled over motions and smoothed over ~2 % of
+    # T (one instant's residual is one sample of a variance).
+    mean_sq = (residuals[best] ** 2).reshape(t_cv.size, -1, nj).mean(axis=1)
+    own = (sigma**2).reshape(-1, nj).mean(axis=0)
+    model_error = np.sqrt(np.maximum(_smooth(mean_sq, max(3, t_cv.size // 50)) - own, 0.0))
 
     t, b, y, shapes, w = _system(basis, settings.samples, settings)
     c = _fit(b, y, shapes, w, every)
     scale = _scale(c, shapes)
-    p = _ridge(b, y, shapes, w, c, scale, settings.weights[best], every)
+    p, dp_dyw, dp_dc = _ridge(b, y, shapes, w, c, scale, settings.weights[best], every, True)
     s = np.linalg.svd(basis_system(basis, t)[0], compute_uv=False)
     with np.errstate(divide="ignore"):
         cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
-    table = PTable.from_p(structure, basis.primitive, t, p, cond)
+    errors = ErrorModel(
+        sensitivity=dp_dyw * rw[None, None, :],
+        row_error=sigma,
+        prior_sensitivity=dp_dc,
+        coefficient_covariance=_coefficient_covariance(b, shapes, w, rw, sigma),
+        model_t=t_cv,
+        model_error=model_error,
+    )
+    table = PTable.from_p(structure, basis.primitive, t, p, cond, errors)
     return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)

@@ -1,0 +1,131 @@
+"""What a composition is worth before it is run: scaled conditioning, noise amplification, bands.
+
+A composed torque is linear in the basis torques, so their errors reach it through known maps
+(:class:`~bmc.compose.ErrorModel`). For a target, :func:`amplification` is the gain from a unit
+error on every basis torque row to the composed torque, over time, and :func:`band` the predicted
+half-width of the composed torque's error at a chosen coverage:
+
+``var = Σ_r (N_x1 K_r σ_r)²  +  walk  +  diag(M C Mᵀ)  +  model²``
+
+with ``K = ∂p/∂tau_BM`` at the instant, ``σ_r`` each row's estimated error (``tau_error``),
+``M = N_x1 ∂p/∂c + N_x2 ∫ ∂p/∂c`` and ``C`` the covariance of robust composition's fitted
+constants, and ``model`` the part of the leave-one-motion-out residuals that the row errors do
+not explain; row errors independent from grid instant to instant add to ``N_x2 ∫p`` as a random
+walk. The half-width is ``z`` standard deviations (Gaussian).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import cumulative_simpson
+from scipy.stats import norm
+
+from bmc._interp import stencil
+from bmc.compose import BasisSet, Composition, PTable, basis_system
+from bmc.errors import BmcError
+
+__all__ = ["amplification", "band", "scaled_condition"]
+
+
+def scaled_condition(basis: BasisSet, t: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """``cond(B(t) diag(scale))``: conditioning with the columns at their physical size.
+
+    Scaling column ``u`` by the typical size of ``p_u`` makes the condition number bound the
+    relative error of the torque contributions rather than of ``p``'s mixed units.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The basis set.
+    t : numpy.ndarray, shape (N,)
+        Primitive times, s.
+    scale : numpy.ndarray, shape (n_unknowns,)
+        Typical size of each entry of ``p`` (e.g. :attr:`bmc.robust.RobustTable.scale`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N,)
+    """
+    b = basis_system(basis, t)[0] * np.asarray(scale, dtype=float)[None, None, :]
+    s = np.linalg.svd(b, compute_uv=False)
+    with np.errstate(divide="ignore"):
+        return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+
+
+def _at(table: PTable, comp: Composition, x: np.ndarray) -> np.ndarray:
+    """``x`` (grid-major) at the composition's primitive times, by the table's stencil."""
+    flat = x.reshape(x.shape[0], -1)
+    return stencil(table.t, comp.primitive_time)(flat).reshape((-1, *x.shape[1:]))
+
+
+def _errors(table: PTable):
+    if table.errors is None:
+        raise BmcError(
+            "band: the p-table carries no error model; build it with p_table or robust_p_table"
+        )
+    return table.errors
+
+
+def amplification(table: PTable, comp: Composition) -> np.ndarray:
+    """Gain from a unit error on every basis torque row to the composed torque, per joint.
+
+    Parameters
+    ----------
+    table : PTable
+        The table the composition came from.
+    comp : Composition
+        The composition.
+
+    Returns
+    -------
+    numpy.ndarray, shape (M, n_joints)
+        ``sqrt(Σ_r (N_x1 K)_{jr}²)``: the composed torque's RMS error for independent unit
+        (1 N·m) errors on every row, at each output sample.
+    """
+    errors = _errors(table)
+    n1, _ = table.structure.regressors(comp.target, comp.primitive_time)
+    gain = np.einsum("mju,mur->mjr", n1, _at(table, comp, errors.sensitivity))
+    return np.sqrt(np.sum(gain**2, axis=2))
+
+
+def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
+    """Predicted half-width of the composed torque's error (see the module note).
+
+    Parameters
+    ----------
+    table : PTable
+        The table the composition came from, with its error model.
+    comp : Composition
+        The composition.
+    coverage : float, optional
+        Two-sided probability the band claims, in (0, 1).
+
+    Returns
+    -------
+    numpy.ndarray, shape (M, n_joints)
+        Half-width, N·m: the error should stay within ``±band`` at ``coverage`` of the samples.
+    """
+    if not 0.0 < coverage < 1.0:
+        raise BmcError(f"band coverage: expected a probability in (0, 1), got {coverage!r}")
+    errors = _errors(table)
+    n1, n2 = table.structure.regressors(comp.target, comp.primitive_time)
+    k = errors.sensitivity * errors.row_error[None, None, :]
+    direct = np.einsum("mju,mur->mjr", n1, _at(table, comp, k))
+    var = np.sum(direct**2, axis=2)
+    # Independent errors from grid instant to instant add up in ∫p as a random walk.
+    h = np.gradient(table.t)
+    walk = np.cumsum(np.einsum("n,nur,nvr->nuv", h**2, k, k), axis=0)
+    var += np.einsum("mju,muv,mjv->mj", n2, _at(table, comp, walk), n2)
+    if errors.prior_sensitivity is not None:
+        j = errors.prior_sensitivity
+        j_int = cumulative_simpson(j, x=table.t, axis=0, initial=0.0)
+        m = np.einsum("mju,muv->mjv", n1, _at(table, comp, j)) + np.einsum(
+            "mju,muv->mjv", n2, _at(table, comp, j_int)
+        )
+        var += np.einsum("mjv,vw,mjw->mj", m, errors.coefficient_covariance, m)
+    if errors.model_error is not None:
+        model = np.column_stack(
+            [np.interp(comp.primitive_time, errors.model_t, col) for col in errors.model_error.T]
+        )
+        var += model**2
+    return norm.ppf(0.5 + coverage / 2.0) * np.sqrt(var)
