@@ -71,6 +71,7 @@ __all__ = [
     "measured_velocity",
     "save_state",
     "step_session",
+    "torque_error",
 ]
 
 STATUSES = ("running", "converged", "budget", "diverged")
@@ -432,6 +433,33 @@ class InverseModelLaw(_Law):
         h = self.guess.mass_matrix(reference.q)
         inertial = self.guess_scale * np.einsum("nij,nj->ni", h, dqdd)
         return inertial - self.controller.feedback(q, qd, reference.q, reference.qd)
+
+
+def torque_error(law: _Law, reference: Reference, q, qd) -> np.ndarray:
+    """Estimated RMS error of the feedforward a trial ran with: what the law would still correct.
+
+    The law's correction at gain 1 (for the inverse-model law with the full guess, not the
+    deliberately halved one) is its estimate of the torque the trial lacked; its RMS over the
+    trial sizes the error of a learned torque (``BasisMotion.tau_error``).
+
+    Parameters
+    ----------
+    law : NaiveLaw, ArimotoLaw or InverseModelLaw
+        The learning law.
+    reference : Reference
+        The trial's reference.
+    q, qd : numpy.ndarray, shape (N, 2)
+        Measured angles (rad) and velocities (rad/s) of the trial.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        N·m per joint.
+    """
+    if isinstance(law, InverseModelLaw):
+        law = replace(law, guess_scale=1.0)
+    correction = law.correction(reference, np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
+    return np.sqrt(np.mean(correction**2, axis=0))
 
 
 def _check_type(owner: str, name: str, value, kind) -> None:
