@@ -33,6 +33,8 @@ def _positive_rate(text: str) -> float:
 
 def _parser() -> argparse.ArgumentParser:
     from bmc.experiments.demo import CONDITIONS as demo_conditions
+    from bmc.experiments.demo import DEMO_TRIALS, MUJOCO_CONDITION
+    from bmc.plants.analytic import DEMO_CONDITIONS
 
     parser = argparse.ArgumentParser(
         prog="bmc", description="Feedforward torques by basis-motion torque composition."
@@ -57,12 +59,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder")
     p.add_argument(
         "--conditions",
-        default=",".join(demo_conditions),
-        help=f"comma-separated plant conditions (default: all of {','.join(demo_conditions)})",
+        help=f"comma-separated plant conditions (default: all of {','.join(demo_conditions)}, "
+        f"and {MUJOCO_CONDITION} with --plant mujoco)",
     )
     p.add_argument("--seed", type=_non_negative, default=0, help="seed of noise and drift (0)")
-
-    from bmc.plants.analytic import DEMO_CONDITIONS
+    p.add_argument(
+        "--trials", type=_positive_int, default=DEMO_TRIALS,
+        help=f"trial budget of every learning run ({DEMO_TRIALS}); fewer is a smoke test",
+    )  # fmt: skip
+    _plant_arguments(p, f"run the {MUJOCO_CONDITION} condition too (~35 ms a trial)")
 
     p = sub.add_parser(
         "learn",
@@ -77,10 +82,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, type=Path, help="output folder")
     p.add_argument(
         "--plant-condition", choices=DEMO_CONDITIONS, default="paper",
-        help="simulated plant condition (paper)",
+        help="simulated plant condition (paper); with --plant mujoco only paper (no noise) or "
+        "noise",
     )  # fmt: skip
     p.add_argument("--seed", type=_non_negative, default=0, help="noise and drift seed (0)")
     p.add_argument("--trials", type=_positive_int, help="trial budget per motion (the spec's)")
+    _plant_arguments(p, "learn on MuJoCo")
 
     p = sub.add_parser("ilc", help="learn on a real robot, one trial at a time, through files")
     ilc = p.add_subparsers(dest="ilc_command", required=True)
@@ -92,6 +99,25 @@ def _parser() -> argparse.ArgumentParser:
     q.add_argument("--state", required=True, type=Path, help="session folder")
     q.add_argument("--log", required=True, type=Path, help="measured log CSV of the trial")
     return parser
+
+
+def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
+    from bmc.experiments.learn import PLANTS
+
+    p.add_argument(
+        "--plant", choices=PLANTS, default="analytic",
+        help=f"simulated plant (analytic); mujoco: {mujoco}",
+    )  # fmt: skip
+    p.add_argument(
+        "--model", type=Path, metavar="FILE.xml",
+        help="with --plant mujoco, a user MJCF with two hinge joints (default: the shipped one)",
+    )  # fmt: skip
+
+
+def _check_model(args) -> None:
+    # One line before any work: an MJCF on the analytic plant is a mistake, not a no-op.
+    if args.model is not None and args.plant != "mujoco":
+        raise BmcError(f"--model: expected --plant mujoco with an MJCF, got --plant {args.plant}")
 
 
 def _non_negative(text: str) -> int:
@@ -179,8 +205,20 @@ def _demo(args) -> int:
     from bmc.io import atomic_write
 
     start = time.perf_counter()
-    conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
-    result = demo.run(args.out, conditions=conditions, seed=args.seed)
+    _check_model(args)
+    mujoco = args.plant == "mujoco"
+    if args.conditions is None:
+        conditions = list(demo.ALL_CONDITIONS if mujoco else demo.CONDITIONS)
+    else:
+        conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    if demo.MUJOCO_CONDITION in conditions and not mujoco:
+        raise BmcError(
+            f"--conditions: expected {demo.MUJOCO_CONDITION!r} only with --plant mujoco "
+            "(MuJoCo trials cost ~50 times an analytic trial)"
+        )
+    result = demo.run(
+        args.out, conditions=conditions, seed=args.seed, trials=args.trials, model=args.model
+    )
     print("[report] figures and report")
     files = report.write_demo_report(result, args.out)
     metrics = dict(result.metrics, timing={"total_s": time.perf_counter() - start})
@@ -195,10 +233,23 @@ def _learn(args) -> int:
     from bmc.experiments import learn
 
     start = time.perf_counter()
+    _check_model(args)
     result = learn.run(
-        args.out, args.spec, args.plant_condition, args.seed, args.trials, progress=sys.stderr
+        args.out,
+        args.spec,
+        args.plant_condition,
+        args.seed,
+        args.trials,
+        progress=sys.stderr,
+        plant=args.plant,
+        model=args.model,
     )
-    motions = result.metrics["motions"]
+    doc = result.metrics
+    print(
+        f"plant: {doc['plant']}" + (f" ({doc['model']})" if doc["model"] else "")
+        + f", condition {doc['condition']}, seed {doc['seed']}"
+    )  # fmt: skip
+    motions = doc["motions"]
     floors = {
         name: m["evaluation"]["oracle_qd_true_rms_rad_s"] or m["evaluation"]["oracle_qd_rms_rad_s"]
         for name, m in motions.items()

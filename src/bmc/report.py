@@ -453,8 +453,23 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
             f"{result.exact_error:.1e} of its peak: what follows is due to the learned data, "
             "not to the arithmetic.",
         ),
-        ("h2", "Summary: BMC against CTM, per condition"),
     ]
+    # A MuJoCo condition is the one whose dynamics bmc did not write: say what differs.
+    for name, m in metrics.items():
+        if m.get("plant") == "mujoco":
+            blocks.append(
+                (
+                    "p",
+                    f"**{name}** runs the same pipeline on MuJoCo with the MJCF "
+                    f"`{Path(m['model']).name}` (its damping, frictionloss and armature kept), no "
+                    "noise: dynamics bmc did not write. Coulomb friction is MuJoCo's dry-friction "
+                    "constraint, not ρ sgn(q̇), and rotor inertia is armature on the diagonal of H "
+                    "(in the shipped model on both joints, so joint 2's breaks eq. (4)'s structure "
+                    "as in the rotor condition); the oracle is MuJoCo's own inverse dynamics "
+                    "(mj_inverse).",
+                )
+            )
+    blocks.append(("h2", "Summary: BMC against CTM, per condition"))
     for name, m in metrics.items():
         cases = m["cases"]
         blocks.append(("p", f"**{name}**: " + comparison_sentence(cases, "BMC", "CTM")))

@@ -20,10 +20,16 @@ the five Table II targets are then run with five feedforwards, each evaluated on
 Errors are measured on the true (not the measured) joint states, over the whole motion, both
 joints together: ``vel_rms = sqrt(mean_k |Δq̇_k|²)``, ``vel_max = max_k |Δq̇_k|`` with ``|·|`` the
 Euclidean norm over joints, and likewise for angles.
+
+The conditions are the analytic arm's five (:data:`CONDITIONS`) and ``mujoco``
+(:data:`MUJOCO_CONDITION`): the same pipeline on MuJoCo with the shipped MJCF (or a user's),
+frictionloss and armature on, no noise, dynamics bmc did not write. A MuJoCo trial costs ~50 times
+an analytic one, so ``mujoco`` is not among the defaults; ``bmc demo --plant mujoco`` adds it.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -34,28 +40,44 @@ import numpy as np
 from bmc.compose import BasisMotion, BasisSet, PTable, compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
+from bmc.experiments.learn import make_plant, model_file
 from bmc.experiments.paper import table_ii
 from bmc.identify import THETA_NAMES, Identification, ctm_torque, estimate
 from bmc.ilc import IlcSpec, Learner, LearningResult, default_spec_path, learn, load_spec
 from bmc.io import save_basis
-from bmc.plants.analytic import demo_plant
-from bmc.plants.base import Reference, TrialLog
+from bmc.plants.base import Plant, Reference, TrialLog
 from bmc.plants.two_link import TwoLinkArm
 
 __all__ = [
+    "ALL_CONDITIONS",
     "CONDITIONS",
     "DEMO_TRIALS",
     "EVALUATION_TRIAL",
     "METHODS",
+    "MUJOCO_CONDITION",
     "CaseRun",
     "ConditionResult",
     "DemoResult",
+    "condition_plant",
     "run",
     "tracking_metrics",
 ]
 
-#: Plant conditions of the robustness matrix (see :func:`bmc.plants.analytic.demo_plant`).
+#: Plant conditions of the robustness matrix on the analytic arm (see
+#: :func:`bmc.plants.analytic.demo_plant`): the default ``bmc demo``.
 CONDITIONS = ("paper", "noise", "stribeck", "rotor", "realistic")
+
+#: The MuJoCo condition: the MJCF with frictionloss and armature on, no noise (``--plant mujoco``).
+MUJOCO_CONDITION = "mujoco"
+
+#: Every condition :func:`run` accepts.
+ALL_CONDITIONS = (*CONDITIONS, MUJOCO_CONDITION)
+
+# Each demo condition as the (plant, plant condition) of bmc.experiments.learn.make_plant, which
+# `bmc learn --plant ... --plant-condition ...` uses too.
+_CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
+    MUJOCO_CONDITION: ("mujoco", "paper")
+}
 
 #: Feedforwards compared on every target.
 METHODS = ("BMC", "CTM", "ILC", "PD", "oracle")
@@ -168,6 +190,35 @@ class DemoResult:
     metrics: dict
 
 
+def condition_plant(name: str, seed: int = 0, model: str | os.PathLike | None = None) -> Plant:
+    """The plant of a demo condition.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`ALL_CONDITIONS`.
+    seed : int
+        Seed of the noise and drift, >= 0.
+    model : path-like, optional
+        The MJCF of the ``mujoco`` condition (two hinge joints); ``None`` for the shipped one.
+        Ignored by the analytic conditions.
+
+    Returns
+    -------
+    Plant
+        :func:`bmc.experiments.learn.make_plant` of the condition's plant and plant condition.
+
+    Raises
+    ------
+    BmcError
+        If ``name`` is not a condition, or the MJCF is refused.
+    """
+    if name not in _CONDITION_PLANTS:
+        raise BmcError(f"demo condition: expected one of {', '.join(ALL_CONDITIONS)}, got {name!r}")
+    plant, condition = _CONDITION_PLANTS[name]
+    return make_plant(plant, condition, seed, model if plant == "mujoco" else None)
+
+
 def _exact_error(spec: IlcSpec, targets: Sequence) -> float:
     arm = TwoLinkArm()
     table = p_table(exact_basis(arm, spec.motions, spec.rate))
@@ -181,15 +232,14 @@ def _exact_error(spec: IlcSpec, targets: Sequence) -> float:
 
 def _run_condition(
     name: str,
+    plant: Plant,
     spec: IlcSpec,
     targets: Sequence,
-    seed: int,
     trials: int,
     out: Path | None,
     progress: Callable[[str], None],
 ) -> ConditionResult:
     start = time.perf_counter()
-    plant = demo_plant(name, seed=seed)
     controller = spec.controller
     learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
 
@@ -258,6 +308,7 @@ def run(
     seed: int = 0,
     trials: int = DEMO_TRIALS,
     progress: Callable[[str], None] = print,
+    model: str | os.PathLike | None = None,
 ) -> DemoResult:
     """Run the paper's experiment on the default arm for every condition.
 
@@ -268,32 +319,51 @@ def run(
     spec : IlcSpec, optional
         Basis motions, controller and learner; the shipped Table I spec by default.
     conditions : sequence of str, optional
-        Plant conditions, from :data:`CONDITIONS`.
+        Plant conditions, from :data:`ALL_CONDITIONS`; the analytic ones by default.
     seed : int, optional
         Seed of the plants' noise and drift.
     trials : int, optional
         Trial budget of every learning run (:data:`DEMO_TRIALS`).
     progress : callable, optional
         Receives one line per stage.
+    model : path-like, optional
+        The MJCF of the ``mujoco`` condition; ``None`` for the shipped one.
 
     Returns
     -------
     DemoResult
+
+    Raises
+    ------
+    BmcError
+        On an unknown or empty list of conditions, an MJCF without the ``mujoco`` condition or
+        one that is refused, or a learning run that fails.
     """
     spec = spec if spec is not None else load_spec(default_spec_path())
-    unknown = [c for c in conditions if c not in CONDITIONS]
+    unknown = [c for c in conditions if c not in ALL_CONDITIONS]
     if unknown or not conditions:
-        raise BmcError(f"demo conditions: expected some of {', '.join(CONDITIONS)}, got {unknown}")
+        raise BmcError(
+            f"demo conditions: expected some of {', '.join(ALL_CONDITIONS)}, got {unknown}"
+        )
+    if model is not None and MUJOCO_CONDITION not in conditions:
+        raise BmcError(
+            f"demo model: expected the {MUJOCO_CONDITION!r} condition among the conditions to "
+            f"run the MJCF on, got {', '.join(conditions)}"
+        )
+    # Every plant first, so that a refused MJCF fails before minutes of learning.
+    plants = {name: condition_plant(name, seed, model) for name in conditions}
     targets = table_ii()
     exact = _exact_error(spec, targets)
     progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
     results = {}
     for i, name in enumerate(conditions, start=1):
         progress(f"[2/2] condition {name} ({i}/{len(conditions)}): learn, compose, identify, run")
-        results[name] = _run_condition(name, spec, targets, seed, trials, out, progress)
+        results[name] = _run_condition(name, plants[name], spec, targets, trials, out, progress)
     metrics = {
         "conditions": {
             name: {
+                "plant": _CONDITION_PLANTS[name][0],
+                "model": model_file(plants[name]),
                 "cases": {case: run.metrics for case, run in res.cases.items()},
                 "identification": dict(
                     zip(THETA_NAMES, map(float, res.identification.theta), strict=True)

@@ -1,7 +1,8 @@
 """The ``bmc learn`` pipeline: learn every basis motion of a spec on the simulated arm.
 
-For each motion of the spec (:func:`bmc.ilc.load_spec`) the learner runs on the analytic plant
-under the chosen condition, checkpointing after every trial under ``OUT/checkpoints/<name>/``;
+For each motion of the spec (:func:`bmc.ilc.load_spec`) the learner runs on the simulated plant
+(:func:`make_plant`: the analytic arm under one of its conditions, or a MuJoCo model),
+checkpointing after every trial under ``OUT/checkpoints/<name>/``;
 started again on the same ``OUT`` it resumes each motion from its last finished trial. Then the
 learned torque and the plant's ``oracle`` are each run on the same fresh trials (same seed, trial
 keys ``EVALUATION_TRIALS``) to compare the learned torque with the floor the plant's own inverse
@@ -28,9 +29,28 @@ from bmc.compose import BasisMotion, BasisSet
 from bmc.errors import BmcError
 from bmc.ilc import IlcSpec, Learner, LearningResult, default_spec_path, evaluate, learn, load_spec
 from bmc.io import atomic_write, save_basis
-from bmc.plants.analytic import DEMO_CONDITIONS, demo_plant
+from bmc.plants.analytic import DEMO_CONDITIONS, PlantConditions, demo_plant
+from bmc.plants.base import Plant
+from bmc.plants.mujoco import MujocoPlant, default_model_path
 
-__all__ = ["EVALUATION_TRIALS", "LearnRun", "run"]
+__all__ = [
+    "EVALUATION_TRIALS",
+    "MUJOCO_CONDITIONS",
+    "PLANTS",
+    "LearnRun",
+    "make_plant",
+    "model_file",
+    "run",
+]
+
+#: The simulated plants: bmc's analytic arm, or a MuJoCo model (``--plant``).
+PLANTS = ("analytic", "mujoco")
+
+#: The plant conditions a MuJoCo model runs under, and the measurement model of each (the analytic
+#: plant's own, :mod:`bmc.plants.measure`). Only the measurement applies: a MuJoCo model's dynamics
+#: are its MJCF's, so there is no Stribeck friction (``stribeck``, ``realistic``), and rotor inertia
+#: is the MJCF's armature, not a switch (``rotor``).
+MUJOCO_CONDITIONS = {"paper": PlantConditions.paper, "noise": PlantConditions.noise}
 
 #: Trial keys of the evaluation runs: far beyond any learning budget, so their noise and drift are
 #: fresh draws, the same for the learned torque and the oracle.
@@ -63,6 +83,79 @@ def _mean(records, name: str) -> list[float] | None:
     return [float(v) for v in np.mean(values, axis=0)]
 
 
+def make_plant(
+    plant: str = "analytic",
+    condition: str = "paper",
+    seed: int = 0,
+    model: str | os.PathLike | None = None,
+) -> Plant:
+    """The simulated plant of ``bmc learn`` and ``bmc demo``: one place maps names to plants.
+
+    Parameters
+    ----------
+    plant : str
+        One of :data:`PLANTS`: ``analytic`` (:func:`bmc.plants.analytic.demo_plant`) or
+        ``mujoco`` (:class:`bmc.plants.mujoco.MujocoPlant` with frictionloss and armature on).
+    condition : str
+        For ``analytic``, one of :data:`bmc.plants.analytic.DEMO_CONDITIONS`; for ``mujoco``, one
+        of :data:`MUJOCO_CONDITIONS`: ``paper`` (no noise) or ``noise`` (encoder quantisation,
+        velocity noise, friction drift).
+    seed : int
+        Seed of the noise and drift, >= 0.
+    model : path-like, optional
+        An MJCF file with two hinge joints for ``mujoco``; ``None`` for the shipped one.
+
+    Returns
+    -------
+    Plant
+
+    Raises
+    ------
+    BmcError
+        On an unknown plant or condition, a condition MuJoCo cannot run, a model given for the
+        analytic plant, or an MJCF that :class:`~bmc.plants.mujoco.MujocoPlant` refuses.
+    """
+    if plant == "analytic":
+        if model is not None:
+            raise BmcError(
+                f"plant model: expected none with the analytic plant (an MJCF needs --plant "
+                f"mujoco), got {os.fspath(model)!r}"
+            )
+        if condition not in DEMO_CONDITIONS:
+            raise BmcError(
+                f"plant condition: expected one of {', '.join(DEMO_CONDITIONS)}, got {condition!r}"
+            )
+        return demo_plant(condition, seed)
+    if plant == "mujoco":
+        if condition not in MUJOCO_CONDITIONS:
+            raise BmcError(
+                f"plant condition: expected {' or '.join(MUJOCO_CONDITIONS)} with the MuJoCo "
+                f"plant (it has no Stribeck friction; its rotor inertia is the MJCF's armature), "
+                f"got {condition!r}"
+            )
+        return MujocoPlant(model, MUJOCO_CONDITIONS[condition](seed))
+    raise BmcError(f"plant: expected one of {', '.join(PLANTS)}, got {plant!r}")
+
+
+def model_file(plant: Plant) -> str | None:
+    """The MJCF file a plant runs, as recorded in ``learning.json`` and ``metrics.json``.
+
+    Parameters
+    ----------
+    plant : Plant
+        A plant of :func:`make_plant`.
+
+    Returns
+    -------
+    str or None
+        The MuJoCo plant's MJCF path (the shipped one's when it was made without one); ``None``
+        for any other plant.
+    """
+    if not isinstance(plant, MujocoPlant):
+        return None
+    return os.fspath(plant.model_path) if plant.model_path is not None else default_model_path()
+
+
 def run(
     out: str | os.PathLike,
     spec_path: str | os.PathLike | None = None,
@@ -70,6 +163,8 @@ def run(
     seed: int = 0,
     trials: int | None = None,
     progress: TextIO | None = None,
+    plant: str = "analytic",
+    model: str | os.PathLike | None = None,
 ) -> LearnRun:
     """Learn every motion of a spec on the simulated plant and write the basis set.
 
@@ -81,13 +176,17 @@ def run(
         The learning spec; the shipped Table I spec (:func:`bmc.ilc.default_spec_path`) when
         ``None``.
     condition : str
-        Plant condition, one of :data:`bmc.plants.analytic.DEMO_CONDITIONS`.
+        Plant condition (see :func:`make_plant`).
     seed : int
         Seed of the plant's noise and drift, >= 0.
     trials : int, optional
         Trial budget per motion, overriding the spec's ``max_trials``.
     progress : text stream or None
         Where the progress bars go (the command line passes ``sys.stderr``); none by default.
+    plant : str
+        ``analytic`` or ``mujoco`` (see :func:`make_plant`).
+    model : path-like, optional
+        The MuJoCo plant's MJCF; ``None`` for the shipped one.
 
     Returns
     -------
@@ -101,14 +200,14 @@ def run(
     out = Path(out)
     spec_path = Path(spec_path) if spec_path is not None else default_spec_path()
     spec: IlcSpec = load_spec(spec_path)
-    if condition not in DEMO_CONDITIONS:
-        raise BmcError(
-            f"plant condition: expected one of {', '.join(DEMO_CONDITIONS)}, got {condition!r}"
-        )
     learner = spec.learner
     if trials is not None:
         learner = Learner(learner.law, replace(learner.settings, max_trials=trials))
-    plant = demo_plant(condition, seed)
+    simulated = make_plant(plant, condition, seed, model)
+    mjcf = model_file(simulated)
+    # The model's content, not its path, keys the checkpoints: an edited MJCF must not resume
+    # learning made on another model.
+    model_sha = hashlib.sha256(Path(mjcf).read_bytes()).hexdigest() if mjcf else None
     spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
     results: dict[str, LearningResult] = {}
     motions_json: dict[str, dict] = {}
@@ -118,12 +217,14 @@ def run(
         meta = {
             "spec_sha256": spec_hash,
             "motion": motion.name,
+            "plant": plant,
+            "model_sha256": model_sha,
             "condition": condition,
             "seed": seed,
             "max_trials": learner.settings.max_trials,
         }
         result = learn(
-            plant,
+            simulated,
             reference,
             learner,
             spec.controller,
@@ -133,9 +234,9 @@ def run(
             label=f"motion {motion.name}",
         )
         results[motion.name] = result
-        learned = evaluate(plant, reference, result.tau, spec.controller, EVALUATION_TRIALS)
+        learned = evaluate(simulated, reference, result.tau, spec.controller, EVALUATION_TRIALS)
         oracle = evaluate(
-            plant, reference, plant.oracle(reference), spec.controller, EVALUATION_TRIALS
+            simulated, reference, simulated.oracle(reference), spec.controller, EVALUATION_TRIALS
         )
         first, best = result.record[0], result.record[result.best_trial]
         motions_json[motion.name] = {
@@ -164,6 +265,9 @@ def run(
     metrics = {
         "spec": str(spec_path),
         "spec_sha256": spec_hash,
+        "plant": plant,
+        "model": mjcf,
+        "model_sha256": model_sha,
         "condition": condition,
         "seed": seed,
         "max_trials": learner.settings.max_trials,
