@@ -39,16 +39,35 @@ def test_report_embeds_every_figure(demo_out):
     html = (demo_out / "report.html").read_text()
     images = re.findall(r'<img [^>]*src="data:image/png;base64,[A-Za-z0-9+/=]{1000,}"', html)
     md = (demo_out / "report.md").read_text()
-    assert len(images) == md.count("![") == 6
+    assert len(images) == md.count("![") == 7
     assert "BMC beats CTM in" in md  # the plain comparison, per condition
 
 
 def test_physics_in_the_paper_condition(demo_out):
-    """With the paper's structure and no noise, learning on the target itself is best among the
-    methods a real robot can run, and feedback alone is worst."""
+    """With the paper's structure and no noise, learning on the target itself beats the paper's
+    composition (eq. 26 as written), CTM and PD, and feedback alone is worst. (Robust composition
+    may beat ILC where ILC's 100 trials have not reached its floor: Case 1's slow ending.)"""
     cases = json.loads((demo_out / "metrics.json").read_text())["conditions"]["paper"]["cases"]
     for case, row in cases.items():
         for key in ("vel_rms", "pos_rms"):
-            for other in ("BMC", "CTM", "PD"):
+            for other in ("BMC_plain", "CTM", "PD"):
                 assert row["ILC"][key] <= row[other][key], (case, key, other)
             assert row["PD"][key] == max(row[m][key] for m in METHODS), (case, key)
+
+
+def test_robust_composition_in_the_stribeck_condition():
+    """Issue 6's claims on the condition where noise, drift and Stribeck friction act but the
+    paper's structure holds (seed 0; deterministic)."""
+    from bmc.experiments.demo import run
+
+    metrics = run(None, conditions=["stribeck"], progress=lambda line: None).metrics
+    m = metrics["conditions"]["stribeck"]
+    cases = m["cases"]
+    worst = {k: max(row[k]["vel_rms"] for row in cases.values()) for k in ("BMC_plain", "BMC")}
+    # At least 5-fold on the worst case (measured 14x).
+    assert worst["BMC_plain"] >= 5 * worst["BMC"]
+    for case, row in cases.items():
+        # Within 3x of ILC on the target (measured at most 1.23x).
+        assert row["BMC"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"], case
+        # The predicted 90 % band holds at >= 90 % of samples (measured 0.956-0.995).
+        assert m["band_coverage"][case] >= 0.9, case

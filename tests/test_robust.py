@@ -83,7 +83,8 @@ def test_weights_follow_the_torque_error(arm):
     target = table_ii()[0]
     truth = exact_torque(arm, target)[1]
     err_u = relative_error(compose(robust_p_table(unweighted).table, target).tau, truth)
-    err_w = relative_error(compose(robust_p_table(weighted).table, target).tau, truth)
+    settings = RobustSettings(weigh_rows=True)
+    err_w = relative_error(compose(robust_p_table(weighted, settings).table, target).tau, truth)
     assert err_w < err_u / 2  # measured 3.4e-4 unweighted, 5.8e-5 weighted (6x)
 
 

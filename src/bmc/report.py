@@ -18,6 +18,7 @@ from bmc.compose import PTable
 __all__ = [
     "comparison_sentence",
     "markdown_table",
+    "plot_bands",
     "plot_conditioning",
     "plot_error_norms",
     "plot_learning_curves",
@@ -111,7 +112,9 @@ def plot_learning_curves(
 
 #: Line style of each method in comparison figures.
 METHOD_STYLE = {
+    "BMC_plain": {"color": "C9", "ls": "--"},
     "BMC": {"color": "C0"},
+    "BMC_designed": {"color": "C4"},
     "CTM": {"color": "C3"},
     "ILC": {"color": "C2"},
     "PD": {"color": "C7"},
@@ -244,6 +247,43 @@ def plot_conditioning(tables: Mapping[str, PTable], path: str | os.PathLike) -> 
     ax.set_ylabel("cond B(t)")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def plot_bands(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> list[Path]:
+    """A composed torque's difference to a reference torque, inside its predicted band.
+
+    Parameters
+    ----------
+    runs : sequence of (str, numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        Case name, time (M,) s, the difference (M, n_joints) N·m and the band's half-width
+        (M, n_joints) N·m.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    n = len(runs)
+    nj = runs[0][2].shape[1]
+    fig, axes = plt.subplots(
+        nj, n, figsize=(3.3 * n, 2.4 * nj), constrained_layout=True, squeeze=False, sharex="col"
+    )
+    for col, (case, t, diff, half) in enumerate(runs):
+        for j in range(nj):
+            ax = axes[j, col]
+            ax.fill_between(t, -half[:, j], half[:, j], color="C0", alpha=0.25, lw=0, label="band")
+            ax.plot(t, diff[:, j], color="k", lw=0.8, label="difference")
+            ax.grid(alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(f"joint {j + 1} [N·m]")
+        axes[0, col].set_title(f"Case {case}", fontsize=9)
+        axes[-1, col].set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
     return save_figure(fig, path)
 
 
@@ -383,6 +423,10 @@ def comparison_sentence(cases: Mapping, method: str, baseline: str, key: str = "
     )
 
 
+def _worst(cases: Mapping, method: str, key: str = "vel_rms") -> float:
+    return max(row[method][key] for row in cases.values())
+
+
 def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
     """Figures (PNG + SVG) and the report (Markdown + HTML) of :func:`bmc.experiments.demo.run`.
 
@@ -404,6 +448,9 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
     metrics = result.metrics["conditions"]
     shown = FIGURE_CONDITION if FIGURE_CONDITION in conds else next(iter(conds))
     c = conds[shown]
+    order = ("BMC_plain", "BMC", "BMC_designed", "CTM", "ILC", "PD", "oracle")
+    present = next(iter(next(iter(metrics.values()))["cases"].values()))
+    methods = [m for m in order if m in present]
     written: list[Path] = []
 
     def bmc_runs(names):
@@ -419,13 +466,26 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
     written += plot_tracking(
         bmc_runs(("4", "5")), figs / "fig7_cases45", f"Fig. 7 — BMC, Cases 4–5 ({shown})"
     )
+    fig8 = [m for m in ("BMC_plain", "BMC", "BMC_designed", "CTM", "ILC") if m in methods]
     panels = [
-        (name, res.cases["4"].reference, {m: res.cases["4"].logs[m] for m in ("BMC", "CTM", "ILC")})
+        (name, res.cases["4"].reference, {m: res.cases["4"].logs[m] for m in fig8})
         for name, res in conds.items()
         if "4" in res.cases
     ]
     written += plot_error_norms(
         panels, figs / "fig8_case4_error", "Fig. 8 — Case 4, velocity error"
+    )
+    bands = [
+        (
+            n,
+            run.reference.t,
+            run.logs["BMC"].feedforward - run.logs["ILC"].feedforward,
+            run.band,
+        )
+        for n, run in c.cases.items()
+    ]
+    written += plot_bands(
+        bands, figs / "band", f"BMC torque minus ILC torque, and the predicted 90 % band ({shown})"
     )
     written += plot_conditioning(
         {"Table I basis (learned, " + shown + ")": c.table}, figs / "condition_number"
@@ -434,18 +494,21 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
         {n: r.record for n, r in c.basis_learning.items()}, figs / "learning_curves"
     )
 
-    methods = ("BMC", "CTM", "ILC", "PD", "oracle")
     blocks: list[tuple[str, object]] = [
         (
             "p",
             "The paper's experiment (Sekimoto, Kawamura et al., Section IV) in simulation on the "
-            "embedded PA-10-like arm: the four Table I basis motions are learned by ILC, the five "
-            "Table II targets are composed from them (BMC, eq. 27) and compared with the "
-            "computed-torque method (CTM, eq. 5 with constants identified from the same basis "
-            "trials), ILC learned on each target, PD feedback alone, and the plant's own inverse "
-            "dynamics (oracle, simulation only). Every method runs the same evaluation trial "
-            "(same noise and friction drift). Errors are on the true joint states over the whole "
-            "motion, both joints together, in rad and rad/s.",
+            "embedded PA-10-like arm. The four Table I basis motions are learned by ILC; the five "
+            "Table II targets are composed from them by eq. (27), with the plain solve of "
+            "eq. (26) (**BMC_plain**, the paper's method as written) and with robust composition "
+            "(**BMC**: p(t) regularised toward eq. (22)'s constant-coefficient form, its weight "
+            "chosen by leave-one-motion-out cross-validation, near-rest instants faded). They are "
+            "compared with the computed-torque method (**CTM**, eq. 5 with constants identified "
+            "from the same basis trials), ILC learned on each target (**ILC**), PD feedback alone "
+            "(**PD**), and the plant's own inverse dynamics (**oracle**, simulation only). Every "
+            "method runs the same evaluation trial (same noise and friction drift). Errors are "
+            "on the true joint states over the whole motion, both joints together, in rad and "
+            "rad/s.",
         ),
         (
             "p",
@@ -469,44 +532,83 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
                     "(mj_inverse).",
                 )
             )
-    blocks.append(("h2", "Summary: BMC against CTM, per condition"))
+    blocks.append(("h2", "Summary, per condition"))
     for name, m in metrics.items():
         cases = m["cases"]
-        blocks.append(("p", f"**{name}**: " + comparison_sentence(cases, "BMC", "CTM")))
+        gain = _worst(cases, "BMC_plain") / _worst(cases, "BMC")
+        vs_ilc = max(row["BMC"]["vel_rms"] / row["ILC"]["vel_rms"] for row in cases.values())
+        blocks.append(
+            (
+                "p",
+                f"**{name}**: " + comparison_sentence(cases, "BMC", "CTM") + " Robust composition "
+                f"cuts the worst case's velocity RMS error {gain:.3g}-fold against BMC_plain "
+                f"({_worst(cases, 'BMC_plain'):.2e} → {_worst(cases, 'BMC'):.2e} rad/s); BMC is "
+                f"within {vs_ilc:.2g}x of ILC on the target in every case. "
+                + comparison_sentence(cases, "BMC_plain", "CTM"),
+            )
+        )
+    structure_broken = [n for n in metrics if n in ("rotor", "realistic") or "mujoco" in n]
+    if structure_broken:
+        costs = []
+        for n in structure_broken:
+            cases = metrics[n]["cases"]
+            ratio = max(row["BMC"]["vel_rms"] / row["oracle"]["vel_rms"] for row in cases.values())
+            costs.append(f"{n}: BMC's worst case is {ratio:.2g}x the oracle's error")
+        blocks.append(
+            (
+                "p",
+                "Where the paper's structure is wrong (joint 2's rotor inertia adds to H22 alone, "
+                "which eq. (4) cannot express), both BMC and CTM are biased: "
+                + "; ".join(costs)
+                + ". The n-joint structure with rotor-inertia columns mends it.",
+            )
+        )
+    blocks.append(("h2", "Where plain composition fails"))
     blocks.append(
         (
             "p",
-            "Plain composition by eq. (26) solves an 8×8 system with cond B(t) "
+            "The plain solve of eq. (26) has cond B(t) "
             f"{c.table.condition.min():.0f}–{c.table.condition.max():.0f} ({shown}) at every "
             "instant, so the learned basis torques' errors (the Q-filter's rounding of the Coulomb "
             "step where the arm starts and stops, the residue of learning, noise) reach the "
-            "composed torque amplified. The table compares the composed torque with the torque ILC "
-            "learned on the same target: the difference is largest in the last tenth of the "
-            "motion, where every basis motion comes to rest.",
+            "composed torque amplified. The difference to the torque ILC learned on the same "
+            "target, with both solves:",
         )
     )
     rows = []
     for n, run in c.cases.items():
-        diff = np.linalg.norm(run.logs["BMC"].feedforward - c.target_learning[n].tau, axis=1)
-        tail = int(0.9 * diff.size)
-        peak = float(np.abs(c.target_learning[n].tau).max())
-        rows.append(
-            [
-                n,
+        row = [n]
+        for method in ("BMC_plain", "BMC"):
+            diff = np.linalg.norm(run.logs[method].feedforward - c.target_learning[n].tau, axis=1)
+            tail = int(0.9 * diff.size)
+            row += [
                 f"{np.sqrt(np.mean(diff[:tail] ** 2)):.3g}",
                 f"{np.sqrt(np.mean(diff[tail:] ** 2)):.3g}",
-                f"{diff.max():.3g}",
-                f"{peak:.3g}",
             ]
-        )
+        rows.append(row)
     header = [
         "case",
-        "RMS, first 90 % [N·m]",
-        "RMS, last 10 % [N·m]",
-        "max [N·m]",
-        "peak ILC [N·m]",
+        "plain: RMS first 90 % [N·m]",
+        "plain: RMS last 10 % [N·m]",
+        "robust: RMS first 90 % [N·m]",
+        "robust: RMS last 10 % [N·m]",
     ]
     blocks.append(("table", (header, rows)))
+    blocks.append(("h2", "Predicted band"))
+    blocks.append(
+        (
+            "p",
+            "Before a composed torque is run, bmc predicts a band for its error from each basis "
+            "torque's estimated error (what the learning law would still correct in its last "
+            "trial) and from the leave-one-motion-out residuals. Below, the fraction of samples "
+            "where the difference between BMC's torque and the torque ILC learned on the target "
+            "lies inside the 90 % band (widened by ILC's own estimated error, since that "
+            "reference is learned too).",
+        )
+    )
+    case_names = list(next(iter(metrics.values()))["band_coverage"])
+    rows = [[n] + [f"{m['band_coverage'][k]:.3f}" for k in case_names] for n, m in metrics.items()]
+    blocks.append(("table", (["condition", *[f"case {k}" for k in case_names]], rows)))
     for key, label in (
         ("vel_rms", "velocity RMS error [rad/s]"),
         ("pos_rms", "angle RMS error [rad]"),
@@ -524,10 +626,13 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
                     ]
                 )
             blocks += [("h3", name), ("table", (["case", *methods], rows))]
-    blocks.append(("h2", "CTM's identified constants"))
+    blocks.append(("h2", "CTM's identified constants, and the robust weight"))
     names = list(next(iter(metrics.values()))["identification"])
-    rows = [[n] + [f"{m['identification'][k]:.4g}" for k in names] for n, m in metrics.items()]
-    blocks.append(("table", (["condition", *names], rows)))
+    rows = [
+        [n] + [f"{m['identification'][k]:.4g}" for k in names] + [f"{m['robust_weight']:.3g}"]
+        for n, m in metrics.items()
+    ]
+    blocks.append(("table", (["condition", *names, "λ [N·m]"], rows)))
     blocks.append(("h2", f"Figures ({shown} condition unless stated)"))
     for path, caption in (
         (
@@ -536,10 +641,8 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
         ),
         ("fig6_case1_torque", "Fig. 6: feedforward and feedback torque with BMC, Case 1."),
         ("fig7_cases45", "Fig. 7: joint angles and velocities with BMC, Cases 4–5."),
-        (
-            "fig8_case4_error",
-            "Fig. 8: velocity error norm in Case 4, BMC against CTM and ILC, every condition.",
-        ),
+        ("fig8_case4_error", "Fig. 8: velocity error norm in Case 4, every condition."),
+        ("band", "BMC's torque minus ILC's, inside the predicted 90 % band."),
         ("condition_number", "Condition number of B(t) of the learned Table I basis."),
         ("learning_curves", "ILC learning curves of the basis motions."),
     ):

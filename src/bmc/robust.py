@@ -11,8 +11,8 @@ on the whole primitive grid is the minimiser of
 - ``Φ(t) c`` is eq. (22)'s own form of ``p``: a known profile per entry (``η̈``, ``η̇²``, ``η̇``,
   ``sgn η̇``) times a constant, with ``c`` fitted by weighted least squares to the same basis
   torques; ``s`` is each entry's physical size (``|c_u| max |Φ_u|``), so ``λ`` is in N·m.
-- ``W`` weighs each basis torque by the inverse of its estimated error (``BasisMotion.tau_error``):
-  weighted least squares for a basis of any size, the minimum one included.
+- ``W`` weighs each basis torque by the inverse of its estimated error (``BasisMotion.tau_error``)
+  when asked (``weigh_rows``): weighted least squares for a basis of any size.
 - ``w_t`` fades the instants where the primitive is near rest (speed below ``rest_speed`` of its
   peak): there the learned torques carry the rounded Coulomb step and ``p`` falls back on its
   eq. (22) form, whose Coulomb entries are the step ``rho sgn η̇`` itself. This is the treatment of
@@ -60,6 +60,11 @@ class RobustSettings:
         its peak. 0 turns the fading off.
     prefilter_hz : float or None
         Zero-phase low-pass of every basis torque before composition, Hz; ``None`` for none.
+    weigh_rows : bool
+        Weigh each basis torque row by the inverse of its ``tau_error`` (weighted least
+        squares). Off by default: the learning law's estimate of a learned torque's error is
+        rough, and on the demo's stribeck condition weighing by it doubled the worst case's
+        error; turn it on when the errors are known (e.g. from repeated trials).
     samples : int
         Samples of the primitive grid of the table.
     cv_samples : int
@@ -69,6 +74,7 @@ class RobustSettings:
     weights: tuple[float, ...] = tuple(np.logspace(-3.0, 3.0, 13))
     rest_speed: float = 0.1
     prefilter_hz: float | None = None
+    weigh_rows: bool = False
     samples: int = DEFAULT_GRID_SAMPLES
     cv_samples: int = 401
 
@@ -167,7 +173,8 @@ def _system(basis: BasisSet, samples: int, settings: RobustSettings):
     t = np.linspace(0.0, basis.primitive.duration, samples)
     b, y = basis_system(basis, t)
     shapes = basis.structure.shapes(basis.primitive, t)
-    rw = np.repeat(_row_weights(row_errors(basis))[None], t.size, axis=0)
+    sigma = row_errors(basis)
+    rw = np.repeat(_row_weights(sigma if settings.weigh_rows else 0 * sigma)[None], t.size, axis=0)
     return t, b * rw[:, :, None], y * rw, shapes, _fading(basis, t, settings.rest_speed)
 
 
@@ -245,7 +252,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
 
     # Leave one motion out: compose it from the others and compare with its own torque.
     sigma = row_errors(basis)
-    rw = _row_weights(sigma)
+    rw = _row_weights(sigma if settings.weigh_rows else 0 * sigma)
     t_cv, b, y, shapes, w = _system(basis, settings.cv_samples, settings)
     sq = np.zeros(len(settings.weights))
     residuals = np.zeros((len(settings.weights), t_cv.size, every.size))

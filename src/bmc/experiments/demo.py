@@ -1,11 +1,13 @@
 """The product's main job: the paper's experiment (Section IV) in simulation, with baselines.
 
 For each plant condition, the four Table I basis motions are learned by ILC on the simulated arm;
-the five Table II targets are then run with five feedforwards, each evaluated on the same trial
+the five Table II targets are then run with these feedforwards, each evaluated on the same trial
 (the same noise and friction drift):
 
+``BMC_plain``
+    composed from the learned basis torques by eq. (27) with the plain solve of eq. (26);
 ``BMC``
-    composed from the learned basis torques (eq. 27);
+    the same basis, robust composition (:mod:`bmc.robust`);
 ``CTM``
     the computed-torque method, eq. (5) with constants identified by least squares from the
     basis-motion trial logs — the very trials whose torques BMC composes, so both see the same data;
@@ -43,13 +45,24 @@ from bmc.experiments.exact import exact_basis, exact_torque
 from bmc.experiments.learn import make_plant, model_file
 from bmc.experiments.paper import table_ii
 from bmc.identify import THETA_NAMES, Identification, ctm_torque, estimate
-from bmc.ilc import IlcSpec, Learner, LearningResult, default_spec_path, learn, load_spec
+from bmc.ilc import (
+    IlcSpec,
+    Learner,
+    LearningResult,
+    default_spec_path,
+    learn,
+    load_spec,
+    torque_error,
+)
 from bmc.io import save_basis
 from bmc.plants.base import Plant, Reference, TrialLog
 from bmc.plants.two_link import TwoLinkArm
+from bmc.robust import RobustTable, robust_p_table
+from bmc.uncertainty import band
 
 __all__ = [
     "ALL_CONDITIONS",
+    "BAND_Z",
     "CONDITIONS",
     "DEMO_TRIALS",
     "EVALUATION_TRIAL",
@@ -80,7 +93,10 @@ _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
 }
 
 #: Feedforwards compared on every target.
-METHODS = ("BMC", "CTM", "ILC", "PD", "oracle")
+METHODS = ("BMC_plain", "BMC", "CTM", "ILC", "PD", "oracle")
+
+#: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
+BAND_Z = 1.6448536269514722
 
 #: Trial budget of every learning run in the demo (basis motions and targets alike). The shipped
 #: spec's 40 leave the slow ending of Case 1 (dr/dt = 2.5 at t = T) at ~6x the oracle's velocity
@@ -129,11 +145,27 @@ class CaseRun:
         Method name to its evaluation trial.
     metrics : dict of str to dict
         Method name to :func:`tracking_metrics`.
+    band : numpy.ndarray, shape (N, 2)
+        Predicted 90 % half-width of the difference between the robust composed torque and the
+        torque ILC learned on the target, N·m (:func:`bmc.uncertainty.band` and ILC's own
+        estimated error, :func:`bmc.ilc.torque_error`).
     """
 
     reference: Reference
     logs: dict[str, TrialLog]
     metrics: dict[str, dict[str, float]]
+    band: np.ndarray
+
+    @property
+    def band_coverage(self) -> float:
+        """Fraction of samples where ``|tau_BMC − tau_ILC|`` lies within :attr:`band`.
+
+        Returns
+        -------
+        float
+        """
+        diff = np.abs(self.logs["BMC"].feedforward - self.logs["ILC"].feedforward)
+        return float(np.mean(diff <= self.band))
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,7 +177,9 @@ class ConditionResult:
     name : str
         The condition.
     table : PTable
-        The p-table of the learned basis set.
+        The plain p-table (eq. 26) of the learned basis set.
+    robust : RobustTable
+        Its robust p-table (:func:`bmc.robust.robust_p_table`).
     basis_learning : dict of str to LearningResult
         ILC on each basis motion.
     target_learning : dict of str to LearningResult
@@ -160,6 +194,7 @@ class ConditionResult:
 
     name: str
     table: PTable
+    robust: RobustTable
     basis_learning: dict[str, LearningResult]
     target_learning: dict[str, LearningResult]
     identification: Identification
@@ -230,6 +265,31 @@ def _exact_error(spec: IlcSpec, targets: Sequence) -> float:
     return worst
 
 
+def _learn_basis(name, motions, plant, spec, learner, progress, label="basis"):
+    """Learn every motion; the basis set (with each torque's estimated error), results and logs."""
+    results, records, logs = {}, [], []
+    for motion in motions:
+        ref, result, log = _learned(name, motion, plant, spec, learner)
+        results[motion.name] = result
+        error = torque_error(spec.learner.law, ref, log.q, log.qd)
+        records.append(BasisMotion(motion, ref.t, result.tau, log.q, error))
+        logs.append(log)
+        progress(
+            f"  [{name}] {label} {motion.name}: {result.trials} trials, "
+            f"{result.fold:.3g}-fold velocity-error reduction"
+        )
+    return BasisSet(tuple(records)), results, logs
+
+
+def _learned(name, motion, plant, spec, learner) -> tuple[Reference, LearningResult, TrialLog]:
+    ref = spec.reference(motion)
+    result = learn(plant, ref, learner, spec.controller)
+    if not result.success:
+        raise BmcError(f"demo [{name}]: learning {motion.name!r} failed: {result.message}")
+    # The trial that tested the best torque, replayed: the log a user would keep.
+    return ref, result, plant.run_trial(ref, result.tau, spec.controller, trial=result.best_trial)
+
+
 def _run_condition(
     name: str,
     plant: Plant,
@@ -242,38 +302,21 @@ def _run_condition(
     start = time.perf_counter()
     controller = spec.controller
     learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
-
-    def learned(motion) -> tuple[Reference, LearningResult, TrialLog]:
-        ref = spec.reference(motion)
-        result = learn(plant, ref, learner, controller)
-        if not result.success:
-            raise BmcError(f"demo [{name}]: learning {motion.name!r} failed: {result.message}")
-        # The trial that tested the best torque, replayed: the log a user would keep.
-        log = plant.run_trial(ref, result.tau, controller, trial=result.best_trial)
-        return ref, result, log
-
-    basis_learning, records, logs = {}, [], []
-    for motion in spec.motions:
-        ref, result, log = learned(motion)
-        basis_learning[motion.name] = result
-        records.append(BasisMotion(motion, ref.t, result.tau, log.q))
-        logs.append(log)
-        progress(
-            f"  [{name}] basis {motion.name}: {result.trials} trials, "
-            f"{result.fold:.3g}-fold velocity-error reduction"
-        )
-    basis = BasisSet(tuple(records))
+    basis, basis_learning, logs = _learn_basis(name, spec.motions, plant, spec, learner, progress)
     if out is not None:
         save_basis(out / "basis" / name / "basis.toml", basis)
     table = p_table(basis)
+    robust = robust_p_table(basis)
     identification = estimate(logs)
 
     target_learning, cases = {}, {}
     for target in targets:
-        ref, ilc, _ = learned(target)
+        ref, ilc, ilc_log = _learned(name, target, plant, spec, learner)
         target_learning[target.name] = ilc
+        composed = compose(robust.table, target, spec.rate)
         feedforwards = {
-            "BMC": compose(table, target, spec.rate).tau,
+            "BMC_plain": compose(table, target, spec.rate).tau,
+            "BMC": composed.tau,
             "CTM": ctm_torque(identification, ref, spec.rate),
             "ILC": ilc.tau,
             "PD": np.zeros_like(ref.q),
@@ -284,15 +327,19 @@ def _run_condition(
             for method, tau in feedforwards.items()
         }
         metrics = {method: tracking_metrics(log, ref) for method, log in runs.items()}
-        cases[target.name] = CaseRun(ref, runs, metrics)
+        # The band of the difference to ILC's torque: composition's band and ILC's own error.
+        ilc_error = torque_error(spec.learner.law, ref, ilc_log.q, ilc_log.qd)
+        half = np.sqrt(band(robust.table, composed) ** 2 + (BAND_Z * ilc_error) ** 2)
+        cases[target.name] = CaseRun(ref, runs, metrics, half)
         progress(
             f"  [{name}] case {target.name}: velocity RMS error BMC "
-            f"{metrics['BMC']['vel_rms']:.2e}, CTM {metrics['CTM']['vel_rms']:.2e}, "
-            f"ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
+            f"{metrics['BMC']['vel_rms']:.2e} (plain {metrics['BMC_plain']['vel_rms']:.2e}), "
+            f"CTM {metrics['CTM']['vel_rms']:.2e}, ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
         )
     return ConditionResult(
         name,
         table,
+        robust,
         basis_learning,
         target_learning,
         identification,
@@ -369,6 +416,8 @@ def run(
                     zip(THETA_NAMES, map(float, res.identification.theta), strict=True)
                 ),
                 "max_condition_B": float(res.table.condition.max()),
+                "robust_weight": res.robust.weight,
+                "band_coverage": {case: run.band_coverage for case, run in res.cases.items()},
             }
             for name, res in results.items()
         },
