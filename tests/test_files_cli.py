@@ -316,3 +316,25 @@ def test_console_script_and_bench(tmp_path):
     assert proc.returncode == 0, proc.stderr
     figures = json.loads(proc.stdout)
     assert figures["compose_ms"] > 0 and figures["compose_per_s"] > 0
+
+
+def test_compose_band_and_solvers(files, capsys, arm):
+    out = files / "tau.csv"
+    base = ["compose", "--basis", files / "basis" / "basis.toml", "--target", files / "case1.toml"]
+    code, stdout, _ = _run(capsys, *base, "--out", out, "--band")
+    assert code == 0 and "robust" in stdout
+    cols = read_csv(out, ["t_s", "tau1_Nm", "tau2_Nm", "band1_Nm", "band2_Nm"])
+    # Exact basis torques without tau_error: no row error, and leave-one-out residuals of exact
+    # data are rounding, so the band is nearly zero (below 1e-3 N·m against a 24 N·m peak).
+    assert np.all(cols["band1_Nm"] >= 0) and cols["band1_Nm"].max() < 1e-3
+    code, stdout, _ = _run(capsys, *base, "--out", out, "--solver", "plain")
+    assert code == 0 and "plain eq. (26)" in stdout
+
+
+def test_check_reports_diagnostics(files, capsys):
+    code, out, _ = _run(
+        capsys, "check", "--basis", files / "basis" / "basis.toml", "--target", files / "case1.toml"
+    )
+    assert code == 0
+    assert "physical size" in out and "cross-validation" in out
+    assert "plain eq. (26): noise amplification max" in out and "robust: noise amplification" in out

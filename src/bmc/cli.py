@@ -46,10 +46,17 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--target", required=True, type=Path, help="target motion (TOML)")
     p.add_argument("--out", required=True, type=Path, help="output torque CSV")
     p.add_argument("--rate", type=_positive_rate, default=1000.0, help="output rate, Hz (1000)")
+    _solver_argument(p)
+    p.add_argument(
+        "--band",
+        action="store_true",
+        help="add the predicted 90 %% error band as columns band1_Nm, band2_Nm, ... (half-width)",
+    )
 
     p = sub.add_parser("check", help="conditioning of B(t) and whether a target is composable")
     p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
     p.add_argument("--target", type=Path, help="target motion (TOML)")
+    _solver_argument(p)
 
     p = sub.add_parser("bench", help="benchmarks (medians on this machine)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -137,19 +144,50 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _solver_argument(p) -> None:
+    p.add_argument(
+        "--solver",
+        choices=("auto", "robust", "plain"),
+        default="auto",
+        help="robust composition (bmc.robust) or the plain solve of eq. (26); auto: robust where "
+        "the structure allows it (default)",
+    )
+
+
+def _table(basis, solver: str):
+    """The p-table the solver asks for, and the robust table when robust composition made it."""
+    from bmc.robust import robust_p_table
+
+    has_form = basis.structure.shapes(basis.primitive, np.zeros(1)) is not None
+    if solver == "robust" or (solver == "auto" and has_form and len(basis.motions) > 1):
+        robust = robust_p_table(basis)
+        return robust.table, robust
+    return p_table(basis), None
+
+
 def _compose(args) -> int:
+    from bmc.uncertainty import band
+
     basis = load_basis(args.basis)
     target = load_target(args.target, basis.primitive)
-    comp = compose(p_table(basis), target, args.rate)
-    write_torque(args.out, comp)
+    table, robust = _table(basis, args.solver)
+    comp = compose(table, target, args.rate)
+    extra = {}
+    if args.band:
+        half = band(table, comp)
+        extra = {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
+    write_torque(args.out, comp, extra)
+    solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
     print(
         f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz; "
-        f"max cond B {comp.condition.max():.3g}"
+        f"{solver}; max cond B {comp.condition.max():.3g}"
     )
     return 0
 
 
 def _check(args) -> int:
+    from bmc.uncertainty import amplification, band, scaled_condition
+
     basis = load_basis(args.basis)
     table = p_table(basis, max_condition=np.inf)
     cond = table.condition
@@ -170,20 +208,49 @@ def _check(args) -> int:
             f"basis: degenerate (cond {cond[worst]:.3g} > {MAX_CONDITION:.3g}); "
             "nothing is composable"
         )
+    solved = None
+    if ok:
+        solved, robust = _table(basis, args.solver)
+        if robust is not None:
+            scaled = scaled_condition(basis, table.t, robust.scale)
+            print(
+                f"cond B(t) with columns at their physical size: min {scaled.min():.4g}, "
+                f"median {np.median(scaled):.4g}, max {scaled.max():.4g}"
+            )
+            print(
+                f"robust composition: weight {robust.weight:.3g} N·m by leave-one-motion-out "
+                f"cross-validation (error {robust.cv_error.min():.3g} N·m)"
+            )
     if args.target is not None:
         target = load_target(args.target, basis.primitive)
-        if ok:
-            try:
-                comp = compose(table, target)
-            except BmcError as exc:
-                print(f"target {target.name!r}: not composable: {exc}")
-                return 1
-            print(
-                f"target {target.name!r}: composable; duration {target.duration:.6g} s, "
-                f"max cond B along it {comp.condition.max():.4g}"
-            )
-        else:
+        if not ok:
             print(f"target {target.name!r}: not composable: the basis is degenerate")
+            return 1
+        try:
+            plain = compose(table, target)
+        except BmcError as exc:
+            print(f"target {target.name!r}: not composable: {exc}")
+            return 1
+        print(
+            f"target {target.name!r}: composable; duration {target.duration:.6g} s, "
+            f"max cond B along it {plain.condition.max():.4g}"
+        )
+        tables = [("plain eq. (26)", table)]
+        if solved is not table:
+            tables.append(("robust", solved))
+        for label, tab in tables:
+            comp = compose(tab, target)
+            gain = amplification(tab, comp)
+            k = int(np.argmax(gain.max(axis=1)))
+            line = (
+                f"  {label}: noise amplification max {gain.max():.3g} at t = {comp.t[k]:.4g} s, "
+                f"median {np.median(gain):.3g}"
+            )
+            known = np.any(tab.errors.row_error > 0) or tab.errors.model_error is not None
+            if known:
+                half = band(tab, comp)
+                line += f"; 90 % band median {np.median(half):.3g} N·m, max {half.max():.3g} N·m"
+            print(line)
     return 0 if ok else 1
 
 

@@ -34,6 +34,7 @@ __all__ = [
     "ErrorModel",
     "PTable",
     "basis_system",
+    "check_conditioning",
     "compose",
     "compose_many",
     "p_table",
@@ -423,6 +424,32 @@ def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return np.concatenate(blocks, axis=1), np.concatenate(torques, axis=1)
 
 
+def check_conditioning(t: np.ndarray, condition: np.ndarray, max_condition: float = MAX_CONDITION):
+    """Raise :class:`DegenerateBasisError` where ``cond B(t)`` exceeds ``max_condition``.
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (N,)
+        Primitive times, s.
+    condition : numpy.ndarray, shape (N,)
+        ``cond B(t)``.
+    max_condition : float, optional
+        The limit (:data:`MAX_CONDITION`).
+
+    Raises
+    ------
+    DegenerateBasisError
+        Naming the worst primitive time and its condition number.
+    """
+    worst = int(np.argmax(condition))
+    if not condition[worst] <= max_condition:
+        raise DegenerateBasisError(
+            f"basis set: B(t) degenerates at primitive time t = {t[worst]:.6g} s "
+            f"(condition number {condition[worst]:.3g} > limit {max_condition:.3g}); "
+            "choose basis motions that differ more"
+        )
+
+
 def p_table(
     basis: BasisSet,
     samples: int = DEFAULT_GRID_SAMPLES,
@@ -461,14 +488,7 @@ def p_table(
         )
     t = np.linspace(0.0, basis.primitive.duration, samples)
     p, pinv, cond = _solve(*basis_system(basis, t))
-    worst = int(np.argmax(cond))
-    if not cond[worst] <= max_condition:
-        raise DegenerateBasisError(
-            f"basis set: B(t) degenerates at primitive time t = {t[worst]:.6g} s "
-            f"(condition number {cond[worst]:.3g} > limit {max_condition:.3g}); "
-            "choose basis motions "
-            "that differ more"
-        )
+    check_conditioning(t, cond, max_condition)
     errors = ErrorModel(pinv, row_errors(basis))
     return PTable.from_p(structure, basis.primitive, t, p, cond, errors)
 

@@ -33,10 +33,12 @@ import numpy as np
 from bmc._checks import finite_array
 from bmc.compose import (
     DEFAULT_GRID_SAMPLES,
+    MAX_CONDITION,
     BasisSet,
     ErrorModel,
     PTable,
     basis_system,
+    check_conditioning,
     row_errors,
 )
 from bmc.errors import BmcError
@@ -65,6 +67,8 @@ class RobustSettings:
         squares). Off by default: the learning law's estimate of a learned torque's error is
         rough, and on the demo's stribeck condition weighing by it doubled the worst case's
         error; turn it on when the errors are known (e.g. from repeated trials).
+    max_condition : float
+        Largest ``cond B(t)`` accepted, as for the plain solve (:data:`bmc.compose.MAX_CONDITION`).
     samples : int
         Samples of the primitive grid of the table.
     cv_samples : int
@@ -75,6 +79,7 @@ class RobustSettings:
     rest_speed: float = 0.1
     prefilter_hz: float | None = None
     weigh_rows: bool = False
+    max_condition: float = MAX_CONDITION
     samples: int = DEFAULT_GRID_SAMPLES
     cv_samples: int = 401
 
@@ -249,6 +254,12 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         basis = _prefiltered(basis, settings.prefilter_hz)
     nj = structure.n_joints
     every = np.arange(len(basis.motions) * nj)
+    t = np.linspace(0.0, basis.primitive.duration, settings.samples)
+    s = np.linalg.svd(basis_system(basis, t)[0], compute_uv=False)
+    with np.errstate(divide="ignore"):
+        cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
+    # Regularisation would solve a degenerate B(t) by inventing p from the prior: refuse it.
+    check_conditioning(t, cond, settings.max_condition)
 
     # Leave one motion out: compose it from the others and compare with its own torque.
     sigma = row_errors(basis)
@@ -281,9 +292,6 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     c = _fit(b, y, shapes, w, every)
     scale = _scale(c, shapes)
     p, dp_dyw, dp_dc = _ridge(b, y, shapes, w, c, scale, settings.weights[best], every, True)
-    s = np.linalg.svd(basis_system(basis, t)[0], compute_uv=False)
-    with np.errstate(divide="ignore"):
-        cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
     errors = ErrorModel(
         sensitivity=dp_dyw * rw[None, None, :],
         row_error=sigma,

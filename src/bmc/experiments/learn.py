@@ -27,7 +27,16 @@ import numpy as np
 
 from bmc.compose import BasisMotion, BasisSet
 from bmc.errors import BmcError
-from bmc.ilc import IlcSpec, Learner, LearningResult, default_spec_path, evaluate, learn, load_spec
+from bmc.ilc import (
+    IlcSpec,
+    Learner,
+    LearningResult,
+    default_spec_path,
+    evaluate,
+    learn,
+    load_spec,
+    torque_error,
+)
 from bmc.io import atomic_write, save_basis
 from bmc.plants.analytic import DEMO_CONDITIONS, PlantConditions, demo_plant
 from bmc.plants.base import Plant
@@ -259,7 +268,11 @@ def run(
             },
             "record": [r.to_dict() for r in result.record],
         }
-        records.append(BasisMotion(motion, reference.t, result.tau, reference.q))
+        # The best trial, replayed, sizes the learned torque's error for weights and bands.
+        log = simulated.run_trial(reference, result.tau, spec.controller, trial=result.best_trial)
+        error = torque_error(spec.learner.law, reference, log.q, log.qd)
+        motions_json[motion.name]["tau_error_Nm"] = error.tolist()
+        records.append(BasisMotion(motion, reference.t, result.tau, reference.q, error))
     basis_path = out / "basis.toml"
     save_basis(basis_path, BasisSet(tuple(records)))
     metrics = {
