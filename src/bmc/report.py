@@ -54,6 +54,9 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
         fig.savefig(tmp, format=ext, dpi=120)
         os.replace(tmp, final)
         written.append(final)
+        # The first save laid the figure out; keep that layout for the second instead of
+        # solving it again (a constrained layout costs as much as drawing).
+        fig.set_layout_engine("none")
     plt.close(fig)
     return written
 
@@ -122,6 +125,12 @@ METHOD_STYLE = {
 }
 
 
+def _thin(n: int) -> slice:
+    # About 1,000 points a line: the figures' panels are narrower than that in pixels, and drawing
+    # every 1 kHz sample made the report's figures take longer than the experiment.
+    return slice(None, None, max(1, -(-n // 1000)))
+
+
 def plot_tracking(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> list[Path]:
     """Figs. 5 and 7: joint angles and velocities against the desired ones, a column per case.
 
@@ -143,12 +152,13 @@ def plot_tracking(runs: Sequence[tuple], path: str | os.PathLike, title: str) ->
     for col, (case, ref, log) in enumerate(runs):
         for j in range(ref.q.shape[1]):
             kw = {"color": f"C{j}"}
-            axes[0, col].plot(ref.t, np.rad2deg(ref.q[:, j]), lw=4, alpha=0.25, **kw)
+            k = _thin(ref.t.size)
+            axes[0, col].plot(ref.t[k], np.rad2deg(ref.q[k, j]), lw=4, alpha=0.25, **kw)
             axes[0, col].plot(
-                log.t, np.rad2deg(log.q_true[:, j]), lw=1, label=f"joint {j + 1}", **kw
+                log.t[k], np.rad2deg(log.q_true[k, j]), lw=1, label=f"joint {j + 1}", **kw
             )
-            axes[1, col].plot(ref.t, ref.qd[:, j], lw=4, alpha=0.25, **kw)
-            axes[1, col].plot(log.t, log.qd_true[:, j], lw=1, **kw)
+            axes[1, col].plot(ref.t[k], ref.qd[k, j], lw=4, alpha=0.25, **kw)
+            axes[1, col].plot(log.t[k], log.qd_true[k, j], lw=1, **kw)
         axes[0, col].set_title(f"Case {case}", fontsize=9)
         axes[1, col].set_xlabel("time [s]")
         for ax in axes[:, col]:
@@ -179,8 +189,9 @@ def plot_torque_split(log, path: str | os.PathLike, title: str) -> list[Path]:
     nj = log.feedforward.shape[1]
     fig, axes = plt.subplots(nj, 1, figsize=(7, 2.3 * nj), constrained_layout=True, sharex=True)
     for j, ax in enumerate(axes):
-        ax.plot(log.t, log.feedforward[:, j], color="C0", label="feedforward")
-        ax.plot(log.t, log.feedback[:, j], color="C3", label="feedback")
+        k = _thin(log.t.size)
+        ax.plot(log.t[k], log.feedforward[k, j], color="C0", label="feedforward")
+        ax.plot(log.t[k], log.feedback[k, j], color="C3", label="feedback")
         ax.set_ylabel(f"joint {j + 1} [N·m]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
@@ -214,7 +225,8 @@ def plot_error_norms(
     for ax, (name, ref, logs) in zip(axes[0], panels, strict=True):
         for method, log in logs.items():
             err = np.linalg.norm(log.qd_true - ref.qd, axis=1)
-            ax.plot(log.t, err, lw=1, label=method, **METHOD_STYLE.get(method, {}))
+            k = _thin(err.size)
+            ax.plot(log.t[k], err[k], lw=1, label=method, **METHOD_STYLE.get(method, {}))
         if log_scale:
             ax.set_yscale("log")
         ax.set_title(name, fontsize=9)
@@ -275,8 +287,11 @@ def plot_bands(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> li
     for col, (case, t, diff, half) in enumerate(runs):
         for j in range(nj):
             ax = axes[j, col]
-            ax.fill_between(t, -half[:, j], half[:, j], color="C0", alpha=0.25, lw=0, label="band")
-            ax.plot(t, diff[:, j], color="k", lw=0.8, label="difference")
+            k = _thin(t.size)
+            ax.fill_between(
+                t[k], -half[k, j], half[k, j], color="C0", alpha=0.25, lw=0, label="band"
+            )
+            ax.plot(t[k], diff[k, j], color="k", lw=0.8, label="difference")
             ax.grid(alpha=0.3)
             if col == 0:
                 ax.set_ylabel(f"joint {j + 1} [N·m]")
