@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bmc.compose import MAX_CONDITION, compose, p_table
+from bmc.design import add_design_parser, main_design
 from bmc.errors import BmcError
 from bmc.io import load_basis, load_target, write_torque
 
@@ -57,6 +58,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
     p.add_argument("--target", type=Path, help="target motion (TOML)")
     _solver_argument(p)
+
+    add_design_parser(sub)
 
     p = sub.add_parser("bench", help="benchmarks (medians on this machine)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -383,6 +386,7 @@ def main(argv: list[str] | None = None) -> int:
         "check": _check,
         "bench": _bench,
         "demo": _demo,
+        "design": lambda a: main_design(a.envelope, a.out),
         "learn": _learn,
         "ilc": _ilc,
     }[args.command]

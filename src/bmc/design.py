@@ -1,0 +1,1373 @@
+"""Basis-motion design: choose basis motions that keep the noise amplification of eq. (26) low.
+
+The paper's Table I basis has ``cond B(t)`` of 1,092–4,249: motions (b), (c), (d) differ only by
+their time scale, and the solve of eq. (26) multiplies the learned torques' errors. This module
+chooses the basis motions instead, within the user's bounds, so that an error of the basis torques
+reaches the composed torques of the targets as little as possible.
+
+The objective
+-------------
+For a basis of ``n`` motions with linear time scales (``beta = 0``, so that eq. (24) holds instant
+by instant) and a target ``x``, an error ``e(t)`` of the ``2 n`` stacked basis torques reaches the
+composed torque of eq. (27) as
+
+``delta tau_x(t) = N_x1(t) B(t)^+ e(t) + N_x2(t) ∫_0^t B(s)^+ e(s) ds``
+
+with ``B^+`` the inverse of eq. (26) (the least-squares pseudo-inverse for more than four
+motions). Each basis-torque row ``r`` carries an error of size ``sigma_j`` (N·m, the
+``basis_error_Nm`` of its joint ``j``; 1 by default, which makes the gain dimensionless):
+``e = S u``, ``S = diag(sigma)``. The *noise amplification* of target ``x`` at primitive time
+``t`` is
+
+``g_x(t) = ||N_x1(t) B(t)^+ S||_2 + ||N_x2(t) J(t)||_2``,  ``J(t) = ∫_0^t B(s)^+ S ds``
+
+(matrix 2-norms, the largest singular value). The first term is the exact gain of an error at
+``t`` (for errors independent across rows with unit variance, the largest standard deviation of
+the composed torque in any direction). The second is the gain, through eq. (27)'s integral term, of
+an error that stays constant over ``[0, t]``: learned torques are Q-filtered and their errors are
+smooth, and for the Table II targets this term is the larger one (up to ~8x the first with the
+paper's basis). The sum bounds the constant-error gain by the triangle inequality and gives no
+credit for cancellation between the terms, which an error that is not constant would undo. For
+linear-time-scale targets ``N_x2 = 0`` and ``g_x`` is exact for any error. ``J`` is integrated by
+the trapezoidal rule on the grid.
+
+The design's objective is the worst case ``max_x max_t g_x(t)`` over the targets and a uniform grid
+of ``samples`` primitive times on ``[0, T]`` (101 by default: ``B(t)^+`` is smooth, and the worst
+case on the 20 ms grid is within 0.01 % of that on a 1 ms grid, measured for Table I and a
+design). ``cond B(t)`` (2-norm, unscaled, as :func:`bmc.compose.p_table` reports it) is reported
+beside it.
+
+The optimiser
+-------------
+Each basis motion is ``(m, n, q01, q02, gamma)`` with ``r(t) = gamma t``. The bounds are kept by
+construction: the optimiser moves four fractions in ``[0, 1]`` per motion. Two spread over the
+allowed scales of each joint (``[scale_min, scale_max]`` without ``(-scale_abs_min,
+scale_abs_min)``); one places ``q02`` in the interval of starts whose path stays inside the joint
+range and inside ``[start_deg_min, start_deg_max]``; one places ``gamma`` log-uniformly between the
+smallest rate that keeps the peak real-time speed ``|scale_j| max|eta_dot| / gamma`` under each
+joint's speed limit (and ``rate_min``) and ``rate_max``. ``q01`` does not enter ``B`` (eq. 20
+depends on joint 2's angle only); it is set to the middle of its feasible interval. A scale for
+which an interval is empty is penalised by the violation. SciPy's ``differential_evolution``
+(seeded, deferred updating, vectorised over the population, no gradient polish) minimises
+``log`` of the objective, and a bounded Nelder–Mead simplex refines its best member (the objective
+is a maximum, not smooth). A compiled kernel evaluates the population in parallel (eq. 20 with
+``beta = 0``; ``B^+`` by Cholesky of ``B^T B``; it agrees with :func:`amplification` to ~1e-10).
+The result is rounded inward of every bound: scales to 1e-4, starts to 1e-3 degrees, and rates to
+multiples of ``1 / (rate_Hz T)`` so that every basis motion lasts a whole number of control periods
+(``[controller] rate_Hz`` of the spec); its objective is then recomputed by :func:`amplification`
+with SVD pseudo-inverses. The run is deterministic for the envelope's seed.
+
+The envelope (TOML)
+-------------------
+Strict like every bmc file: an unknown key is an error. Angles in degrees only where the key says
+so::
+
+    [primitive]                      # as in a basis manifest
+    kind = "quintic"
+    amplitude_deg = 80.0
+    duration_s = 2.0
+
+    [bounds]                         # one value per joint where a list
+    start_deg_min = [-55.0, -110.0]  # q0 of a basis motion, degrees
+    start_deg_max = [40.0, 120.0]
+    scale_min = [-1.5, -1.5]         # m, n; a negative scale moves the joint the other way
+    scale_max = [1.5, 1.5]
+    scale_abs_min = [0.25, 0.25]     # optional ([0.1, 0.1]): smallest |scale|, static friction
+    joint_min_deg = [-55.0, -110.0]  # every basis motion and target stays inside, degrees
+    joint_max_deg = [40.0, 120.0]
+    speed_limit_rad_s = [2.0, 2.5]   # peak real-time joint speed of a basis motion, rad/s
+    rate_min = 0.6                   # linear time scale r(t) = rate t (eq. 23): rate range
+    rate_max = 2.0
+
+    [design]
+    n_motions = 4                    # >= 4: 2 rows each for the 8 unknowns of eq. (22)
+    seed = 0                         # optional (0): the optimiser's seed
+    max_iterations = 100             # optional (100): differential-evolution generations
+    population = 10                  # optional (10): population per design variable
+    samples = 101                    # optional (101): primitive-time grid of the objective
+    basis_error_Nm = [1.0, 1.0]      # optional ([1, 1]): basis-torque error per joint, N·m
+
+    [[target]]                       # zero or more, as in a target TOML
+    name = "1"                       # optional
+    scales = [0.8, 1.2]
+    start_deg = [-30.0, 10.0]
+    time_scale = { kind = "polynomial", coefficients = [0.0, 1.1, -0.475, 0.275] }
+
+    [target_range]                   # optional: random targets
+    scale_min = [-1.2, -1.2]
+    scale_max = [1.2, 1.2]
+    start_deg_min = [-50.0, -100.0]  # a start is drawn within this and the joint range
+    start_deg_max = [30.0, 100.0]
+    time_scales = [{ kind = "linear", rate = 1.25 }]   # sample k takes entry k mod len
+    samples = 5
+    seed = 0
+
+    [controller]                     # optional: copied into the spec; else the shipped spec's
+    [law]                            # optional, likewise
+    [learning]                       # optional, likewise
+
+At least one target is needed (``[[target]]`` or ``[target_range]``), and every target must stay
+inside the joint range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import math
+import os
+import re
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numba
+import numpy as np
+from scipy.integrate import cumulative_trapezoid
+from scipy.optimize import differential_evolution, minimize
+
+from bmc._checks import finite_array
+from bmc.errors import BmcError, FileFormatError
+from bmc.io import _load_toml, _motion, _primitive, _Table, _time_scale, atomic_write
+from bmc.motion import Motion
+from bmc.primitives import Primitive, Quintic
+from bmc.structure import PaperTwoLink, Structure
+from bmc.timescale import Linear, TimeScale
+
+__all__ = [
+    "DEFAULT_SAMPLES",
+    "DEFAULT_SCALE_ABS_MIN",
+    "Amplification",
+    "Design",
+    "Envelope",
+    "TargetRange",
+    "add_design_parser",
+    "amplification",
+    "design_basis",
+    "load_envelope",
+    "main_design",
+    "paper_basis",
+    "spec_text",
+]
+
+#: Samples of the primitive-time grid on which the objective is evaluated (20 ms for T = 2 s).
+DEFAULT_SAMPLES = 101
+
+#: Smallest ``|scale|`` of a basis motion's joint unless the envelope says otherwise: 0.1 of the
+#: primitive's amplitude (8 degrees for the paper's), below which static friction dominates.
+DEFAULT_SCALE_ABS_MIN = (0.1, 0.1)
+
+# Gain given to a basis whose B^T B loses positive definiteness in double precision (a pivot
+# below 1e-15 of its largest diagonal: cond B above ~3e7, past compose.MAX_CONDITION).
+_SINGULAR_GAIN = 1e12
+# The penalised objective of a candidate with an empty interval: above log(_SINGULAR_GAIN).
+_INFEASIBLE = 40.0
+# Rounding of the written design: scales, starts (degrees); rates go to the control grid.
+_ROUND = {"scale": 1e-4, "start_deg": 1e-3}
+_N_JOINTS = 2
+# Objective evaluations of the Nelder-Mead refinement after differential evolution.
+_POLISH_EVALUATIONS = 4000
+_MAX_MOTIONS = 12
+_LEARNING_TABLES = ("controller", "law", "learning")
+
+
+# ---------------------------------------------------------------------------------------------
+# The objective
+
+
+@dataclass(frozen=True, eq=False)
+class Amplification:
+    """Noise amplification ``g_x(t)`` of a basis for a set of targets (see the module docstring).
+
+    Parameters
+    ----------
+    t : numpy.ndarray, shape (N,)
+        Primitive times, s.
+    instant : numpy.ndarray, shape (K, N)
+        ``||N_x1(t) B(t)^+ S||_2`` per target: the composed-torque error, N·m, for basis-torque
+        errors of the size ``S`` (with the default 1 N·m per joint, N·m per N·m).
+    integral : numpy.ndarray, shape (K, N)
+        ``||N_x2(t) ∫_0^t B^+ S||_2`` per target, likewise.
+    condition : numpy.ndarray, shape (N,)
+        ``cond B(t)`` (2-norm, unscaled).
+    targets : tuple of str
+        Target names, in order.
+    """
+
+    t: np.ndarray
+    instant: np.ndarray
+    integral: np.ndarray
+    condition: np.ndarray
+    targets: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        t = finite_array("Amplification.t", self.t, (None,))
+        k = len(self.targets)
+        object.__setattr__(self, "t", t)
+        for name in ("instant", "integral"):
+            value = np.array(getattr(self, name), dtype=float)
+            if value.shape != (k, t.size):
+                raise BmcError(
+                    f"Amplification.{name}: expected shape ({k}, {t.size}), got {value.shape}"
+                )
+            object.__setattr__(self, name, value)
+        cond = np.array(self.condition, dtype=float)
+        if cond.shape != t.shape:
+            raise BmcError(f"Amplification.condition: expected shape ({t.size},), got {cond.shape}")
+        object.__setattr__(self, "condition", cond)
+
+    @property
+    def gain(self) -> np.ndarray:
+        """``g_x(t) = instant + integral``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (K, N)
+        """
+        return self.instant + self.integral
+
+    @property
+    def worst(self) -> float:
+        """The objective: ``max_x max_t g_x(t)``.
+
+        Returns
+        -------
+        float
+        """
+        return float(np.max(self.gain))
+
+    @property
+    def worst_at(self) -> tuple[str, float]:
+        """Where the worst case is: the target's name and the primitive time, s.
+
+        Returns
+        -------
+        tuple of (str, float)
+        """
+        k, i = np.unravel_index(int(np.argmax(self.gain)), self.gain.shape)
+        return self.targets[k], float(self.t[i])
+
+    @property
+    def max_condition(self) -> float:
+        """``max_t cond B(t)``.
+
+        Returns
+        -------
+        float
+        """
+        return float(np.max(self.condition))
+
+
+def amplification(
+    basis: Sequence[Motion],
+    targets: Sequence[Motion],
+    samples: int = DEFAULT_SAMPLES,
+    basis_error=None,
+    structure: Structure | None = None,
+) -> Amplification:
+    """Noise amplification of a basis for targets (module docstring), by SVD pseudo-inverses.
+
+    Parameters
+    ----------
+    basis : sequence of Motion
+        Basis motions; each must have ``N_x2 = 0`` (a linear time scale under the paper's
+        structure, eq. 23).
+    targets : sequence of Motion
+        Targets of the structure's class with the basis' primitive.
+    samples : int, optional
+        Uniform primitive-time grid on ``[0, T]``.
+    basis_error : array_like, shape (n_joints,), optional
+        Error size of the basis torques per joint, N·m (``S`` of the module docstring); 1 each by
+        default.
+    structure : Structure, optional
+        Defaults to :class:`~bmc.structure.PaperTwoLink`.
+
+    Returns
+    -------
+    Amplification
+    """
+    structure = structure or PaperTwoLink()
+    basis, targets = list(basis), list(targets)
+    if not basis or not targets:
+        raise BmcError("amplification: expected one or more basis motions and targets")
+    nj = structure.n_joints
+    if len(basis) * nj < structure.n_unknowns:
+        raise BmcError(
+            f"amplification: {len(basis)} basis motions give {len(basis) * nj} equations for "
+            f"{structure.n_unknowns} unknowns; expected at least "
+            f"{math.ceil(structure.n_unknowns / nj)} motions"
+        )
+    if not (isinstance(samples, int) and samples >= 3):
+        raise BmcError(f"samples: expected an integer >= 3, got {samples!r}")
+    sigma = np.ones(nj) if basis_error is None else finite_array("basis_error", basis_error, (nj,))
+    primitive = basis[0].primitive
+    t = np.linspace(0.0, primitive.duration, samples)
+    blocks = []
+    for m in basis:
+        if m.primitive != primitive:
+            raise BmcError(f"basis motion {m.name!r}: its primitive differs from the first's")
+        n1, n2 = structure.regressors(m, t)
+        if np.any(n2 != 0.0):
+            raise BmcError(
+                f"basis motion {m.name!r}: its N_x2 is not zero (a nonlinear time scale); "
+                "eq. (24) needs beta = 0 for basis motions"
+            )
+        blocks.append(n1)
+    b = np.concatenate(blocks, axis=1)
+    u, s, vt = np.linalg.svd(b, full_matrices=False)
+    with np.errstate(divide="ignore"):
+        cond = s[:, 0] / s[:, -1]
+        pinv = np.einsum("nki,nk,njk->nij", vt, 1.0 / s, u)
+    pinv = pinv * np.tile(sigma, len(basis))
+    integral = cumulative_trapezoid(pinv, t, axis=0, initial=0.0)
+    inst, integ = [], []
+    for x in targets:
+        if x.primitive != primitive:
+            raise BmcError(f"target {x.name!r}: its primitive differs from the basis motions'")
+        structure.check_motion(x, f"target {x.name!r}")
+        n1, n2 = structure.regressors(x, t)
+        inst.append(np.linalg.norm(n1 @ pinv, 2, axis=(1, 2)))
+        integ.append(np.linalg.norm(n2 @ integral, 2, axis=(1, 2)))
+    return Amplification(
+        t, np.array(inst), np.array(integ), np.where(np.isfinite(cond), cond, np.inf),
+        tuple(x.name for x in targets),
+    )  # fmt: skip
+
+
+@numba.njit(cache=True, parallel=True, fastmath=False)
+def _population_worst(params, eta, n1, n2, sigma, dt):  # pragma: no cover - compiled
+    """``max_x max_t g_x(t)`` for each candidate basis ``params[p] = [(m, n, q02, alpha), …]``."""
+    size, nm = params.shape[0], params.shape[1]
+    n_targets, n_t = n1.shape[0], n1.shape[1]
+    rows = 2 * nm
+    out = np.empty(size)
+    for p in numba.prange(size):
+        b = np.zeros((rows, 8))
+        mm = np.empty((8, 8))
+        low = np.zeros((8, 8))
+        bp = np.empty((8, rows))
+        prev = np.zeros((8, rows))
+        acc = np.zeros((8, rows))
+        c = np.empty((8, 8))
+        d = np.empty((8, 8))
+        y0 = np.empty(8)
+        y1 = np.empty(8)
+        worst = 0.0
+        singular = False
+        for ti in range(n_t):
+            # Eq. (20) with beta = 0 for every basis motion (the rows of eq. 25).
+            for i in range(nm):
+                sm, sn, q02, al = params[p, i, 0], params[p, i, 1], params[p, i, 2], params[p, i, 3]
+                q2 = sn * eta[ti] + q02
+                c2, s2 = np.cos(q2), np.sin(q2)
+                a2 = al * al
+                r0, r1 = 2 * i, 2 * i + 1
+                b[r0, 0] = sm * a2
+                b[r0, 1] = (2.0 * sm + sn) * a2 * c2
+                b[r0, 2] = sn * a2
+                b[r0, 3] = -(2.0 * sm * sn + sn * sn) * a2 * s2
+                b[r0, 4] = sm * al
+                b[r0, 6] = np.sign(sm * al)
+                b[r1, 1] = sm * a2 * c2
+                b[r1, 2] = (sm + sn) * a2
+                b[r1, 3] = sm * sm * a2 * s2
+                b[r1, 5] = sn * al
+                b[r1, 7] = np.sign(sn * al)
+            # B^+ = (B^T B)^-1 B^T by Cholesky; a pivot lost to rounding counts as singular.
+            for u in range(8):
+                for v in range(u + 1):
+                    s = 0.0
+                    for r in range(rows):
+                        s += b[r, u] * b[r, v]
+                    mm[u, v] = s
+            scale = 0.0
+            for u in range(8):
+                scale = max(scale, mm[u, u])
+            for u in range(8):
+                for v in range(u + 1):
+                    s = mm[u, v]
+                    for w in range(v):
+                        s -= low[u, w] * low[v, w]
+                    if u == v:
+                        if not s > 1e-15 * scale:
+                            singular = True
+                            break
+                        low[u, u] = np.sqrt(s)
+                    else:
+                        low[u, v] = s / low[v, v]
+                if singular:
+                    break
+            if singular:
+                break
+            for r in range(rows):
+                for u in range(8):  # forward: L z = B^T[:, r]
+                    s = b[r, u]
+                    for w in range(u):
+                        s -= low[u, w] * bp[w, r]
+                    bp[u, r] = s / low[u, u]
+                for u in range(7, -1, -1):  # backward: L^T x = z
+                    s = bp[u, r]
+                    for w in range(u + 1, 8):
+                        s -= low[w, u] * bp[w, r]
+                    bp[u, r] = s / low[u, u]
+                for u in range(8):
+                    bp[u, r] *= sigma[r % 2]
+            # J(t) by the trapezoidal rule.
+            if ti > 0:
+                for u in range(8):
+                    for r in range(rows):
+                        acc[u, r] += 0.5 * dt * (prev[u, r] + bp[u, r])
+            for u in range(8):
+                for r in range(rows):
+                    prev[u, r] = bp[u, r]
+            # Gram matrices: ||N G||_2^2 = lambda_max(N G G^T N^T).
+            for u in range(8):
+                for v in range(u + 1):
+                    s1 = 0.0
+                    s2 = 0.0
+                    for r in range(rows):
+                        s1 += bp[u, r] * bp[v, r]
+                        s2 += acc[u, r] * acc[v, r]
+                    c[u, v] = s1
+                    c[v, u] = s1
+                    d[u, v] = s2
+                    d[v, u] = s2
+            for k in range(n_targets):
+                g = 0.0
+                for which in range(2):
+                    nk = n1[k, ti] if which == 0 else n2[k, ti]
+                    gram = c if which == 0 else d
+                    for u in range(8):
+                        s1 = 0.0
+                        s2 = 0.0
+                        for v in range(8):
+                            s1 += gram[u, v] * nk[0, v]
+                            s2 += gram[u, v] * nk[1, v]
+                        y0[u] = s1
+                        y1[u] = s2
+                    g00 = 0.0
+                    g01 = 0.0
+                    g11 = 0.0
+                    for u in range(8):
+                        g00 += nk[0, u] * y0[u]
+                        g01 += nk[0, u] * y1[u]
+                        g11 += nk[1, u] * y1[u]
+                    half = 0.5 * (g00 - g11)
+                    lam = 0.5 * (g00 + g11) + np.sqrt(half * half + g01 * g01)
+                    g += np.sqrt(max(lam, 0.0))
+                if g > worst:
+                    worst = g
+        if singular or not worst < _SINGULAR_GAIN:
+            worst = _SINGULAR_GAIN
+        out[p] = worst
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The envelope
+
+
+def _path_extent(primitive: Primitive) -> tuple[float, float, float]:
+    """``min eta``, ``max eta`` (rad) and ``max |eta_dot|`` (rad/s) on ``[0, T]``."""
+    t = np.linspace(0.0, primitive.duration, 4001)
+    eta, eta_dot, _ = primitive.derivatives(t)
+    return float(eta.min()), float(eta.max()), float(np.max(np.abs(eta_dot)))
+
+
+def _start_interval(scale, lo_start, hi_start, joint_min, joint_max, eta_min, eta_max):
+    """Starts ``q0`` with ``q0 + scale eta`` inside the joint range, within the start bounds."""
+    reach_low = np.minimum(scale * eta_min, scale * eta_max)
+    reach_high = np.maximum(scale * eta_min, scale * eta_max)
+    return np.maximum(lo_start, joint_min - reach_low), np.minimum(hi_start, joint_max - reach_high)
+
+
+def _outside_joint_range(motion: Motion, joint_min, joint_max) -> str:
+    """A one-line reason why ``motion`` leaves the joint range, or an empty string."""
+    t = np.linspace(0.0, motion.primitive.duration, 2001)
+    q = motion.at_primitive_time(t).q
+    for j in range(motion.n_joints):
+        low, high = float(q[:, j].min()), float(q[:, j].max())
+        if low < joint_min[j] - 1e-9 or high > joint_max[j] + 1e-9:
+            return (
+                f"joint {j + 1} spans [{math.degrees(low):.4g}, {math.degrees(high):.4g}] deg, "
+                f"outside the joint range [{math.degrees(joint_min[j]):.4g}, "
+                f"{math.degrees(joint_max[j]):.4g}] deg"
+            )
+    return ""
+
+
+def _pair_bounds(owner: str, low_name: str, high_name: str, low, high, strict: bool) -> None:
+    bad = np.asarray(low) >= np.asarray(high) if strict else np.asarray(low) > np.asarray(high)
+    if np.any(bad):
+        relation = "below" if strict else "at most"
+        high_values, low_values = np.round(high, 12).tolist(), np.round(low, 12).tolist()
+        raise BmcError(
+            f"{owner}.{low_name}: expected values {relation} {owner}.{high_name} "
+            f"{high_values}, got {low_values}"
+        )
+
+
+def _integer(owner: str, name: str, value, low: int, high: int | None = None) -> int:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float | np.integer)
+        or value != int(value)
+        or value < low
+        or (high is not None and value > high)
+    ):
+        span = f">= {low}" if high is None else f"in [{low}, {high}]"
+        shown = f"{value:g}" if isinstance(value, float) else repr(value)
+        raise BmcError(f"{owner}.{name}: expected an integer {span}, got {shown}")
+    return int(value)
+
+
+@dataclass(frozen=True, eq=False)
+class TargetRange:
+    """Random targets: scales and starts drawn uniformly, time scales taken in turn.
+
+    Parameters
+    ----------
+    scale_min, scale_max : array_like, shape (n_joints,)
+        Scale range per joint.
+    start_min, start_max : array_like, shape (n_joints,)
+        Start range per joint, rad; each start is drawn within it and the interval that keeps the
+        target's path inside the envelope's joint range.
+    time_scales : tuple of TimeScale
+        Sample ``k`` takes ``time_scales[k % len]``.
+    samples : int
+        How many targets, >= 1.
+    seed : int
+        Seed of ``numpy.random.default_rng``, >= 0.
+    """
+
+    scale_min: np.ndarray
+    scale_max: np.ndarray
+    start_min: np.ndarray
+    start_max: np.ndarray
+    time_scales: tuple[TimeScale, ...]
+    samples: int
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        owner = "target_range"
+        for name in ("scale_min", "scale_max", "start_min", "start_max"):
+            object.__setattr__(
+                self, name, finite_array(f"{owner}.{name}", getattr(self, name), (_N_JOINTS,))
+            )
+        _pair_bounds(owner, "scale_min", "scale_max", self.scale_min, self.scale_max, False)
+        _pair_bounds(
+            owner, "start_deg_min", "start_deg_max",
+            np.rad2deg(self.start_min), np.rad2deg(self.start_max), False,
+        )  # fmt: skip
+        ts = tuple(self.time_scales)
+        if not ts or not all(isinstance(x, TimeScale) for x in ts):
+            raise BmcError(f"{owner}.time_scales: expected one or more time scales, got {ts!r}")
+        object.__setattr__(self, "time_scales", ts)
+        object.__setattr__(self, "samples", _integer(owner, "samples", self.samples, 1, 10000))
+        object.__setattr__(self, "seed", _integer(owner, "seed", self.seed, 0))
+
+    def motions(self, primitive: Primitive, joint_min, joint_max) -> list[Motion]:
+        """Draw the targets.
+
+        Parameters
+        ----------
+        primitive : Primitive
+            The primitive they share.
+        joint_min, joint_max : array_like, shape (n_joints,)
+            Joint range, rad, that every target stays inside.
+
+        Returns
+        -------
+        list of Motion
+            Named ``"range1"``, ``"range2"``, ….
+        """
+        rng = np.random.default_rng(self.seed)
+        eta_min, eta_max, _ = _path_extent(primitive)
+        out: list[Motion] = []
+        for k in range(self.samples):
+            scales = rng.uniform(self.scale_min, self.scale_max)
+            lo, hi = _start_interval(
+                scales, self.start_min, self.start_max, joint_min, joint_max, eta_min, eta_max
+            )
+            if np.any(lo > hi):
+                j = int(np.argmax(lo > hi))
+                raise BmcError(
+                    f"target_range: a scale of {scales[j]:.4g} on joint {j + 1} leaves no start "
+                    f"in [start_deg_min, start_deg_max] inside the joint range; narrow "
+                    "target_range.scale_min/max or widen the ranges"
+                )
+            start = rng.uniform(lo, hi)
+            ts = self.time_scales[k % len(self.time_scales)]
+            out.append(Motion(primitive, scales, start, ts, f"range{k + 1}"))
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Envelope:
+    """What ``bmc design`` may choose from and what it designs for (the module docstring's TOML).
+
+    Parameters
+    ----------
+    primitive : Primitive
+        The shared primitive.
+    start_min, start_max : array_like, shape (2,)
+        Start posture range of a basis motion per joint, rad.
+    scale_min, scale_max : array_like, shape (2,)
+        Scale range per joint (sign allowed), ``scale_min < scale_max``.
+    scale_abs_min : array_like, shape (2,)
+        Smallest ``|scale|`` per joint, >= 0: a joint that barely moves sees static (Stribeck)
+        friction rather than eq. (5)'s Coulomb step ``rho sgn(eta_dot)``, whose column ``sgn(m)``
+        of eq. (20) a tiny scale would otherwise exploit.
+    joint_min, joint_max : array_like, shape (2,)
+        Joint range, rad, that every basis motion and target stays inside.
+    speed_limit : array_like, shape (2,)
+        Peak real-time speed of a basis motion per joint, rad/s, > 0.
+    rate_min, rate_max : float
+        Range of the basis motions' linear time-scale rate ``gamma`` (``r(t) = gamma t``, eq. 23),
+        ``0 < rate_min < rate_max``.
+    n_motions : int
+        Basis motions to design, in [4, 12] (two rows each for the 8 unknowns of eq. 22).
+    targets : tuple of Motion
+        The targets to design for (listed and drawn), each inside the joint range.
+    basis_error : array_like, shape (2,), optional
+        Basis-torque error size per joint, N·m (``S``); 1 each by default.
+    seed : int, optional
+        Seed of the optimiser, >= 0.
+    max_iterations : int, optional
+        Differential-evolution generations, >= 1.
+    population : int, optional
+        Population per design variable, >= 5.
+    samples : int, optional
+        Primitive-time grid of the objective, >= 11.
+    learning : dict, optional
+        The ``controller``, ``law`` and ``learning`` tables for the spec, as parsed from TOML;
+        a missing one is taken from the shipped default spec.
+    """
+
+    primitive: Primitive
+    start_min: np.ndarray
+    start_max: np.ndarray
+    scale_min: np.ndarray
+    scale_max: np.ndarray
+    scale_abs_min: np.ndarray
+    joint_min: np.ndarray
+    joint_max: np.ndarray
+    speed_limit: np.ndarray
+    rate_min: float
+    rate_max: float
+    n_motions: int
+    targets: tuple[Motion, ...]
+    basis_error: np.ndarray = field(default_factory=lambda: np.ones(_N_JOINTS))
+    seed: int = 0
+    max_iterations: int = 100
+    population: int = 10
+    samples: int = DEFAULT_SAMPLES
+    learning: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.primitive, Primitive):
+            raise BmcError(f"primitive: expected a Primitive, got {type(self.primitive).__name__}")
+        deg = {"start_min": "start_deg_min", "start_max": "start_deg_max"}
+        deg |= {"joint_min": "joint_min_deg", "joint_max": "joint_max_deg"}
+        for name in (*deg, "scale_min", "scale_max", "scale_abs_min", "speed_limit"):
+            key = {"speed_limit": "speed_limit_rad_s"}.get(name, deg.get(name, name))
+            value = finite_array(f"bounds.{key}", getattr(self, name), (_N_JOINTS,))
+            object.__setattr__(self, name, value)
+        if np.any(self.speed_limit <= 0):
+            raise BmcError(
+                f"bounds.speed_limit_rad_s: expected values > 0 rad/s, got "
+                f"{self.speed_limit.tolist()}"
+            )
+        d = np.rad2deg
+        _pair_bounds("bounds", "joint_min_deg", "joint_max_deg",
+                     d(self.joint_min), d(self.joint_max), True)  # fmt: skip
+        _pair_bounds("bounds", "start_deg_min", "start_deg_max",
+                     d(self.start_min), d(self.start_max), False)  # fmt: skip
+        _pair_bounds("bounds", "scale_min", "scale_max", self.scale_min, self.scale_max, True)
+        if np.any(self.scale_abs_min < 0) or np.any(self._scale_pieces()[4] <= 0):
+            raise BmcError(
+                "bounds.scale_abs_min: expected values >= 0 that leave scales in [scale_min, "
+                f"scale_max], got {self.scale_abs_min.tolist()}"
+            )
+        for name in ("rate_min", "rate_max"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise BmcError(f"bounds.{name}: expected a number > 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        _pair_bounds("bounds", "rate_min", "rate_max", self.rate_min, self.rate_max, True)
+        least = math.ceil(PaperTwoLink().n_unknowns / _N_JOINTS)
+        object.__setattr__(
+            self, "n_motions", _integer("design", "n_motions", self.n_motions, least, _MAX_MOTIONS)
+        )
+        object.__setattr__(self, "seed", _integer("design", "seed", self.seed, 0))
+        object.__setattr__(
+            self, "max_iterations", _integer("design", "max_iterations", self.max_iterations, 1)
+        )
+        object.__setattr__(self, "population", _integer("design", "population", self.population, 5))
+        object.__setattr__(self, "samples", _integer("design", "samples", self.samples, 11))
+        err = finite_array("design.basis_error_Nm", self.basis_error, (_N_JOINTS,))
+        if np.any(err <= 0):
+            raise BmcError(f"design.basis_error_Nm: expected values > 0 N·m, got {err.tolist()}")
+        object.__setattr__(self, "basis_error", err)
+        targets = tuple(self.targets)
+        if not targets:
+            raise BmcError("target: expected one or more [[target]] tables or a [target_range]")
+        for i, x in enumerate(targets):
+            label = f"target[{i}] {x.name!r}"
+            if not isinstance(x, Motion) or x.n_joints != _N_JOINTS:
+                raise BmcError(f"{label}: expected a two-joint Motion")
+            if x.primitive != self.primitive:
+                raise BmcError(f"{label}: its primitive differs from the envelope's")
+            why = _outside_joint_range(x, self.joint_min, self.joint_max)
+            if why:
+                raise BmcError(f"{label}: {why}")
+        object.__setattr__(self, "targets", targets)
+        unknown = sorted(set(self.learning) - set(_LEARNING_TABLES))
+        if unknown:
+            raise BmcError(f"learning: unknown table {unknown[0]!r}; expected {_LEARNING_TABLES}")
+        self._check_feasible()
+
+    def _check_feasible(self) -> None:
+        """Some basis motion satisfies the bounds: the scale closest to 0 must fit."""
+        eta_min, eta_max, speed = self._extent
+        lo1, hi1, lo2, _, _ = self._scale_pieces()
+        s = np.where((hi1 >= lo1) & ((lo2 > self.scale_max) | (-hi1 < lo2)), hi1, lo2)
+        lo, hi = _start_interval(
+            s, self.start_min, self.start_max, self.joint_min, self.joint_max, eta_min, eta_max
+        )
+        if np.any(lo > hi):
+            j = int(np.argmax(lo > hi))
+            raise BmcError(
+                f"bounds: no start in [start_deg_min, start_deg_max] keeps joint {j + 1} inside "
+                f"[joint_min_deg, joint_max_deg] even at scale {s[j]:.4g}"
+            )
+        need = float(np.max(np.abs(s) * speed / self.speed_limit))
+        if need > self.rate_max:
+            raise BmcError(
+                f"bounds.rate_max: {self.rate_max:g} is too fast for speed_limit_rad_s even at the "
+                f"smallest scales {s.tolist()} (needs rate >= {need:.4g})"
+            )
+
+    @functools.cached_property
+    def _extent(self) -> tuple[float, float, float]:
+        return _path_extent(self.primitive)
+
+    def _scale_pieces(self):
+        """The allowed scales ``[lo1, hi1] ∪ [lo2, hi2]`` per joint and their total length."""
+        lo1, hi1 = self.scale_min, np.minimum(self.scale_max, -self.scale_abs_min)
+        lo2, hi2 = np.maximum(self.scale_min, self.scale_abs_min), self.scale_max
+        return lo1, hi1, lo2, hi2, np.maximum(hi1 - lo1, 0.0) + np.maximum(hi2 - lo2, 0.0)
+
+    def scales_of(self, w: np.ndarray) -> np.ndarray:
+        """Scales of fractions ``w`` in ``[0, 1]`` spread over the allowed scales.
+
+        The allowed scales per joint are ``[scale_min, scale_max]`` without
+        ``(-scale_abs_min, scale_abs_min)``: one interval or two.
+
+        Parameters
+        ----------
+        w : numpy.ndarray, shape (..., 2)
+            Fractions per joint.
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., 2)
+        """
+        lo1, hi1, lo2, _, total = self._scale_pieces()
+        first = np.maximum(hi1 - lo1, 0.0)
+        z = np.clip(w, 0.0, 1.0) * total
+        return np.where(z < first, lo1 + z, lo2 + (z - first))
+
+    @property
+    def n_variables(self) -> int:
+        """Design variables: fractions of the scales ``m, n``, of joint 2's start and of the rate.
+
+        Returns
+        -------
+        int
+            ``4 n_motions``.
+        """
+        return 4 * self.n_motions
+
+    def decode(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Basis motions of design vectors, with the bounds kept by construction.
+
+        Parameters
+        ----------
+        x : numpy.ndarray, shape (n_variables,) or (P, n_variables)
+            Per motion ``[w1, w2, u, v]``, fractions in ``[0, 1]``: of the allowed scales
+            (:meth:`scales_of`), of the joint-2 start interval and (log-uniformly) of the rate
+            interval.
+
+        Returns
+        -------
+        params : numpy.ndarray, shape (P, n_motions, 5)
+            Per motion ``[m, n, q01, q02, gamma]`` (rad, rate dimensionless).
+        violation : numpy.ndarray, shape (P,)
+            Sum of the lengths by which intervals are empty (rad, and rate); 0 when feasible.
+        """
+        x = np.atleast_2d(np.asarray(x, dtype=float)).reshape(-1, self.n_motions, 4)
+        eta_min, eta_max, speed = self._extent
+        scales = self.scales_of(x[..., :2])
+        lo, hi = _start_interval(
+            scales, self.start_min, self.start_max, self.joint_min, self.joint_max, eta_min, eta_max
+        )
+        violation = np.sum(np.maximum(lo - hi, 0.0), axis=(1, 2))
+        frac = np.stack((np.full(x.shape[:2], 0.5), np.clip(x[..., 2], 0.0, 1.0)), axis=-1)
+        start = np.where(lo <= hi, lo + frac * (hi - lo), 0.5 * (lo + hi))
+        rate_lo = np.maximum(self.rate_min, np.max(np.abs(scales) * speed / self.speed_limit, -1))
+        violation += np.sum(np.maximum(rate_lo - self.rate_max, 0.0), axis=1)
+        rate_lo = np.minimum(rate_lo, self.rate_max)
+        rate = rate_lo * (self.rate_max / rate_lo) ** np.clip(x[..., 3], 0.0, 1.0)
+        return np.concatenate((scales, start, rate[..., None]), axis=-1), violation
+
+    def violations(self, motion: Motion) -> str:
+        """A one-line reason why ``motion`` breaks a bound of a basis motion, or ``""``.
+
+        Parameters
+        ----------
+        motion : Motion
+            A candidate basis motion.
+
+        Returns
+        -------
+        str
+        """
+        slack = 1e-9
+        if not isinstance(motion.time_scale, Linear):
+            return "its time scale is not linear"
+        rate = motion.time_scale.rate
+        if not self.rate_min - slack <= rate <= self.rate_max + slack:
+            return f"rate {rate:g} outside [{self.rate_min:g}, {self.rate_max:g}]"
+        for j in range(_N_JOINTS):
+            s, q0 = motion.scales[j], motion.start[j]
+            if not self.scale_min[j] - slack <= s <= self.scale_max[j] + slack:
+                return f"joint {j + 1}: scale {s:g} outside the scale range"
+            if abs(s) < self.scale_abs_min[j] - slack:
+                return f"joint {j + 1}: scale {s:g} below scale_abs_min"
+            if not self.start_min[j] - slack <= q0 <= self.start_max[j] + slack:
+                return f"joint {j + 1}: start {math.degrees(q0):g} deg outside the start range"
+        why = _outside_joint_range(motion, self.joint_min, self.joint_max)
+        if why:
+            return why
+        peak = np.max(np.abs(motion.at_primitive_time(_grid(self.primitive, 4001)).qd), axis=0)
+        over = peak > self.speed_limit * (1 + slack)
+        if np.any(over):
+            j = int(np.argmax(over))
+            return f"joint {j + 1}: peak speed {peak[j]:.4g} rad/s above the speed limit"
+        return ""
+
+
+def _grid(primitive: Primitive, samples: int) -> np.ndarray:
+    return np.linspace(0.0, primitive.duration, samples)
+
+
+def _numbers(table: _Table, key: str, what: str, n: int = _N_JOINTS, required=True, default=None):
+    value = table.get(key, "numbers", what, default=default, required=required)
+    if value is not None and len(value) != n:
+        raise FileFormatError(f"{table.where}.{key}: expected {n} values ({what}), got {value!r}")
+    return value
+
+
+def load_envelope(path: str | os.PathLike) -> Envelope:
+    """Read an envelope TOML strictly (the format is in the module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        The envelope.
+
+    Returns
+    -------
+    Envelope
+
+    Raises
+    ------
+    FileFormatError
+        On a missing or unknown key or a bad value: one line naming the file and the field.
+    """
+    path = Path(path)
+    doc = _Table(_load_toml(path), str(path))
+    try:
+        primitive = _primitive(doc.get("primitive", "table", "[primitive] as in a manifest"))
+        bounds = doc.get("bounds", "table", "[bounds] of the basis motions")
+        design = doc.get("design", "table", "[design] with n_motions")
+        target_tables = doc.get("target", "tables", required=False) or []
+        range_table = doc.get("target_range", "table", required=False)
+        learning = {}
+        for name in _LEARNING_TABLES:
+            table = doc.get(name, "table", required=False)
+            if table is not None:
+                learning[name] = table.data
+        doc.done()
+        rad = np.deg2rad
+        b = {
+            "start_min": rad(_numbers(bounds, "start_deg_min", "degrees, one per joint")),
+            "start_max": rad(_numbers(bounds, "start_deg_max", "degrees, one per joint")),
+            "scale_min": _numbers(bounds, "scale_min", "one per joint"),
+            "scale_max": _numbers(bounds, "scale_max", "one per joint"),
+            "scale_abs_min": _numbers(
+                bounds,
+                "scale_abs_min",
+                "one per joint",
+                required=False,
+                default=list(DEFAULT_SCALE_ABS_MIN),
+            ),
+            "joint_min": rad(_numbers(bounds, "joint_min_deg", "degrees, one per joint")),
+            "joint_max": rad(_numbers(bounds, "joint_max_deg", "degrees, one per joint")),
+            "speed_limit": _numbers(bounds, "speed_limit_rad_s", "rad/s, one per joint"),
+            "rate_min": bounds.get("rate_min", "number", "linear time-scale rate"),
+            "rate_max": bounds.get("rate_max", "number", "linear time-scale rate"),
+        }
+        bounds.done()
+        opts = {
+            "n_motions": design.get("n_motions", "number", "basis motions, >= 4"),
+            "seed": design.get("seed", "number", default=0, required=False),
+            "max_iterations": design.get("max_iterations", "number", default=100, required=False),
+            "population": design.get("population", "number", default=10, required=False),
+            "samples": design.get("samples", "number", default=DEFAULT_SAMPLES, required=False),
+            "basis_error": _numbers(
+                design, "basis_error_Nm", "N·m, one per joint", required=False,
+                default=[1.0, 1.0],
+            ),
+        }  # fmt: skip
+        design.done()
+        targets = []
+        for i, t in enumerate(target_tables):
+            name = t.get("name", "string", default=f"target{i + 1}", required=False)
+            targets.append(_motion(t, primitive, f"{t.where}", name))
+            t.done()
+        if range_table is not None:
+            # The draws need a sound joint range; the Envelope checks the rest below.
+            _pair_bounds("bounds", "joint_min_deg", "joint_max_deg",
+                         np.rad2deg(b["joint_min"]), np.rad2deg(b["joint_max"]), True)  # fmt: skip
+            r = range_table
+            spec = TargetRange(
+                _numbers(r, "scale_min", "one per joint"),
+                _numbers(r, "scale_max", "one per joint"),
+                rad(_numbers(r, "start_deg_min", "degrees, one per joint")),
+                rad(_numbers(r, "start_deg_max", "degrees, one per joint")),
+                tuple(_time_scale(x) for x in r.get("time_scales", "tables", "time scales")),
+                r.get("samples", "number", "how many targets"),
+                r.get("seed", "number", default=0, required=False),
+            )
+            r.done()
+            targets += spec.motions(primitive, b["joint_min"], b["joint_max"])
+        envelope = Envelope(primitive, **b, **opts, targets=tuple(targets), learning=learning)
+    except FileFormatError:
+        raise
+    except BmcError as exc:
+        raise FileFormatError(f"{path}: {exc}") from None
+    try:
+        _validate_learning(envelope)
+    except BmcError as exc:
+        raise FileFormatError(f"{path}: [controller]/[law]/[learning]: {exc}") from None
+    return envelope
+
+
+# ---------------------------------------------------------------------------------------------
+# The spec (TOML) that `bmc learn` runs
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else json.dumps(key, ensure_ascii=False)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        inner = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
+        return "{ " + inner + " }" if inner else "{}"
+    raise BmcError(f"learning settings: cannot write a value of type {type(value).__name__}")
+
+
+def _learning_tables(envelope: Envelope) -> dict:
+    """The envelope's ``controller``, ``law``, ``learning`` tables, the shipped spec's if absent."""
+    from bmc.ilc import default_spec_path
+
+    default = _load_toml(default_spec_path())
+    return {name: envelope.learning.get(name, default.get(name)) for name in _LEARNING_TABLES}
+
+
+def _control_rate(envelope: Envelope) -> float:
+    """The spec's control rate, Hz (``[controller] rate_Hz``, 1000 by default)."""
+    rate = _learning_tables(envelope)["controller"].get("rate_Hz", 1000.0)
+    return float(rate)
+
+
+def _floats(values) -> str:
+    return "[" + ", ".join(repr(float(f"{float(v):.12g}")) for v in values) + "]"
+
+
+def spec_text(envelope: Envelope, motions: Sequence[Motion], header: Sequence[str] = ()) -> str:
+    """A learning spec in the shipped spec's format, with the envelope's learning settings.
+
+    Parameters
+    ----------
+    envelope : Envelope
+        Gives the primitive and the ``controller``, ``law`` and ``learning`` tables (the shipped
+        default spec's where the envelope has none).
+    motions : sequence of Motion
+        The basis motions, linear time scales.
+    header : sequence of str, optional
+        Comment lines for the top of the file (without ``#``).
+
+    Returns
+    -------
+    str
+        TOML that :func:`bmc.ilc.load_spec` reads.
+    """
+    prim = envelope.primitive
+    if not isinstance(prim, Quintic):
+        raise BmcError(f"primitive: only the quintic has a file form, got {prim!r}")
+    lines = [f"# {h}" if h else "#" for h in header]
+    lines += [
+        "[primitive]",
+        'kind = "quintic"',
+        f"amplitude_deg = {float(f'{math.degrees(prim.amplitude):.12g}')!r}",
+        f"duration_s = {prim.duration!r}",
+        "",
+    ]
+    for name, table in _learning_tables(envelope).items():
+        if table is None:
+            continue
+        lines.append(f"[{name}]")
+        lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
+        lines.append("")
+    for m in motions:
+        if not isinstance(m.time_scale, Linear):
+            raise BmcError(f"motion {m.name!r}: expected a linear time scale (eq. 23)")
+        lines += [
+            "[[motion]]",
+            f'name = "{m.name}"',
+            f"scales = {_floats(m.scales)}",
+            f"start_deg = {_floats(np.rad2deg(m.start))}",
+            f'time_scale = {{ kind = "linear", rate = {float(f"{m.time_scale.rate:.12g}")!r} }}',
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def _load_spec_text(text: str):
+    from bmc.ilc import load_spec
+
+    with tempfile.TemporaryDirectory(prefix="bmc-design-") as folder:
+        path = Path(folder) / "spec.toml"
+        path.write_text(text, encoding="utf-8")
+        try:
+            return load_spec(path)
+        except BmcError as exc:
+            raise BmcError(str(exc).replace(f"{path}: ", "").replace(str(path), "spec")) from None
+
+
+def _validate_learning(envelope: Envelope) -> None:
+    """Load a spec with the envelope's learning settings (and Table I's motions) to check them."""
+    _load_spec_text(spec_text(envelope, paper_basis(envelope.primitive)))
+
+
+# ---------------------------------------------------------------------------------------------
+# The design
+
+
+def paper_basis(primitive: Primitive) -> list[Motion]:
+    """The paper's Table I basis motions (scales, starts, rates) on ``primitive``.
+
+    Parameters
+    ----------
+    primitive : Primitive
+        The primitive to run them on (the paper's is ``phi = 80 deg``, ``T = 2 s``).
+
+    Returns
+    -------
+    list of Motion
+    """
+    from bmc.experiments.paper import table_i
+
+    return [Motion(primitive, m.scales, m.start, m.time_scale, m.name) for m in table_i()]
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """A designed basis and how it compares with the paper's.
+
+    Parameters
+    ----------
+    envelope : Envelope
+        What it was designed within and for.
+    motions : tuple of Motion
+        The designed basis motions, named ``"a"``, ``"b"``, …, linear time scales.
+    amplification : Amplification
+        Of the design for the envelope's targets.
+    paper : Amplification
+        Of the paper's Table I basis (on the envelope's primitive) for the same targets.
+    evaluations : int
+        Objective evaluations of the optimiser.
+    seconds : float
+        Wall time of the optimiser, s.
+    """
+
+    envelope: Envelope
+    motions: tuple[Motion, ...]
+    amplification: Amplification
+    paper: Amplification
+    evaluations: int
+    seconds: float
+
+
+def _round_inward(envelope: Envelope, params: np.ndarray) -> list[Motion]:
+    """Motions of decoded parameters, rounded for the file and kept inside every bound."""
+    eta_min, eta_max, speed = envelope._extent
+    step_s, step_q = _ROUND["scale"], _ROUND["start_deg"]
+    # A basis motion lasts a whole number of control periods (its record covers [0, r(T)] on the
+    # control grid): rates are multiples of 1 / (rate_Hz T).
+    step_r = 1.0 / (_control_rate(envelope) * envelope.primitive.duration)
+    least = np.ceil(envelope.scale_abs_min / step_s - 1e-6) * step_s
+    out = []
+    for i, (m, n, q01, q02, rate) in enumerate(params):
+        scales = np.round(np.array([m, n]) / step_s) * step_s
+        scales = np.where(np.abs(scales) < least, np.where(scales < 0, -least, least), scales)
+        scales = np.clip(scales, envelope.scale_min, envelope.scale_max)
+        lo, hi = _start_interval(
+            scales, envelope.start_min, envelope.start_max, envelope.joint_min,
+            envelope.joint_max, eta_min, eta_max,
+        )  # fmt: skip
+        # Starts on the rounding grid inside [lo, hi] (the interval is wider than a step: the
+        # optimum's start is inside it, and a scale step moves it by ~1e-4 of the amplitude).
+        start_deg = np.round(np.rad2deg([q01, q02]) / step_q) * step_q
+        lo_deg = np.ceil(np.rad2deg(lo) / step_q - 1e-6) * step_q
+        hi_deg = np.floor(np.rad2deg(hi) / step_q + 1e-6) * step_q
+        start_deg = np.clip(start_deg, lo_deg, hi_deg)
+        rate_lo = max(
+            envelope.rate_min, float(np.max(np.abs(scales) * speed / envelope.speed_limit))
+        )
+        high = math.floor(envelope.rate_max / step_r + 1e-6)
+        steps = min(max(round(rate / step_r), math.ceil(rate_lo / step_r - 1e-6)), high)
+        rate = steps * step_r
+        out.append(
+            Motion.from_degrees(
+                envelope.primitive,
+                [float(f"{v:.12g}") for v in scales],
+                [float(f"{v:.12g}") for v in start_deg],
+                Linear(float(f"{rate:.12g}")),
+                chr(ord("a") + i),
+            )
+        )
+    return out
+
+
+def _objective_data(envelope: Envelope):
+    structure = PaperTwoLink()
+    t = _grid(envelope.primitive, envelope.samples)
+    eta = envelope.primitive.derivatives(t)[0]
+    n1 = np.empty((len(envelope.targets), t.size, 2, 8))
+    n2 = np.empty_like(n1)
+    for k, x in enumerate(envelope.targets):
+        n1[k], n2[k] = structure.regressors(x, t)
+    return eta, n1, n2, float(t[1] - t[0])
+
+
+def _population_objective(envelope: Envelope, data, x: np.ndarray) -> np.ndarray:
+    """``log max_x max_t g_x(t)`` per candidate (P, n_variables), penalised when infeasible."""
+    eta, n1, n2, dt = data
+    params, violation = envelope.decode(x)
+    kernel = np.empty((params.shape[0], envelope.n_motions, 4))
+    kernel[..., :2] = params[..., :2]
+    kernel[..., 2] = params[..., 3]
+    kernel[..., 3] = 1.0 / params[..., 4]
+    worst = _population_worst(kernel, eta, n1, n2, envelope.basis_error, dt)
+    value = np.log(worst)
+    return np.where(violation > 0, _INFEASIBLE + violation, value)
+
+
+def design_basis(envelope: Envelope) -> Design:
+    """Choose basis motions that minimise the worst-case noise amplification for the targets.
+
+    Deterministic for the envelope's seed (see the module docstring for the objective and the
+    optimiser).
+
+    Parameters
+    ----------
+    envelope : Envelope
+        Bounds, targets and optimiser settings.
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    BmcError
+        If no design satisfies the bounds.
+    """
+    data = _objective_data(envelope)
+    bounds = [(0.0, 1.0)] * envelope.n_variables
+    evaluations = 0
+
+    def objective(x: np.ndarray) -> np.ndarray:
+        nonlocal evaluations
+        pop = np.asarray(x, dtype=float)
+        single = pop.ndim == 1
+        pop = pop.reshape(envelope.n_variables, -1).T
+        evaluations += pop.shape[0]
+        value = _population_objective(envelope, data, pop)
+        return value[0] if single else value
+
+    start = time.perf_counter()
+    result = differential_evolution(
+        objective,
+        bounds,
+        seed=envelope.seed,
+        maxiter=envelope.max_iterations,
+        popsize=envelope.population,
+        recombination=0.9,
+        tol=1e-8,
+        polish=False,
+        vectorized=True,
+        updating="deferred",
+    )
+    # The objective is a maximum, not smooth: a simplex refines the best member far better than
+    # the default gradient polish (measured: ~3 against ~4.5 for the shipped envelope).
+    local = minimize(
+        objective,
+        result.x,
+        method="Nelder-Mead",
+        bounds=bounds,
+        options={"maxfev": _POLISH_EVALUATIONS, "xatol": 1e-7, "fatol": 1e-10},
+    )
+    best = local.x if local.fun <= result.fun else result.x
+    seconds = time.perf_counter() - start
+    params, violation = envelope.decode(best)
+    if violation[0] > 0:
+        raise BmcError(
+            "bounds: the optimiser found no basis motions inside them; widen the scale, start, "
+            "joint or rate ranges or the speed limits"
+        )
+    motions = tuple(_round_inward(envelope, params[0]))
+    for m in motions:
+        why = envelope.violations(m)
+        if why:  # pragma: no cover - rounding inward keeps every bound
+            raise BmcError(f"design: motion {m.name!r} breaks a bound after rounding: {why}")
+    kwargs = {"samples": envelope.samples, "basis_error": envelope.basis_error}
+    return Design(
+        envelope,
+        motions,
+        amplification(motions, envelope.targets, **kwargs),
+        amplification(paper_basis(envelope.primitive), envelope.targets, **kwargs),
+        evaluations,
+        seconds,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The command
+
+
+def _summary(label: str, amp: Amplification) -> str:
+    name, at = amp.worst_at
+    return (
+        f"{label}: worst-case noise amplification {amp.worst:.4g} (target {name!r} at "
+        f"t = {at:.3g} s); max cond B(t) {amp.max_condition:.4g}"
+    )
+
+
+def main_design(
+    envelope_path: str | os.PathLike,
+    out_path: str | os.PathLike,
+    progress: Callable[[str], object] = print,
+) -> int:
+    """Run ``bmc design ENVELOPE.toml --out SPEC.toml``: design, write the spec, print the figures.
+
+    Parameters
+    ----------
+    envelope_path : path-like
+        The envelope TOML (module docstring).
+    out_path : path-like
+        The learning spec to write, atomically; :func:`bmc.ilc.load_spec` reads it and
+        ``bmc learn`` runs it.
+    progress : callable, optional
+        Receives each line of the summary.
+
+    Returns
+    -------
+    int
+        0 on success (errors raise :class:`~bmc.errors.BmcError`).
+    """
+    envelope = load_envelope(envelope_path)
+    progress(
+        f"designing {envelope.n_motions} basis motions for {len(envelope.targets)} targets "
+        f"(seed {envelope.seed}, {envelope.max_iterations} generations)"
+    )
+    design = design_basis(envelope)
+    lines = [
+        _summary("design", design.amplification),
+        _summary("paper's Table I basis", design.paper),
+    ]
+    ratio = design.paper.worst / design.amplification.worst
+    lines.append(f"the design amplifies basis-torque errors {ratio:.3g}x less than Table I")
+    header = [
+        f"Basis motions designed by `bmc design` from {Path(envelope_path).name} "
+        f"(seed {envelope.seed}, {len(envelope.targets)} targets, {envelope.samples} samples).",
+        *lines,
+        "Noise amplification: max over targets and primitive time of ||N_x1 B^+ S|| + "
+        "||N_x2 (integral of B^+ S)|| (see bmc.design).",
+        "",
+    ]
+    text = spec_text(envelope, design.motions, header)
+    spec = _load_spec_text(text)  # the written file must load; fail before writing it
+    if len(spec.motions) != len(design.motions):  # pragma: no cover - spec_text writes them all
+        raise BmcError("design: the spec lost motions")
+    atomic_write(out_path, text)
+    for line in lines:
+        progress(line)
+    for m in design.motions:
+        progress(
+            f"motion {m.name}: scales {np.round(m.scales, 4).tolist()}, start "
+            f"{np.round(np.rad2deg(m.start), 3).tolist()} deg, rate {m.time_scale.rate:g}"
+        )
+    progress(
+        f"{out_path}: {len(design.motions)} motions; optimiser {design.seconds:.1f} s, "
+        f"{design.evaluations} evaluations; run it with `bmc learn {out_path} --out DIR`"
+    )
+    return 0
+
+
+def add_design_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``design`` command to the ``bmc`` parser's subparsers.
+
+    The parsed arguments are ``envelope`` and ``out`` (both :class:`pathlib.Path`); the handler is
+    ``main_design(args.envelope, args.out)``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``parser.add_subparsers()``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``design`` subparser.
+    """
+    p = subparsers.add_parser(
+        "design",
+        help="choose basis motions that keep noise amplification low; write a learning spec",
+        description="Choose basis motions within ENVELOPE's bounds that minimise the worst-case "
+        "noise amplification of composition for its targets, and write a learning spec that "
+        "`bmc learn` runs. Compares with the paper's Table I basis.",
+    )
+    p.add_argument("envelope", type=Path, help="design envelope (TOML); see bmc.design")
+    p.add_argument("--out", required=True, type=Path, help="learning spec to write (TOML)")
+    return p
