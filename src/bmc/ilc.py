@@ -471,14 +471,6 @@ def _check_type(owner: str, name: str, value, kind) -> None:
 # Error record
 
 
-def _rms(x: np.ndarray) -> tuple[float, ...]:
-    return tuple(float(v) for v in np.sqrt(np.mean(x * x, axis=0)))
-
-
-def _max(x: np.ndarray) -> tuple[float, ...]:
-    return tuple(float(v) for v in np.max(np.abs(x), axis=0))
-
-
 @dataclass(frozen=True)
 class TrialErrors:
     """The tracking errors of one trial, per joint: RMS and maximum of ``Δq`` and ``Δq̇``.
@@ -558,19 +550,25 @@ class TrialErrors:
         -------
         TrialErrors
         """
-        dq = np.asarray(q, dtype=float) - reference.q
-        dqd = np.asarray(qd, dtype=float) - reference.qd
+        signals = [q, qd] + (
+            [q_true, qd_true] if q_true is not None and qd_true is not None else []
+        )
+        refs = (reference.q, reference.qd) * 2
+        # One stack, two reductions: the record is made every trial.
+        err = np.stack(
+            [np.asarray(x, dtype=float) - r for x, r in zip(signals, refs, strict=False)]
+        )
+        rms = np.sqrt(np.mean(err * err, axis=1))
+        peak = np.max(np.abs(err), axis=1)
         true = {}
-        if q_true is not None and qd_true is not None:
-            tq = np.asarray(q_true, dtype=float) - reference.q
-            tqd = np.asarray(qd_true, dtype=float) - reference.qd
+        if len(signals) == 4:
             true = {
-                "q_true_rms": _rms(tq),
-                "q_true_max": _max(tq),
-                "qd_true_rms": _rms(tqd),
-                "qd_true_max": _max(tqd),
+                "q_true_rms": rms[2],
+                "q_true_max": peak[2],
+                "qd_true_rms": rms[3],
+                "qd_true_max": peak[3],
             }
-        return cls(trial, gain, _rms(dq), _max(dq), _rms(dqd), _max(dqd), **true)
+        return cls(trial, gain, rms[0], peak[0], rms[1], peak[1], **true)
 
     @property
     def score(self) -> float:
