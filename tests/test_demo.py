@@ -67,7 +67,9 @@ def test_robust_composition_in_the_stribeck_condition():
     # At least 5-fold on the worst case (measured 14x).
     assert worst["BMC_plain"] >= 5 * worst["BMC"]
     for case, row in cases.items():
-        # Within 3x of ILC on the target (measured at most 1.23x).
+        # Within 3x of ILC on the target, from either basis (measured at most 1.23x from
+        # Table I's, 1.98x from the designed one).
         assert row["BMC"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"], case
+        assert row["BMC_designed"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"], case
         # The predicted 90 % band holds at >= 90 % of samples (measured 0.956-0.995).
         assert m["band_coverage"][case] >= 0.9, case

@@ -503,7 +503,7 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
         bands, figs / "band", f"BMC torque minus ILC torque, and the predicted 90 % band ({shown})"
     )
     written += plot_conditioning(
-        {"Table I basis (learned, " + shown + ")": c.table}, figs / "condition_number"
+        {"Table I basis": c.table, "designed basis": c.designed.table}, figs / "condition_number"
     )
     written += plot_learning_curves(
         {n: r.record for n, r in c.basis_learning.items()}, figs / "learning_curves"
@@ -552,16 +552,22 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
         cases = m["cases"]
         gain = _worst(cases, "BMC_plain") / _worst(cases, "BMC")
         vs_ilc = max(row["BMC"]["vel_rms"] / row["ILC"]["vel_rms"] for row in cases.values())
-        blocks.append(
-            (
-                "p",
-                f"**{name}**: " + comparison_sentence(cases, "BMC", "CTM") + " Robust composition "
-                f"cuts the worst case's velocity RMS error {gain:.3g}-fold against BMC_plain "
-                f"({_worst(cases, 'BMC_plain'):.2e} → {_worst(cases, 'BMC'):.2e} rad/s); BMC is "
-                f"within {vs_ilc:.2g}x of ILC on the target in every case. "
-                + comparison_sentence(cases, "BMC_plain", "CTM"),
-            )
+        text = (
+            f"**{name}**: " + comparison_sentence(cases, "BMC", "CTM") + " Robust composition "
+            f"cuts the worst case's velocity RMS error {gain:.3g}-fold against BMC_plain "
+            f"({_worst(cases, 'BMC_plain'):.2e} → {_worst(cases, 'BMC'):.2e} rad/s); BMC is "
+            f"within {vs_ilc:.2g}x of ILC on the target in every case. "
+            + comparison_sentence(cases, "BMC_plain", "CTM")
         )
+        if "BMC_designed" in methods:
+            designed = max(
+                row["BMC_designed"]["vel_rms"] / row["ILC"]["vel_rms"] for row in cases.values()
+            )
+            text += (
+                f" From the designed basis, robust composition is within {designed:.2g}x of "
+                "ILC in every case; " + comparison_sentence(cases, "BMC_designed", "BMC")
+            )
+        blocks.append(("p", text))
     structure_broken = [n for n in metrics if n in ("rotor", "realistic") or "mujoco" in n]
     if structure_broken:
         costs = []
@@ -576,6 +582,22 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
                 "which eq. (4) cannot express), both BMC and CTM are biased: "
                 + "; ".join(costs)
                 + ". The n-joint structure with rotor-inertia columns mends it.",
+            )
+        )
+    if "BMC_designed" in methods:
+        blocks.append(("h2", "The designed basis"))
+        blocks.append(
+            (
+                "p",
+                "`bmc design` chose four basis motions inside an envelope around the Table II "
+                "targets (`src/bmc/data/design_envelope.toml`) to minimise the worst-case gain "
+                "from basis-torque error to composed torque of the plain solve. Its cond B(t) is "
+                f"{c.designed.table.condition.min():.0f}–{c.designed.table.condition.max():.0f} "
+                f"against Table I's {c.table.condition.min():.0f}–{c.table.condition.max():.0f}. "
+                "The objective assumes every basis torque is learned equally well; the designed "
+                "motions are slower and smaller, and learn less well under Stribeck friction and "
+                "noise, so the tables below are the measure of what the design buys once robust "
+                "composition has taken the conditioning's sting out.",
             )
         )
     blocks.append(("h2", "Where plain composition fails"))

@@ -8,6 +8,10 @@ the five Table II targets are then run with these feedforwards, each evaluated o
     composed from the learned basis torques by eq. (27) with the plain solve of eq. (26);
 ``BMC``
     the same basis, robust composition (:mod:`bmc.robust`);
+``BMC_designed``
+    robust composition from a basis designed for low noise amplification
+    (``src/bmc/data/designed_basis.toml``, written by ``bmc design`` from the shipped envelope),
+    learned on the same plant with the same learner;
 ``CTM``
     the computed-torque method, eq. (5) with constants identified by least squares from the
     basis-motion trial logs — the very trials whose torques BMC composes, so both see the same data;
@@ -72,6 +76,7 @@ __all__ = [
     "ConditionResult",
     "DemoResult",
     "condition_plant",
+    "designed_spec_path",
     "run",
     "tracking_metrics",
 ]
@@ -93,7 +98,7 @@ _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
 }
 
 #: Feedforwards compared on every target.
-METHODS = ("BMC_plain", "BMC", "CTM", "ILC", "PD", "oracle")
+METHODS = ("BMC_plain", "BMC", "BMC_designed", "CTM", "ILC", "PD", "oracle")
 
 #: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
 BAND_Z = 1.6448536269514722
@@ -106,6 +111,16 @@ DEMO_TRIALS = 100
 #: The trial index every method is evaluated on: no learning run reaches it, and the plant keys
 #: noise and drift by trial, so every method meets the same disturbance.
 EVALUATION_TRIAL = 1_000_000
+
+
+def designed_spec_path() -> Path:
+    """The shipped basis designed by ``bmc design`` from ``data/design_envelope.toml``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return default_spec_path().with_name("designed_basis.toml")
 
 
 def tracking_metrics(log: TrialLog, reference: Reference) -> dict[str, float]:
@@ -180,8 +195,12 @@ class ConditionResult:
         The plain p-table (eq. 26) of the learned basis set.
     robust : RobustTable
         Its robust p-table (:func:`bmc.robust.robust_p_table`).
+    designed : RobustTable
+        The robust p-table of the designed basis (``bmc design``'s shipped spec).
     basis_learning : dict of str to LearningResult
         ILC on each basis motion.
+    designed_learning : dict of str to LearningResult
+        ILC on each designed basis motion.
     target_learning : dict of str to LearningResult
         ILC on each target.
     identification : Identification
@@ -195,7 +214,9 @@ class ConditionResult:
     name: str
     table: PTable
     robust: RobustTable
+    designed: RobustTable
     basis_learning: dict[str, LearningResult]
+    designed_learning: dict[str, LearningResult]
     target_learning: dict[str, LearningResult]
     identification: Identification
     cases: dict[str, CaseRun]
@@ -294,6 +315,7 @@ def _run_condition(
     name: str,
     plant: Plant,
     spec: IlcSpec,
+    designed: Sequence,
     targets: Sequence,
     trials: int,
     out: Path | None,
@@ -303,10 +325,15 @@ def _run_condition(
     controller = spec.controller
     learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
     basis, basis_learning, logs = _learn_basis(name, spec.motions, plant, spec, learner, progress)
+    designed_basis, designed_learning, _ = _learn_basis(
+        name, designed, plant, spec, learner, progress, "designed"
+    )
     if out is not None:
         save_basis(out / "basis" / name / "basis.toml", basis)
+        save_basis(out / "basis" / f"{name}_designed" / "basis.toml", designed_basis)
     table = p_table(basis)
     robust = robust_p_table(basis)
+    designed_robust = robust_p_table(designed_basis)
     identification = estimate(logs)
 
     target_learning, cases = {}, {}
@@ -317,6 +344,7 @@ def _run_condition(
         feedforwards = {
             "BMC_plain": compose(table, target, spec.rate).tau,
             "BMC": composed.tau,
+            "BMC_designed": compose(designed_robust.table, target, spec.rate).tau,
             "CTM": ctm_torque(identification, ref, spec.rate),
             "ILC": ilc.tau,
             "PD": np.zeros_like(ref.q),
@@ -340,7 +368,9 @@ def _run_condition(
         name,
         table,
         robust,
+        designed_robust,
         basis_learning,
+        designed_learning,
         target_learning,
         identification,
         cases,
@@ -400,12 +430,15 @@ def run(
     # Every plant first, so that a refused MJCF fails before minutes of learning.
     plants = {name: condition_plant(name, seed, model) for name in conditions}
     targets = table_ii()
+    designed = load_spec(designed_spec_path()).motions
     exact = _exact_error(spec, targets)
     progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
     results = {}
     for i, name in enumerate(conditions, start=1):
         progress(f"[2/2] condition {name} ({i}/{len(conditions)}): learn, compose, identify, run")
-        results[name] = _run_condition(name, plants[name], spec, targets, trials, out, progress)
+        results[name] = _run_condition(
+            name, plants[name], spec, designed, targets, trials, out, progress
+        )
     metrics = {
         "conditions": {
             name: {
