@@ -40,7 +40,14 @@ from numba import njit
 
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
-from bmc.plants.base import Reference, TrialLog, _series, check_trial, quintic_reference
+from bmc.plants.base import (
+    OracleFromInverseDynamics,
+    Reference,
+    TrialLog,
+    _series,
+    check_trial,
+    quintic_reference,
+)
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 from bmc.plants.two_link import TwoLinkArm
 
@@ -397,7 +404,7 @@ class PlantConditions:
 
 
 @dataclass(frozen=True, eq=False)
-class AnalyticPlant:
+class AnalyticPlant(OracleFromInverseDynamics):
     """The two-joint arm of eq. (1) under the hybrid controller of eq. (2), one trial at a time.
 
     Implements :class:`bmc.plants.base.Plant`.
@@ -534,30 +541,6 @@ class AnalyticPlant:
         # The rigid-body part is the arm's own eq. (5), so there is one formula for it.
         rigid = arm.inverse_dynamics(q, qd, qdd) - (arm.viscous * qd + arm.coulomb * np.sign(qd))
         return rigid + self.friction(qd, trial)
-
-    def oracle(self, reference: Reference) -> np.ndarray:
-        """The ``oracle`` feedforward: the plant's own nominal inverse dynamics along the reference.
-
-        Sampled at the control instants, without drift (no feedforward can know it, eq. 1) and
-        without regard to the torque being held over each period (DESIGN.md §6).
-
-        Parameters
-        ----------
-        reference : Reference
-            The reference; its ``qdd`` is used when given, otherwise ``q̈_r`` is the second-order
-            finite difference of ``q̇_r`` (error of order ``dt² d³q̇_r/dt³``).
-
-        Returns
-        -------
-        numpy.ndarray, shape (N, 2)
-            Feedforward torque, N·m.
-        """
-        if not isinstance(reference, Reference):
-            raise BmcError(f"oracle: expected a Reference, got {type(reference).__name__}")
-        qdd = reference.qdd
-        if qdd is None:
-            qdd = np.gradient(reference.qd, reference.dt, axis=0, edge_order=2)
-        return self.inverse_dynamics(reference.q, reference.qd, qdd)
 
     # -- one trial ---------------------------------------------------------------------------
 

@@ -18,7 +18,14 @@ from bmc.errors import BmcError
 if TYPE_CHECKING:
     from bmc.control import HybridController
 
-__all__ = ["Plant", "Reference", "TrialLog", "check_trial", "quintic_reference"]
+__all__ = [
+    "OracleFromInverseDynamics",
+    "Plant",
+    "Reference",
+    "TrialLog",
+    "check_trial",
+    "quintic_reference",
+]
 
 # Control instants must lie on the grid k·dt to this fraction of dt: loose enough for a grid built
 # with linspace (errors ~1e-16·t), tight enough to reject a time base in ms or a wrong rate.
@@ -299,3 +306,31 @@ class Plant(Protocol):
             ``[t_k, t_{k+1})``.
         """
         ...
+
+
+class OracleFromInverseDynamics:
+    """The ``oracle`` of a simulated plant that has an ``inverse_dynamics(q, qd, qdd)`` method."""
+
+    def oracle(self, reference: Reference) -> np.ndarray:
+        """The ``oracle`` feedforward: the plant's own nominal inverse dynamics along the reference.
+
+        Sampled at the control instants, without drift (no feedforward can know it, eq. 1) and
+        without regard to the torque being held over each period (DESIGN.md §6).
+
+        Parameters
+        ----------
+        reference : Reference
+            The reference; its ``qdd`` is used when given, otherwise ``q̈_r`` is the second-order
+            finite difference of ``q̇_r`` (error of order ``dt² d³q̇_r/dt³``).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2)
+            Feedforward torque, N·m.
+        """
+        if not isinstance(reference, Reference):
+            raise BmcError(f"oracle: expected a Reference, got {type(reference).__name__}")
+        qdd = reference.qdd
+        if qdd is None:
+            qdd = np.gradient(reference.qd, reference.dt, axis=0, edge_order=2)
+        return self.inverse_dynamics(reference.q, reference.qd, qdd)

@@ -46,7 +46,14 @@ import numpy as np
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
 from bmc.plants.analytic import PlantConditions
-from bmc.plants.base import Reference, TrialLog, _series, check_trial, quintic_reference
+from bmc.plants.base import (
+    OracleFromInverseDynamics,
+    Reference,
+    TrialLog,
+    _series,
+    check_trial,
+    quintic_reference,
+)
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 
 __all__ = ["DEFAULT_MODEL", "MujocoPlant", "default_model_path", "mujoco_trial_ms"]
@@ -159,7 +166,7 @@ def _check_bool(name: str, value) -> None:
 
 
 @dataclass(frozen=True, eq=False)
-class MujocoPlant:
+class MujocoPlant(OracleFromInverseDynamics):
     """A two-hinge MuJoCo model under the hybrid controller of eq. (2), one trial at a time.
 
     Implements :class:`bmc.plants.base.Plant`. The plant owns its ``MjModel`` and changes its
@@ -320,30 +327,6 @@ class MujocoPlant:
         finally:
             self._set_friction(np.ones((2, 2)))
         return out
-
-    def oracle(self, reference: Reference) -> np.ndarray:
-        """The ``oracle`` feedforward: the model's nominal inverse dynamics along the reference.
-
-        Sampled at the control instants with ``mj_inverse``, without drift and without regard to
-        the torque being held over each period (DESIGN.md §6).
-
-        Parameters
-        ----------
-        reference : Reference
-            The reference; its ``qdd`` is used when given, otherwise ``q̈_r`` is the second-order
-            finite difference of ``q̇_r``.
-
-        Returns
-        -------
-        numpy.ndarray, shape (N, 2)
-            Feedforward torque, N·m.
-        """
-        if not isinstance(reference, Reference):
-            raise BmcError(f"oracle: expected a Reference, got {type(reference).__name__}")
-        qdd = reference.qdd
-        if qdd is None:
-            qdd = np.gradient(reference.qd, reference.dt, axis=0, edge_order=2)
-        return self.inverse_dynamics(reference.q, reference.qd, qdd)
 
     # -- one trial ---------------------------------------------------------------------------
 
