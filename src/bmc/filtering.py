@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import functools
 
+import numba
 import numpy as np
-from scipy.signal import butter, sosfilt, sosfilt_zi
+from scipy.signal import butter, sosfilt_zi
 
 from bmc.errors import BmcError
 
@@ -25,8 +26,8 @@ def zero_phase_lowpass(
 ) -> np.ndarray:
     """Butterworth low-pass run forward and backward: no phase lag, magnitude squared.
 
-    The same result as ``scipy.signal.sosfiltfilt(sos, x, axis=0)`` with its default odd padding,
-    with the filter's design and initial state cached.
+    The same result as ``scipy.signal.sosfiltfilt(sos, x, axis=0)`` with its default odd padding
+    (to rounding), with the filter's design and initial state cached and the sections compiled.
 
     Parameters
     ----------
@@ -61,6 +62,33 @@ def zero_phase_lowpass(
     ext = np.concatenate(
         (2 * flat[0] - flat[pad:0:-1], flat, 2 * flat[-1] - flat[-2 : -pad - 2 : -1])
     )
-    y = sosfilt(sos, ext, axis=0, zi=zi[:, :, None] * ext[0])[0]
-    y = sosfilt(sos, y[::-1], axis=0, zi=zi[:, :, None] * y[-1])[0]
-    return y[::-1][pad:-pad].reshape(x.shape)
+    _forward_backward(sos, zi, ext)
+    return ext[pad:-pad].reshape(x.shape)
+
+
+@numba.njit(cache=True)
+def _cascade(sos, zi, x, forward):  # pragma: no cover - compiled
+    # Second-order sections in transposed direct form II, as scipy.signal.sosfilt, started from
+    # the steady state of the first sample (zi scaled by it), in place.
+    n, m = x.shape
+    z = np.empty((sos.shape[0], 2))
+    for c in range(m):
+        first = x[0, c] if forward else x[n - 1, c]
+        for s in range(sos.shape[0]):
+            z[s, 0] = zi[s, 0] * first
+            z[s, 1] = zi[s, 1] * first
+        for k in range(n):
+            i = k if forward else n - 1 - k
+            v = x[i, c]
+            for s in range(sos.shape[0]):
+                y = sos[s, 0] * v + z[s, 0]
+                z[s, 0] = sos[s, 1] * v - sos[s, 4] * y + z[s, 1]
+                z[s, 1] = sos[s, 2] * v - sos[s, 5] * y
+                v = y
+            x[i, c] = v
+
+
+@numba.njit(cache=True)
+def _forward_backward(sos, zi, x):  # pragma: no cover - compiled
+    _cascade(sos, zi, x, True)
+    _cascade(sos, zi, x, False)

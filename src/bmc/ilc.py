@@ -515,15 +515,16 @@ class TrialErrors:
             value = getattr(self, name)
             if value is None and name in self._TRUE:
                 continue
+            # Plain floats, not arrays: a record is made (and checked) every trial.
             try:
-                arr = np.asarray(value, dtype=float)
+                values = tuple(float(v) for v in value)
             except (TypeError, ValueError):
-                arr = np.full((1, 1), np.nan)
-            if arr.ndim != 1 or arr.size < 1 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+                values = ()
+            if not values or not all(math.isfinite(v) and v >= 0 for v in values):
                 raise BmcError(
                     f"TrialErrors.{name}: expected finite values >= 0, one per joint, got {value!r}"
                 )
-            object.__setattr__(self, name, tuple(float(v) for v in arr))
+            object.__setattr__(self, name, values)
         if not isinstance(self.event, str):
             raise BmcError(f"TrialErrors.event: expected a string, got {self.event!r}")
 
