@@ -44,9 +44,9 @@ from bmc.plants.base import (
     OracleFromInverseDynamics,
     Reference,
     TrialLog,
-    _series,
     check_trial,
     quintic_reference,
+    trial_arguments,
 )
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 from bmc.plants.two_link import TwoLinkArm
@@ -576,18 +576,8 @@ class AnalyticPlant(OracleFromInverseDynamics):
             On a bad argument, too few substeps for ``reference.dt``, or a state that became
             non-finite (a wildly wrong feedforward without torque limits).
         """
-        if not isinstance(reference, Reference):
-            raise BmcError(
-                f"run_trial: reference: expected a Reference, got {type(reference).__name__}"
-            )
-        if not isinstance(controller, HybridController):
-            raise BmcError(
-                "run_trial: controller: expected a HybridController, "
-                f"got {type(controller).__name__}"
-            )
-        trial = check_trial(trial)
+        ff, trial = trial_arguments(reference, feedforward, controller, trial)
         n = reference.n_samples
-        ff = np.ascontiguousarray(_series("run_trial", "feedforward", feedforward, n))
         dt = reference.dt
         h_lambda = dt / self.substeps * self._stiffness
         if h_lambda > _RK4_STIFFNESS_LIMIT:

@@ -9,14 +9,12 @@ reference's initial state, runs the hybrid controller of eq. (2) at the control 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from bmc.control import HybridController
 from bmc.errors import BmcError
-
-if TYPE_CHECKING:
-    from bmc.control import HybridController
 
 __all__ = [
     "OracleFromInverseDynamics",
@@ -25,6 +23,7 @@ __all__ = [
     "TrialLog",
     "check_trial",
     "quintic_reference",
+    "trial_arguments",
 ]
 
 # Control instants must lie on the grid k·dt to this fraction of dt: loose enough for a grid built
@@ -334,3 +333,36 @@ class OracleFromInverseDynamics:
         if qdd is None:
             qdd = np.gradient(reference.qd, reference.dt, axis=0, edge_order=2)
         return self.inverse_dynamics(reference.q, reference.qd, qdd)
+
+
+def trial_arguments(reference, feedforward, controller, trial) -> tuple[np.ndarray, int]:
+    """Check the arguments of :meth:`Plant.run_trial`; the feedforward as an array and the trial.
+
+    Parameters
+    ----------
+    reference : Reference
+        The reference.
+    feedforward : array_like, shape (N, 2)
+        Feedforward torque at the control instants, N·m.
+    controller : HybridController
+        The controller of eq. (2).
+    trial : int
+        Trial index, >= 0.
+
+    Returns
+    -------
+    feedforward : numpy.ndarray, shape (N, 2)
+        C-contiguous.
+    trial : int
+    """
+    if not isinstance(reference, Reference):
+        raise BmcError(
+            f"run_trial: reference: expected a Reference, got {type(reference).__name__}"
+        )
+    if not isinstance(controller, HybridController):
+        raise BmcError(
+            f"run_trial: controller: expected a HybridController, got {type(controller).__name__}"
+        )
+    trial = check_trial(trial)
+    ff = _series("run_trial", "feedforward", feedforward, reference.n_samples)
+    return np.ascontiguousarray(ff), trial

@@ -53,6 +53,7 @@ from bmc.plants.base import (
     _series,
     check_trial,
     quintic_reference,
+    trial_arguments,
 )
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 
@@ -365,18 +366,8 @@ class MujocoPlant(OracleFromInverseDynamics):
             bad-acceleration warnings, ``|x| > 1e10``).
         """
         mujoco = _mujoco()
-        if not isinstance(reference, Reference):
-            raise BmcError(
-                f"run_trial: reference: expected a Reference, got {type(reference).__name__}"
-            )
-        if not isinstance(controller, HybridController):
-            raise BmcError(
-                "run_trial: controller: expected a HybridController, "
-                f"got {type(controller).__name__}"
-            )
-        trial = check_trial(trial)
+        ff, trial = trial_arguments(reference, feedforward, controller, trial)
         n = reference.n_samples
-        ff = _series("run_trial", "feedforward", feedforward, n)
         dt = reference.dt
         nstep = self.substeps(dt)
         c = self.conditions
