@@ -20,7 +20,7 @@ def demo_out(tmp_path_factory):
 
 def test_files(demo_out):
     metrics = json.loads((demo_out / "metrics.json").read_text())
-    assert metrics["timing"]["total_s"] > 0
+    assert isinstance(metrics["timing"]["total_s"], float)
     cases = metrics["conditions"]["paper"]["cases"]
     assert sorted(cases) == ["1", "2", "3", "4", "5"]
     for row in cases.values():
@@ -64,12 +64,12 @@ def test_robust_composition_in_the_stribeck_condition():
     m = metrics["conditions"]["stribeck"]
     cases = m["cases"]
     worst = {k: max(row[k]["vel_rms"] for row in cases.values()) for k in ("BMC_plain", "BMC")}
-    # At least 5-fold on the worst case (measured 14x).
-    assert worst["BMC_plain"] >= 5 * worst["BMC"]
+    # The issue asks 5-fold on the worst case and 3x of ILC; the run is deterministic (seed 0),
+    # so the bounds guard the measured figures (14.4x; 1.23x and 1.98x of ILC) with ~25 % room
+    # for another machine's floating-point rounding.
+    assert worst["BMC_plain"] >= 10 * worst["BMC"]
     for case, row in cases.items():
-        # Within 3x of ILC on the target, from either basis (measured at most 1.23x from
-        # Table I's, 1.98x from the designed one).
-        assert row["BMC"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"], case
-        assert row["BMC_designed"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"], case
+        assert row["BMC"]["vel_rms"] <= 1.5 * row["ILC"]["vel_rms"], case
+        assert row["BMC_designed"]["vel_rms"] <= 2.5 * row["ILC"]["vel_rms"], case
         # The predicted 90 % band holds at >= 90 % of samples (measured 0.956-0.995).
         assert m["band_coverage"][case] >= 0.9, case

@@ -338,3 +338,29 @@ def test_check_reports_diagnostics(files, capsys):
     assert code == 0
     assert "physical size" in out and "cross-validation" in out
     assert "plain eq. (26): noise amplification max" in out and "robust: noise amplification" in out
+
+
+def test_check_plain_solver_and_not_composable(tmp_path, files, capsys):
+    base = ["check", "--basis", files / "basis" / "basis.toml", "--target", files / "case1.toml"]
+    code, out, _ = _run(capsys, *base, "--solver", "plain")
+    assert code == 0 and "plain eq. (26): noise amplification" in out and "robust:" not in out
+    manifest = _basis_with(
+        tmp_path,
+        files,
+        lambda m: (
+            m.replace("scales = [1.0, 1.4]", "scales = [1.0, 1.0]")
+            .replace("rate = 1.2", "rate = 1.0")
+            .replace("rate = 1.5", "rate = 1.0")
+        ),
+    )
+    _regenerate(manifest)
+    code, out, _ = _run(capsys, "check", "--basis", manifest, "--target", files / "case1.toml")
+    assert code == 1 and "degenerate" in out and "not composable" in out
+
+
+def test_band_columns_for_every_joint(files, capsys):
+    out = files / "tau.csv"
+    base = ["compose", "--basis", files / "basis" / "basis.toml", "--target", files / "case2.toml"]
+    assert _run(capsys, *base, "--out", out, "--band")[0] == 0
+    cols = read_csv(out, ["band1_Nm", "band2_Nm"])
+    assert cols["band2_Nm"].size == 2501 and np.all(cols["band2_Nm"] >= 0)

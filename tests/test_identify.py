@@ -257,8 +257,9 @@ def test_ctm_torque_takes_an_estimation_result(paper_estimate):
     target = table_ii()[3]
     tau = ctm_torque(paper_estimate, target, RATE)
     exact = ctm_torque(TwoLinkArm().paper_parameters, target, RATE)
-    # The estimate's error (< PAPER_RTOL per constant) in torque of ~10 N·m peak.
-    assert np.abs(tau - exact).max() < PAPER_RTOL * 10 * np.abs(exact).max()
+    # Each constant errs by < PAPER_RTOL, and the torque is a sum of terms no larger than the peak
+    # over a handful of constants: PAPER_RTOL of the peak bounds it with margin.
+    assert np.abs(tau - exact).max() < PAPER_RTOL * np.abs(exact).max()
 
 
 # ---------------------------------------------------------------------------------------------

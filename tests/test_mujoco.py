@@ -91,7 +91,10 @@ def test_trial_equals_analytic_plant_without_frictionloss(armature, timestep, su
     ff = analytic.oracle(ref)
     c = HybridController()
     ours, theirs = analytic.run_trial(ref, ff, c), mj.run_trial(ref, ff, c)
-    np.testing.assert_allclose(theirs.q_true, ours.q_true, rtol=0, atol=TRIAL_TOL)
+    # The same RK4 step on the same ODE agrees to rounding (measured 2.2e-16 rad): 1e-12 holds a
+    # regression to account; otherwise the 1e-6 rad (measured 1.9e-13).
+    tol = 1e-12 if timestep is not None else TRIAL_TOL
+    assert np.abs(theirs.q_true - ours.q_true).max() <= tol
     # Velocities: the same integration error over the trial, per second of it.
     np.testing.assert_allclose(theirs.qd_true, ours.qd_true, rtol=0, atol=TRIAL_TOL)
     np.testing.assert_allclose(theirs.torque, ours.torque, rtol=0, atol=TORQUE_TOL)

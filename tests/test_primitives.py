@@ -70,7 +70,7 @@ def test_callable_primitive_must_start_at_rest():
 
 
 def test_callable_primitive_not_c2():
-    # eta = t³ for t < 1, a quadratic continuation after: C¹ but eta'' jumps from 6 to 0 at t = 1.
+    # eta = t³ for t < 1, a linear continuation after: C¹ but eta'' jumps from 6 to 0 at t = 1.
     def eta(t):
         return np.where(t < 1, t**3, 1 + 3 * (t - 1))
 

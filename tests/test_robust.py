@@ -51,8 +51,9 @@ def test_noise_is_not_amplified(arm, paper_basis):
         worst_robust = max(worst_robust, relative_error(compose(robust.table, target).tau, exact))
     # Plain composition amplifies the noise by cond B (~1e3); the robust one keeps it near its own
     # size (0.01 N·m against ~24 N·m peaks, 4e-4). Measured: plain 0.11, robust 3.8e-4.
-    assert worst_robust < worst_plain / 10
-    assert worst_robust < 5e-3
+    assert worst_robust < worst_plain / 100
+    # The noise itself is 0.01 / 24 = 4e-4 of the peak: robust composition adds little to it.
+    assert worst_robust < 1e-3
     # The weight is chosen from the candidates' interior, not pinned at an end.
     assert robust.weights[0] < robust.weight <= robust.weights[-1]
 
@@ -88,9 +89,15 @@ def test_weights_follow_the_torque_error(arm):
     assert err_w < err_u / 2  # measured 3.4e-4 unweighted, 5.8e-5 weighted (6x)
 
 
-def test_prefilter_and_its_errors(paper_basis):
-    table = robust_p_table(paper_basis, RobustSettings(prefilter_hz=30.0))
-    assert table.table.p.shape == (2001, 8)
+def test_prefilter_and_its_errors(arm, paper_basis):
+    # White noise of 0.05 N·m at 1 kHz: a 30 Hz zero-phase prefilter removes most of it.
+    noisy = _noisy(paper_basis, 0.05, seed=2)
+    target = table_ii()[1]
+    exact = exact_torque(arm, target)[1]
+    raw = relative_error(compose(robust_p_table(noisy).table, target).tau, exact)
+    table = robust_p_table(noisy, RobustSettings(prefilter_hz=30.0))
+    filtered = relative_error(compose(table.table, target).tau, exact)
+    assert filtered < raw
     with pytest.raises(BmcError, match="prefilter_hz"):
         robust_p_table(paper_basis, RobustSettings(prefilter_hz=900.0))
 

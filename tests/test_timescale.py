@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from bmc.errors import BmcError
@@ -76,8 +76,7 @@ def test_inverse_is_accurate(a, b, c, duration):
     ts = Polynomial((0.0, a, b / duration, c / duration**2))
     t = np.linspace(0.0, duration, 501)
     rate = ts.derivatives(t)[1]
-    if rate.min() <= 0.05:
-        return  # not a valid time scale; validation is tested above
+    assume(rate.min() > 0.05)  # otherwise not a valid time scale; validation is tested above
     real = np.linspace(0.0, ts.end_time(duration), 997)
     back = ts.primitive_time(real, duration)
     r, dr, _ = ts.derivatives(back)

@@ -80,7 +80,11 @@ def test_scaled_condition(paper_basis):
     raw = scaled_condition(paper_basis, t, np.ones(8))
     scaled = scaled_condition(paper_basis, t, robust.scale)
     np.testing.assert_allclose(raw, p_table(paper_basis).condition[::100], rtol=1e-10)
-    assert np.all(np.isfinite(scaled)) and np.all(scaled >= 1)
+    from bmc.compose import basis_system
+
+    b = basis_system(paper_basis, t)[0]
+    direct = [np.linalg.cond(b[k] @ np.diag(robust.scale)) for k in range(t.size)]
+    np.testing.assert_allclose(scaled, direct, rtol=1e-10)  # SVD both ways: rounding only
 
 
 def test_tau_error_round_trips_through_files(tmp_path, paper_basis):

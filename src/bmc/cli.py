@@ -32,12 +32,20 @@ def _positive_rate(text: str) -> float:
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the package's one-line errors (exit status 2) for bad arguments too."""
+
+    def error(self, message: str):
+        print(f"bmc: error: {self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
 def _parser() -> argparse.ArgumentParser:
     from bmc.experiments.demo import CONDITIONS as demo_conditions
     from bmc.experiments.demo import DEMO_TRIALS, MUJOCO_CONDITION
     from bmc.plants.analytic import DEMO_CONDITIONS
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="bmc", description="Feedforward torques by basis-motion torque composition."
     )
     sub = parser.add_subparsers(dest="command", required=True)
@@ -171,6 +179,9 @@ def _table(basis, solver: str):
 def _compose(args) -> int:
     from bmc.uncertainty import band
 
+    if args.out.is_dir():
+        raise BmcError(f"--out: expected a CSV file path, got the folder {args.out}")
+
     basis = load_basis(args.basis)
     target = load_target(args.target, basis.primitive)
     table, robust = _table(basis, args.solver)
@@ -211,7 +222,7 @@ def _check(args) -> int:
             f"basis: degenerate (cond {cond[worst]:.3g} > {MAX_CONDITION:.3g}); "
             "nothing is composable"
         )
-    solved = None
+    solved, robust = None, None
     if ok:
         solved, robust = _table(basis, args.solver)
         if robust is not None:
@@ -239,7 +250,7 @@ def _check(args) -> int:
             f"max cond B along it {plain.condition.max():.4g}"
         )
         tables = [("plain eq. (26)", table)]
-        if solved is not table:
+        if robust is not None:
             tables.append(("robust", solved))
         for label, tab in tables:
             comp = compose(tab, target)
@@ -396,7 +407,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bmc: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"bmc: error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"bmc: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
 
 

@@ -18,6 +18,9 @@ from bmc.timescale import TimeScale
 
 __all__ = ["Motion", "Trajectory", "real_time_grid"]
 
+# More samples than this is a unit mistake, not a trajectory (1e8: a day at 1 kHz).
+_MAX_SAMPLES = 1e8
+
 # A real duration within this of a whole number of control periods counts as one, s.
 _GRID_SLACK_S = 1e-9
 
@@ -39,7 +42,13 @@ def real_time_grid(duration: float, rate: float) -> np.ndarray:
     """
     if not (np.isfinite(rate) and rate > 0):
         raise BmcError(f"rate: expected a positive number of Hz, got {rate!r}")
-    n = int(np.floor(duration * rate + _GRID_SLACK_S * rate))
+    samples = duration * rate
+    if not samples <= _MAX_SAMPLES:
+        raise BmcError(
+            f"rate: {rate:g} Hz over {duration:g} s is {samples:.3g} samples, more than "
+            f"{_MAX_SAMPLES:.0e}; expected a control rate of a real controller"
+        )
+    n = int(np.floor(samples + _GRID_SLACK_S * rate))
     return np.arange(n + 1) / rate
 
 

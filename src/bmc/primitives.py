@@ -17,6 +17,12 @@ from bmc.errors import BmcError
 __all__ = ["CallablePrimitive", "Primitive", "Quintic"]
 
 
+def _check_duration(duration) -> None:
+    # Below a microsecond T² and T⁻² leave double precision's comfortable range: a unit mistake.
+    if not (np.isfinite(duration) and duration >= 1e-6):
+        raise BmcError(f"primitive.duration: expected a number >= 1e-6 s, got {duration!r}")
+
+
 class Primitive:
     """Interface of a motion primitive ``eta`` on ``[0, duration]`` (eq. 6 or a C² replacement).
 
@@ -61,8 +67,7 @@ class Quintic(Primitive):
             raise BmcError(
                 f"primitive.amplitude: expected a positive number, got {self.amplitude!r}"
             )
-        if not (np.isfinite(self.duration) and self.duration > 0):
-            raise BmcError(f"primitive.duration: expected a positive number, got {self.duration!r}")
+        _check_duration(self.duration)
         object.__setattr__(self, "amplitude", float(self.amplitude))
         object.__setattr__(self, "duration", float(self.duration))
 
@@ -118,8 +123,7 @@ class CallablePrimitive(Primitive):
     name: str = "callable"
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.duration) and self.duration > 0):
-            raise BmcError(f"primitive.duration: expected a positive number, got {self.duration!r}")
+        _check_duration(self.duration)
         check_derivatives(
             f"primitive {self.name!r}", self.eta, self.eta_dot, self.eta_ddot, self.duration
         )

@@ -202,6 +202,8 @@ def _smooth(x: np.ndarray, width: int) -> np.ndarray:
 
 def _scale(c: np.ndarray, shapes: np.ndarray) -> np.ndarray:
     s = np.abs(c) * np.abs(shapes).max(axis=0)
+    if not s.max() > 0:
+        raise BmcError("robust composition: the basis torques fit eq. (22) with all constants 0")
     # An entry whose constant fits to zero still needs a finite size: 1e-6 of the largest.
     return np.maximum(s, 1e-6 * s.max())
 

@@ -81,6 +81,10 @@ class TimeScale:
         BmcError
             Naming the condition that fails and the primitive time where it fails.
         """
+        with np.errstate(all="ignore"):  # an overflow is reported below as the failed condition
+            self._validate(duration, what)
+
+    def _validate(self, duration: float, what: str) -> None:
         r0 = float(self.derivatives(np.zeros(1))[0][0])
         if abs(r0) > _ORIGIN_TOLERANCE_S:
             raise BmcError(f"{what}: condition (9)(i) r(0) = 0 fails, r(0) = {r0:.6g} s")
@@ -91,6 +95,15 @@ class TimeScale:
             raise BmcError(
                 f"{what}: condition (9)(iii) dr/dt > 0 fails at t = {t[i]:.6g} s "
                 f"(dr/dt = {rate[i]:.6g}); the time scale must increase on [0, {duration:g}] s"
+            )
+        grid = np.linspace(0.0, duration, 201)
+        r, dr, ddr = self.derivatives(grid)
+        bad = ~(np.isfinite(r) & np.isfinite(dr) & np.isfinite(ddr))
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            raise BmcError(
+                f"{what}: condition (9)(iii) dr/dt < inf fails near t = {grid[k]:.6g} s "
+                "(r, dr/dt or d²r/dt² overflows)"
             )
 
     def _check_c2(self, duration: float, what: str) -> None:

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bmc.compose import BasisMotion, BasisSet, PTable, compose, p_table
+from bmc.compose import PATH_TOLERANCE_RAD, BasisMotion, BasisSet, PTable, compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
 from bmc.experiments.learn import make_plant, model_file
@@ -293,6 +293,13 @@ def _learn_basis(name, motions, plant, spec, learner, progress, label="basis"):
         ref, result, log = _learned(name, motion, plant, spec, learner)
         results[motion.name] = result
         error = torque_error(spec.learner.law, ref, log.q, log.qd)
+        deviation = float(np.max(np.abs(log.q - ref.q)))
+        if deviation > PATH_TOLERANCE_RAD:
+            raise BmcError(
+                f"demo [{name}]: {label} motion {motion.name!r} is not learned in "
+                f"{result.trials} trials (angle error {deviation:.3g} rad > "
+                f"{PATH_TOLERANCE_RAD} rad); give more --trials"
+            )
         records.append(BasisMotion(motion, ref.t, result.tau, log.q, error))
         logs.append(log)
         progress(
