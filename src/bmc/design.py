@@ -704,10 +704,12 @@ class Envelope:
         )
         object.__setattr__(self, "seed", _integer("design", "seed", self.seed, 0))
         object.__setattr__(
-            self, "max_iterations", _integer("design", "max_iterations", self.max_iterations, 1)
+            self,
+            "max_iterations",
+            _integer("design", "max_iterations", self.max_iterations, 1, 10000),
         )
         object.__setattr__(self, "population", _integer("design", "population", self.population, 5))
-        object.__setattr__(self, "samples", _integer("design", "samples", self.samples, 11))
+        object.__setattr__(self, "samples", _integer("design", "samples", self.samples, 11, 10001))
         err = finite_array("design.basis_error_Nm", self.basis_error, (_N_JOINTS,))
         if np.any(err <= 0):
             raise BmcError(f"design.basis_error_Nm: expected values > 0 N·m, got {err.tolist()}")
