@@ -7,6 +7,7 @@ write leaves no half-written file.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import tempfile
@@ -20,7 +21,7 @@ from bmc.compose import BasisMotion, BasisSet, Composition
 from bmc.errors import BmcError, FileFormatError
 from bmc.motion import Motion
 from bmc.primitives import Primitive, Quintic
-from bmc.structure import PaperTwoLink, Structure, TimeScaleOnly
+from bmc.structure import ModelStructure, PaperTwoLink, Structure, TimeScaleOnly
 from bmc.timescale import Linear, Polynomial, TimeScale
 
 __all__ = [
@@ -136,7 +137,11 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
     path : path-like
         The manifest; CSVs are written to the same folder as ``<name>.csv``.
     basis : BasisSet
-        A basis set with a quintic primitive and linear or polynomial time scales.
+        A basis set with a quintic primitive and linear or polynomial time scales. Its structure
+        is written as the ``[structure]`` table (none for the default ``paper_two_link``); a
+        :class:`~bmc.structure.ModelStructure` must come from a file (``from_file``), which the
+        manifest names relative to its own folder when the file lies inside it (absolute
+        otherwise), with the structure's switches.
     """
     path = Path(path)
     prim = basis.primitive
@@ -149,8 +154,7 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
         f"duration_s = {prim.duration!r}",
         "",
     ]
-    if not isinstance(basis.structure, PaperTwoLink):
-        parts += ["[structure]", f'kind = "{basis.structure.kind}"', ""]
+    parts += _structure_toml(basis.structure, path)
     for b in basis.motions:
         m = b.motion
         q = (
@@ -174,6 +178,36 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
             parts.append(f"tau_error_Nm = {_floats(b.tau_error)}")
         parts.append("")
     atomic_write(path, "\n".join(parts))
+
+
+# The switches of the model structure, in the order a manifest lists them.
+_MODEL_SWITCHES = ("rotor_inertia", "viscous", "coulomb", "gravity")
+
+
+def _structure_toml(structure: Structure, manifest: Path) -> list[str]:
+    """The manifest's ``[structure]`` table (none for the default paper structure)."""
+    if isinstance(structure, PaperTwoLink):
+        return []
+    lines = ["[structure]", f'kind = "{structure.kind}"']
+    if isinstance(structure, ModelStructure):
+        if structure.source is None:
+            raise BmcError(
+                "structure.model: a model built in code has no file form; build the structure "
+                "with ModelStructure.from_file to save the basis set"
+            )
+        # Relative when the model sits in the manifest's folder tree (the folder moves as one),
+        # absolute otherwise (a model kept elsewhere stays where it is).
+        source = Path(structure.source).resolve()
+        folder = manifest.parent.resolve()
+        model = (
+            source.relative_to(folder).as_posix()
+            if source.is_relative_to(folder)
+            else source.as_posix()
+        )
+        # A JSON string is a valid TOML basic string (quotes, backslashes and non-ASCII escaped).
+        lines.append(f"model = {json.dumps(model)}")
+        lines += [f"{k} = {str(getattr(structure, k)).lower()}" for k in _MODEL_SWITCHES]
+    return [*lines, ""]
 
 
 def save_target(path: str | os.PathLike, motion: Motion) -> None:
@@ -373,7 +407,12 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
     Parameters
     ----------
     path : path-like
-        The manifest. ``data`` paths are relative to its folder.
+        The manifest. ``data`` paths are relative to its folder. An optional ``[structure]``
+        table names the structure: ``kind = "paper_two_link"`` (the default when absent),
+        ``"time_scale_only"``, or ``"model"`` with ``model = "arm.urdf"`` (a URDF, or an MJCF
+        ``.xml``, relative to the manifest; see :class:`~bmc.structure.ModelStructure`) and the
+        optional switches ``rotor_inertia``, ``viscous``, ``coulomb``, ``gravity`` (true or
+        false, each true when absent).
 
     Returns
     -------
@@ -419,18 +458,34 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
     return BasisSet(tuple(basis), structure)
 
 
+def _switch(table: _Table, key: str) -> bool:
+    """An optional boolean of the ``[structure]`` table, true when absent."""
+    table.used.add(key)
+    value = table.data.get(key, True)
+    if not isinstance(value, bool):
+        raise FileFormatError(f"{table.where}.{key}: expected true or false, got {value!r}")
+    return value
+
+
 def _structure(table: _Table | None, motions: list[Motion], path: Path) -> Structure:
     if table is None:
         return PaperTwoLink()
-    kind = table.get("kind", "string", '"paper_two_link" or "time_scale_only"')
+    kinds = '"paper_two_link", "time_scale_only" or "model"'
+    kind = table.get("kind", "string", kinds)
+    if kind not in ("paper_two_link", "time_scale_only", "model"):
+        raise FileFormatError(f"{path} structure.kind: expected {kinds}, got {kind!r}")
+    if kind == "model":
+        model = table.get("model", "string", "a .urdf or .xml (MJCF) file relative to the manifest")
+        switches = {k: _switch(table, k) for k in _MODEL_SWITCHES}
+        table.done()
+        try:
+            return ModelStructure.from_file(path.parent / model, **switches)
+        except BmcError as exc:
+            raise FileFormatError(f"{path}: {exc}") from None
     table.done()
     if kind == "paper_two_link":
         return PaperTwoLink()
-    if kind == "time_scale_only":
-        return TimeScaleOnly(motions[0])
-    raise FileFormatError(
-        f'{path} structure.kind: expected "paper_two_link" or "time_scale_only", got {kind!r}'
-    )
+    return TimeScaleOnly(motions[0])
 
 
 def load_target(path: str | os.PathLike, primitive: Primitive) -> Motion:

@@ -1,0 +1,650 @@
+"""A structure derived from a kinematic model: ``N_x1``, ``N_x2`` of eq. (19) for any serial arm.
+
+The paper writes the structure of a two-joint horizontal arm by hand (eqs. 20–22). Its premise
+holds for any arm: the kinematics are known, the inertial parameters are not. Rigid-body dynamics
+are linear in the ten inertial parameters of each body, ``tau = Y(q, q̇, q̈) theta``, with the
+joint-torque regressor ``Y`` (Pinocchio's ``computeJointTorqueRegressor``), and ``Y`` is linear in
+``q̈`` and quadratic in ``q̇``. Along a motion of the paper's class, ``q = s eta(t) + q0`` with the
+real-time derivatives of eq. (15), ``q̇ = s alpha eta_dot`` and
+``q̈ = s (alpha² eta_ddot − alpha³ beta eta_dot)``, so
+
+``tau = alpha² Y_M(q)[s] (theta eta_ddot) + alpha² Y_C(q)[s, s] (theta eta_dot²) + Y_g(q) theta
+− alpha³ beta Y_M(q)[s] (theta eta_dot)``
+
+with ``Y_M(q)[s] = Y(q, 0, s)`` and ``Y_C(q)[s, s] = Y(q, s, 0)`` without gravity, and
+``Y_g(q) = Y(q, 0, 0)`` with it. The unknown series ``p(t)`` (eq. 19) are then
+
+- ``theta eta_ddot`` (inertia; ``N_x1`` column ``alpha² Y_M[s]``, ``N_x2`` column
+  ``−alpha³ beta Y_M[s]`` against ``∫_0^t theta eta_ddot = theta eta_dot``, since
+  ``eta_dot(0) = 0``, exactly as the paper's eq. 21),
+- ``theta eta_dot²`` (Coriolis and centrifugal; ``N_x1`` column ``alpha² Y_C[s, s]``),
+- ``theta`` (gravity; ``N_x1`` column ``Y_g(q(t))``): these entries **do not vary with primitive
+  time**. They are entries of ``p`` like the others, solved instant by instant by eq. (26), with
+  profile 1 in :meth:`ModelStructure.shapes` (robust composition regularises them toward a
+  constant) and ``N_x2`` column 0 (their integral is never used),
+- per joint, the reflected rotor inertia ``I_r,j eta_ddot`` (``I_r,j q̈_j``: columns
+  ``s_j alpha²`` and ``−s_j alpha³ beta``, joined to the inertia block, where it may merge with a
+  link parameter, as joint 1's rotor does in the paper's ``a11``), the viscous friction
+  ``d_j eta_dot`` (column ``s_j alpha``) and the Coulomb friction ``rho_j sgn(eta_dot)`` (column
+  ``sgn(s_j alpha)``).
+
+Identifiable set
+----------------
+Most of the ``10 n`` parameters of a block never act alone. Each block (inertia with rotors,
+Coriolis, gravity) is reduced separately: its regressor is sampled at :data:`RANK_SAMPLES`
+random postures and scales (seeded, so the structure is reproducible), the numerical rank ``r``
+is the number of singular values above :data:`RANK_RTOL` times the largest singular value of all
+blocks (an absolute floor, so that a block that vanishes, such as gravity on a horizontal arm,
+keeps no entry), and a column-pivoted QR picks ``r`` parameters whose columns span the block. Each
+kept entry is a *base parameter*: the named parameter plus a fixed combination of the dependent
+ones (:meth:`ModelStructure.constants` computes them). The blocks cannot merge with one another:
+flipping the sign of ``s`` flips ``Y_M`` and the viscous and Coulomb columns but not ``Y_C`` or
+``Y_g``, and the linear time scale separates ``alpha²``, ``alpha`` and ``1``.
+
+A basis set then needs at least ``ceil(n_unknowns / n_joints)`` motions with linear time scales
+(:meth:`ModelStructure.required_motions`); :func:`basis_coverage` says whether given basis
+motions make ``B(t)`` of eq. (25) well conditioned over ``[0, T]``.
+
+Pinocchio is imported lazily, only when a :class:`ModelStructure` is built.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import qr
+
+from bmc.errors import BmcError, OutsideClassError
+from bmc.motion import Motion
+from bmc.structure.base import Structure
+
+__all__ = [
+    "RANK_RTOL",
+    "RANK_SAMPLES",
+    "Coverage",
+    "ModelStructure",
+    "basis_coverage",
+    "load_model",
+]
+
+#: Relative tolerance of the numerical rank: a singular value of a sampled block counts when it
+#: exceeds this times the largest singular value of all blocks. Structural dependencies leave
+#: singular values at rounding level (~1e-15 relative); the smallest genuine ones of the arms in
+#: the tests are above 1e-4 relative, so 1e-9 sits in a gap of ten orders of magnitude.
+RANK_RTOL = 1e-9
+
+#: Random postures and scales at which each block's regressor is sampled for its rank. Each gives
+#: ``n_joints`` rows; 40 postures give 40 ``n_joints`` rows, over three times the ``11 n_joints``
+#: columns of the largest block, so a generic draw reaches the block's full rank.
+RANK_SAMPLES = 40
+
+# The ten dynamic parameters of a body, in Pinocchio's order (Inertia.toDynamicParameters).
+_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+# Largest residual of a dependent column against its base columns, relative to the block's
+# largest singular value: above it the rank decision and the QR disagree.
+_DEPENDENCY_RTOL = 1e-7
+
+
+def _pinocchio():
+    try:
+        import pinocchio
+    except ImportError:
+        raise BmcError(
+            "structure kind 'model': needs Pinocchio (pip install pin), which is not installed"
+        ) from None
+    return pinocchio
+
+
+def load_model(path: str | os.PathLike):
+    """Build a Pinocchio model from a URDF (``.urdf``) or MJCF (``.xml``) file.
+
+    Parameters
+    ----------
+    path : path-like
+        The model file. Fixed joints are merged into their parent body; every moving joint must
+        have one degree of freedom.
+
+    Returns
+    -------
+    pinocchio.Model
+        With Pinocchio's default gravity, ``−9.81 m/s²`` along ``z``: Pinocchio does not read
+        MJCF's ``<option gravity>``, so a model meant to move without gravity needs the
+        structure's ``gravity = false`` (a horizontal arm needs nothing: gravity does not act).
+
+    Raises
+    ------
+    BmcError
+        If Pinocchio is missing, the file does not exist, its suffix is neither ``.urdf`` nor
+        ``.xml``, or Pinocchio cannot parse it.
+    """
+    pin = _pinocchio()
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".urdf", ".xml"):
+        raise BmcError(f"structure.model: expected a .urdf or .xml (MJCF) file, got {path.name!r}")
+    if not path.is_file():
+        raise BmcError(f"structure.model: file not found: {path}")
+    if suffix == ".urdf":
+        build = pin.buildModelFromUrdf
+    else:
+        build = getattr(pin, "buildModelFromMJCF", None)
+        if build is None:
+            raise BmcError(
+                f"structure.model: {path}: this Pinocchio ({pin.__version__}) cannot read MJCF"
+            )
+    try:
+        return build(str(path))
+    except (RuntimeError, ValueError) as exc:
+        message = " ".join(str(exc).split())
+        raise BmcError(f"structure.model: {path}: Pinocchio cannot read it ({message})") from None
+
+
+@dataclass(frozen=True)
+class _Block:
+    """One reduced block: kept columns, the dependents' combination, names."""
+
+    keep: np.ndarray  # indices of the kept columns
+    drop: np.ndarray  # indices of the dependent columns
+    combination: np.ndarray  # (len(keep), len(drop)): column[drop] = column[keep] @ combination
+
+
+def _reduce(w: np.ndarray, floor: float) -> _Block:
+    """Numerical rank of ``w`` (singular values above ``floor``) and a pivoted-QR column choice."""
+    cols = w.shape[1]
+    if cols == 0:
+        return _Block(np.zeros(0, int), np.zeros(0, int), np.zeros((0, 0)))
+    sv = np.linalg.svd(w, compute_uv=False)
+    rank = int(np.count_nonzero(sv > floor))
+    if rank == 0:
+        return _Block(np.zeros(0, int), np.arange(cols), np.zeros((0, cols)))
+    _, _, piv = qr(w, mode="economic", pivoting=True)
+    keep = np.sort(piv[:rank])
+    drop = np.setdiff1d(np.arange(cols), keep)
+    combination = np.linalg.lstsq(w[:, keep], w[:, drop], rcond=None)[0]
+    residual = np.linalg.norm(w[:, drop] - w[:, keep] @ combination, 2) if drop.size else 0.0
+    if residual > _DEPENDENCY_RTOL * sv[0]:  # pragma: no cover - a numerical failure
+        raise BmcError(
+            f"structure kind 'model': the rank reduction is inconsistent (residual "
+            f"{residual:.3g} for singular values {sv[0]:.3g} … {sv[rank - 1]:.3g})"
+        )
+    return _Block(keep, drop, combination)
+
+
+@dataclass(frozen=True, eq=False)
+class ModelStructure(Structure):
+    """The structure of any arm from its kinematic model, inertial parameters unknown (eq. 19).
+
+    See the module documentation for the derivation and the reduction to base parameters.
+    Entries of ``p(t)``, in order: the inertia block (``… *eta_ddot``), the Coriolis block
+    (``… *eta_dot^2``), the gravity block (``… *gravity``, constant in primitive time), then
+    ``d[joint]*eta_dot`` and ``rho[joint]*sgn(eta_dot)`` per joint when switched on. Rotor
+    inertias ``Ir[joint]`` are part of the inertia block.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        The arm's kinematic model; every joint has one degree of freedom (revolute, prismatic,
+        or unbounded revolute). Its inertias and armature are not used by the structure, only
+        by :meth:`constants`.
+    rotor_inertia : bool, optional
+        Add a reflected rotor inertia per joint (``I_r,j q̈_j``). Default on.
+    viscous : bool, optional
+        Add viscous friction per joint (``d_j q̇_j``). Default on.
+    coulomb : bool, optional
+        Add Coulomb friction per joint (``rho_j sgn q̇_j``). Default on.
+    gravity : bool, optional
+        Use the model's gravity (``model.gravity``; Pinocchio's default is ``−9.81 m/s²`` along
+        ``z``). Off: the arm is taken to move without gravity. A horizontal arm keeps no gravity
+        entries either way.
+    source : str, optional
+        The file the model was read from, for :func:`bmc.io.save_basis`.
+
+    Notes
+    -----
+    The structure keeps Pinocchio work data: one instance must not be evaluated from several
+    threads at once.
+    """
+
+    model: object
+    rotor_inertia: bool = True
+    viscous: bool = True
+    coulomb: bool = True
+    gravity: bool = True
+    source: str | None = None
+    kind = "model"
+
+    def __post_init__(self) -> None:
+        pin = _pinocchio()
+        if not isinstance(self.model, pin.Model):
+            raise BmcError(
+                f"ModelStructure.model: expected a pinocchio.Model, got {type(self.model).__name__}"
+            )
+        for name in ("rotor_inertia", "viscous", "coulomb", "gravity"):
+            if not isinstance(getattr(self, name), bool):
+                raise BmcError(
+                    f"ModelStructure.{name}: expected true or false, got {getattr(self, name)!r}"
+                )
+        model = self.model
+        if model.nv < 1:
+            raise BmcError("ModelStructure.model: expected at least one joint, got none")
+        for k in range(1, model.njoints):
+            if model.joints[k].nv != 1:
+                raise BmcError(
+                    f"ModelStructure.model: joint {model.names[k]!r} has {model.joints[k].nv} "
+                    "degrees of freedom; expected 1 (revolute or prismatic)"
+                )
+        # Inertia and Coriolis without gravity, gravity alone: copies, so the caller's model
+        # stays as it is and Y(q, 0, s) carries no gravity term to subtract.
+        free = pin.Model(model)
+        free.gravity = pin.Motion.Zero()
+        heavy = None
+        if self.gravity and np.linalg.norm(model.gravity.linear) > 0.0:
+            heavy = pin.Model(model)
+        object.__setattr__(self, "_pin", pin)
+        object.__setattr__(self, "_free", (free, free.createData()))
+        object.__setattr__(self, "_heavy", None if heavy is None else (heavy, heavy.createData()))
+        object.__setattr__(self, "_neutral", pin.neutral(model) if model.nq != model.nv else None)
+        self._derive()
+
+    # -- derivation ---------------------------------------------------------------------------
+
+    def _configuration(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio's configuration of joint angles ``q`` (cos, sin for unbounded revolutes)."""
+        if self._neutral is None:
+            return q
+        return self._pin.integrate(self.model, self._neutral, q)
+
+    def _sample(self, q: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Full ``Y_M[s]`` (with rotor columns), ``Y_C[s, s]`` and ``Y_g`` at postures ``q``.
+
+        ``s`` is one scale vector, shape (n,), or one per posture, shape (N, n).
+        """
+        pin = self._pin
+        free, fdata = self._free
+        n = self.model.nv
+        size = q.shape[0]
+        scales = np.broadcast_to(s, q.shape)
+        cols = 10 * (self.model.njoints - 1)
+        rotor = n if self.rotor_inertia else 0
+        ym = np.zeros((size, n, cols + rotor))
+        yc = np.empty((size, n, cols))
+        yg = np.zeros((size, n, cols if self._heavy is not None else 0))
+        zero = np.zeros(n)
+        regressor = pin.computeJointTorqueRegressor
+        for i in range(size):
+            qi = self._configuration(q[i])
+            si = np.ascontiguousarray(scales[i])
+            ym[i, :, :cols] = regressor(free, fdata, qi, zero, si)
+            yc[i] = regressor(free, fdata, qi, si, zero)
+            if self._heavy is not None:
+                yg[i] = regressor(*self._heavy, qi, zero, zero)
+        if rotor:
+            # I_r,j q̈_j: joint j's row, rotor column j, coefficient s_j.
+            idx = np.arange(n)
+            ym[:, idx, cols + idx] = scales
+        return ym, yc, yg
+
+    def _derive(self) -> None:
+        n = self.model.nv
+        rng = np.random.default_rng(0)  # seeded: the same model gives the same structure
+        q = rng.uniform(-np.pi, np.pi, (RANK_SAMPLES, n))
+        s = rng.uniform(0.5, 1.5, (RANK_SAMPLES, n)) * rng.choice((-1.0, 1.0), (RANK_SAMPLES, n))
+        blocks = self._sample(q, s)
+        stacked = [b.reshape(b.shape[0] * n, b.shape[2]) for b in blocks]
+        top = max((np.linalg.norm(w, 2) for w in stacked if w.size), default=0.0)
+        floor = RANK_RTOL * top
+        reduced = tuple(_reduce(w, floor) for w in stacked)
+        object.__setattr__(self, "_blocks", reduced)
+        joints = [self.model.names[k] for k in range(1, self.model.njoints)]
+        theta = [f"{p}[{j}]" for j in joints for p in _PARAMETERS]
+        names_m = theta + ([f"Ir[{j}]" for j in joints] if self.rotor_inertia else [])
+        unknowns = [f"{names_m[i]}*eta_ddot" for i in reduced[0].keep]
+        unknowns += [f"{theta[i]}*eta_dot^2" for i in reduced[1].keep]
+        unknowns += [f"{theta[i]}*gravity" for i in reduced[2].keep]
+        if self.viscous:
+            unknowns += [f"d[{j}]*eta_dot" for j in joints]
+        if self.coulomb:
+            unknowns += [f"rho[{j}]*sgn(eta_dot)" for j in joints]
+        object.__setattr__(self, "_unknowns", tuple(unknowns))
+
+    # -- the Structure interface -----------------------------------------------------------------
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (the model's ``nv``).
+
+        Returns
+        -------
+        int
+        """
+        return int(self.model.nv)
+
+    @property
+    def unknowns(self) -> tuple[str, ...]:
+        """Names of the entries of ``p(t)``: base parameters times their profile.
+
+        Returns
+        -------
+        tuple of str
+            E.g. ``"Izz[joint1]*eta_ddot"``, ``"mx[joint2]*eta_dot^2"``, ``"mx[joint1]*gravity"``,
+            ``"d[joint1]*eta_dot"``, ``"rho[joint1]*sgn(eta_dot)"``.
+        """
+        return self._unknowns
+
+    @property
+    def block_sizes(self) -> dict[str, int]:
+        """How many entries of ``p`` each block has.
+
+        Returns
+        -------
+        dict of str to int
+            Keys ``"inertia"`` (with rotor inertias), ``"coriolis"``, ``"gravity"``,
+            ``"viscous"``, ``"coulomb"``.
+        """
+        m, c, g = (b.keep.size for b in self._blocks)
+        n = self.n_joints
+        return {
+            "inertia": m,
+            "coriolis": c,
+            "gravity": g,
+            "viscous": n if self.viscous else 0,
+            "coulomb": n if self.coulomb else 0,
+        }
+
+    def required_motions(self) -> int:
+        """The fewest basis motions that can determine ``p(t)``: ``ceil(n_unknowns / n_joints)``.
+
+        Each basis motion gives ``n_joints`` equations of eq. (24) per instant. Whether a given
+        set of that many (or more) motions makes ``B(t)`` regular over ``[0, T]`` is
+        :func:`basis_coverage`'s question.
+
+        Returns
+        -------
+        int
+        """
+        return math.ceil(self.n_unknowns / self.n_joints)
+
+    def stacked_regressors(self, motion: Motion, t: np.ndarray) -> np.ndarray:
+        """Return ``[N_x1(t) | N_x2(t)]`` of eq. (19) at primitive times ``t``.
+
+        Pinocchio's regressor is evaluated three times per sample (inertia, Coriolis, gravity;
+        about 3 µs each for six joints); a 2001-sample grid takes about 50 ms for six joints.
+
+        Parameters
+        ----------
+        motion : Motion
+            A motion with the structure's number of joints.
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_joints, 2 n_unknowns)
+        """
+        self.check_motion(motion, "motion")
+        t = np.asarray(t, dtype=float)
+        eta = motion.primitive.derivatives(t)[0]
+        alpha, beta = motion.time_scale.alpha_beta(t)
+        s = motion.scales
+        q = np.outer(eta, s) + motion.start
+        ym, yc, yg = self._sample(q, s)
+        bm, bc, bg = self._blocks
+        n, nu = self.n_joints, self.n_unknowns
+        out = np.zeros((t.size, n, 2 * nu))
+        a2 = (alpha**2)[:, None, None]
+        rm, rc, rg = bm.keep.size, bc.keep.size, bg.keep.size
+        inertia = ym[:, :, bm.keep]
+        out[:, :, :rm] = a2 * inertia
+        out[:, :, rm : rm + rc] = a2 * yc[:, :, bc.keep]
+        out[:, :, rm + rc : rm + rc + rg] = yg[:, :, bg.keep]
+        col = rm + rc + rg
+        idx = np.arange(n)
+        if self.viscous:
+            out[:, idx, col + idx] = np.outer(alpha, s)
+            col += n
+        if self.coulomb:
+            out[:, idx, col + idx] = np.sign(np.outer(alpha, s))
+        # Eq. (21)'s analogue: −alpha³ beta Y_M[s] against ∫ theta eta_ddot = theta eta_dot.
+        out[:, :, nu : nu + rm] = (-(alpha**3) * beta)[:, None, None] * inertia
+        return out
+
+    def shapes(self, primitive, t: np.ndarray) -> np.ndarray:
+        """Each entry's profile: eta_ddot, eta_dot², 1 (gravity), eta_dot, sgn eta_dot (eq. 22).
+
+        Parameters
+        ----------
+        primitive : Primitive
+            The shared primitive.
+        t : numpy.ndarray, shape (N,)
+            Primitive times, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_unknowns)
+            ``p(t) = constants * shapes(t)`` for the arm's base parameters (:meth:`constants`).
+        """
+        _, d, dd = primitive.derivatives(np.asarray(t, dtype=float))
+        sizes = self.block_sizes
+        profiles = (dd, d * d, np.ones_like(d), d, np.sign(d))
+        counts = [sizes[k] for k in ("inertia", "coriolis", "gravity", "viscous", "coulomb")]
+        return np.column_stack(
+            [np.repeat(f[:, None], c, axis=1) for f, c in zip(profiles, counts, strict=True)]
+        )
+
+    def check_motion(self, motion: Motion, role: str) -> None:
+        """Motions with the model's number of joints are in the class; others are not.
+
+        Parameters
+        ----------
+        motion : Motion
+            A basis motion or a target.
+        role : str
+            For the message.
+        """
+        if motion.n_joints != self.n_joints:
+            raise OutsideClassError(
+                f"{role}: the model structure has {self.n_joints} joints, the motion has "
+                f"{motion.n_joints}"
+            )
+
+    # -- the arm's own constants -------------------------------------------------------------------
+
+    def constants(self, theta=None, rotor=None, viscous=None, coulomb=None) -> np.ndarray:
+        """The base parameters of an arm: the constant factor of each entry of ``p`` (eq. 22).
+
+        ``p(t) = constants * shapes(t)``, so with exact data eq. (26) recovers it.
+
+        Parameters
+        ----------
+        theta : array_like, shape (10 n_bodies,), optional
+            Inertial parameters in Pinocchio's order per body (``m, m c, I`` about the joint
+            frame; ``Inertia.toDynamicParameters``). Default: the model's own inertias.
+        rotor : array_like, shape (n_joints,), optional
+            Reflected rotor inertias, kg·m². Default: the model's ``armature``.
+        viscous : array_like, shape (n_joints,), optional
+            Viscous friction, N·m·s/rad. Default 0.
+        coulomb : array_like, shape (n_joints,), optional
+            Coulomb friction, N·m. Default 0.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_unknowns,)
+        """
+        n = self.n_joints
+        bodies = self.model.njoints - 1
+        if theta is None:
+            theta = np.concatenate(
+                [self.model.inertias[k].toDynamicParameters() for k in range(1, bodies + 1)]
+            )
+        arrays = {}
+        for name, value, size, default in (
+            ("theta", theta, 10 * bodies, None),
+            ("rotor", rotor, n, np.asarray(self.model.armature, dtype=float)),
+            ("viscous", viscous, n, np.zeros(n)),
+            ("coulomb", coulomb, n, np.zeros(n)),
+        ):
+            arr = default if value is None else np.asarray(value, dtype=float)
+            if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+                raise BmcError(
+                    f"ModelStructure.constants: {name}: expected {size} finite values, "
+                    f"got shape {np.shape(arr)}"
+                )
+            arrays[name] = arr
+        theta = arrays["theta"]
+        full_m = np.concatenate((theta, arrays["rotor"])) if self.rotor_inertia else theta
+        out = []
+        for block, full in zip(self._blocks, (full_m, theta, theta), strict=True):
+            out.append(full[block.keep] + block.combination @ full[block.drop])
+        if self.viscous:
+            out.append(arrays["viscous"])
+        if self.coulomb:
+            out.append(arrays["coulomb"])
+        return np.concatenate(out)
+
+    # -- files -----------------------------------------------------------------------------------
+
+    @classmethod
+    def from_file(
+        cls,
+        path: str | os.PathLike,
+        rotor_inertia: bool = True,
+        viscous: bool = True,
+        coulomb: bool = True,
+        gravity: bool = True,
+    ) -> ModelStructure:
+        """The structure of the arm in a URDF (``.urdf``) or MJCF (``.xml``) file.
+
+        Parameters
+        ----------
+        path : path-like
+            The model file (see :func:`load_model`).
+        rotor_inertia, viscous, coulomb, gravity : bool, optional
+            The switches of :class:`ModelStructure`.
+
+        Returns
+        -------
+        ModelStructure
+            With ``source`` the file's path.
+        """
+        return cls(
+            load_model(path),
+            rotor_inertia,
+            viscous,
+            coulomb,
+            gravity,
+            source=str(Path(path).resolve()),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Coverage:
+    """Whether basis motions determine ``p(t)`` over ``[0, T]`` (from :func:`basis_coverage`).
+
+    Parameters
+    ----------
+    n_unknowns : int
+        Entries of ``p(t)``.
+    required_motions : int
+        ``ceil(n_unknowns / n_joints)``.
+    n_motions : int
+        Basis motions given.
+    t : numpy.ndarray, shape (N,)
+        Primitive times checked, s.
+    condition : numpy.ndarray, shape (N,)
+        ``cond B(t)`` (2-norm; ``inf`` where singular or with too few rows).
+    suffices : bool
+        Whether every ``cond B(t)`` is at most the limit and every motion's ``N_x2`` vanishes.
+    message : str
+        One line that says why (or why not).
+    """
+
+    n_unknowns: int
+    required_motions: int
+    n_motions: int
+    t: np.ndarray
+    condition: np.ndarray
+    suffices: bool
+    message: str
+
+
+def basis_coverage(
+    structure: Structure,
+    motions: Sequence[Motion],
+    samples: int = 201,
+    max_condition: float | None = None,
+) -> Coverage:
+    """Whether ``motions`` suffice as a basis set for ``structure`` over ``[0, T]``.
+
+    Only the motions are needed, not their torques: ``B(t)`` of eq. (25) stacks their ``N_x1``.
+    They suffice when there are at least ``ceil(n_unknowns / n_joints)`` of them, each has a
+    linear time scale (``N_x2 = 0``, so that eq. 24 holds instant by instant), and
+    ``cond B(t) <= max_condition`` on a uniform grid of ``samples`` primitive times.
+
+    Parameters
+    ----------
+    structure : Structure
+        Any structure.
+    motions : sequence of Motion
+        Candidate basis motions sharing one primitive.
+    samples : int, optional
+        Grid samples on ``[0, T]``. ``B(t)`` is smooth; 201 (10 ms for ``T = 2 s``) finds its
+        worst condition to within a few per cent.
+    max_condition : float, optional
+        The limit; default :data:`bmc.compose.MAX_CONDITION`.
+
+    Returns
+    -------
+    Coverage
+    """
+    if max_condition is None:
+        from bmc.compose import MAX_CONDITION  # compose imports bmc.structure: import late
+
+        max_condition = MAX_CONDITION
+    motions = list(motions)
+    if not motions:
+        raise BmcError("basis_coverage: motions: expected at least one motion, got none")
+    if not (isinstance(samples, int) and samples >= 2):
+        raise BmcError(f"basis_coverage: samples: expected an integer >= 2, got {samples!r}")
+    nu, nj = structure.n_unknowns, structure.n_joints
+    required = math.ceil(nu / nj)
+    t = np.linspace(0.0, motions[0].primitive.duration, samples)
+    blocks = []
+    nonlinear = []
+    for m in motions:
+        structure.check_motion(m, f"basis motion {m.name!r}")
+        n1, n2 = structure.regressors(m, t)
+        if np.any(n2 != 0.0):
+            nonlinear.append(m.name)
+        blocks.append(n1)
+    b = np.concatenate(blocks, axis=1)
+    if b.shape[1] < nu:
+        cond = np.full(t.size, np.inf)
+    else:
+        sv = np.linalg.svd(b, compute_uv=False)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = sv[:, 0] / sv[:, -1]
+        cond = np.where(np.isfinite(cond), cond, np.inf)
+    worst = int(np.argmax(cond))
+    if len(motions) < required:
+        ok, msg = False, f"{len(motions)} motions for {nu} unknowns; needs at least {required}"
+    elif nonlinear:
+        ok, msg = False, f"basis motions {nonlinear} have nonlinear time scales (N_x2 != 0)"
+    elif not cond[worst] <= max_condition:
+        ok, msg = (
+            False,
+            f"B(t) degenerates at t = {t[worst]:.4g} s (condition {cond[worst]:.3g} > "
+            f"{max_condition:.3g})",
+        )
+    else:
+        ok = True
+        msg = (
+            f"{len(motions)} motions (at least {required} needed) give cond B(t) at most "
+            f"{cond[worst]:.4g} (t = {t[worst]:.4g} s)"
+        )
+    return Coverage(nu, required, len(motions), t, cond, ok, msg)
