@@ -364,3 +364,21 @@ def test_band_columns_for_every_joint(files, capsys):
     assert _run(capsys, *base, "--out", out, "--band")[0] == 0
     cols = read_csv(out, ["band1_Nm", "band2_Nm"])
     assert cols["band2_Nm"].size == 2501 and np.all(cols["band2_Nm"] >= 0)
+
+
+def test_binary_target_is_a_format_error(tmp_path, files, capsys):
+    target = tmp_path / "t.toml"
+    target.write_bytes(b"\xff\xfe\x00 scales")
+    out = tmp_path / "tau.csv"
+    _fails(
+        capsys,
+        out,
+        "compose",
+        "--basis",
+        files / "basis" / "basis.toml",
+        "--target",
+        target,
+        "--out",
+        out,
+        match="not a UTF-8 TOML file",
+    )

@@ -493,7 +493,11 @@ def test_cli_compose_and_check_three_joints(three_joint_files, capsys):
     root, arm, targets = three_joint_files
     code = main(["check", "--basis", str(root / "basis.toml"), "--solver", "plain"])
     out = capsys.readouterr().out
-    assert code == 0 and "11 motions, model structure (25 unknowns)" in out and "cond B(t)" in out
+    assert (
+        code == 0
+        and "11 motions, model structure (25 unknowns, 3 joints: needs at least 9 motions)" in out
+        and "cond B(t)" in out
+    )
     for target, solver in zip(targets, ("plain", "auto"), strict=True):
         out_file = root / f"tau_{target.name}.csv"
         code = main(

@@ -207,8 +207,10 @@ def _check(args) -> int:
     cond = table.condition
     worst = int(np.argmax(cond))
     s = basis.structure
+    need = -(-s.n_unknowns // s.n_joints)
     print(
-        f"basis: {len(basis.motions)} motions, {s.kind} structure ({s.n_unknowns} unknowns), "
+        f"basis: {len(basis.motions)} motions, {s.kind} structure ({s.n_unknowns} unknowns, "
+        f"{s.n_joints} joints: needs at least {need} motions), "
         f"primitive T = {basis.primitive.duration:g} s"
     )
     print(

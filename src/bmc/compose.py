@@ -365,8 +365,9 @@ def _solve(b: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     u, s, vt = np.linalg.svd(b, full_matrices=False)
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = s[:, 0] / s[:, -1]
-        pinv = np.einsum("nki,nk,njk->nij", vt, 1.0 / s, u)
-    p = np.einsum("nij,nj->ni", pinv, y)
+        # B^+ = V S^-1 U^T, as batched matrix products (a three-operand einsum is far slower).
+        pinv = (np.swapaxes(vt, 1, 2) / s[:, None, :]) @ np.swapaxes(u, 1, 2)
+    p = (pinv @ y[:, :, None])[:, :, 0]
     return p, pinv, np.where(np.isfinite(cond), cond, np.inf)
 
 

@@ -244,6 +244,10 @@ def _load_toml(path: Path) -> dict:
         raise FileFormatError(f"{path}: file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise FileFormatError(f"{path}: not valid TOML ({exc})") from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{path}: not a UTF-8 TOML file") from None
+    except IsADirectoryError:
+        raise FileFormatError(f"{path}: expected a TOML file, got a folder") from None
 
 
 class _Table:
