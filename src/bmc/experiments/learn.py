@@ -213,6 +213,10 @@ def run(
     if trials is not None:
         learner = Learner(learner.law, replace(learner.settings, max_trials=trials))
     simulated = make_plant(plant, condition, seed, model)
+    # One trial before any checkpoint is written: a plant that cannot run the spec (its control
+    # rate, say) must fail with nothing left behind.
+    first = spec.reference(spec.motions[0])
+    simulated.run_trial(first, np.zeros_like(first.q), spec.controller, trial=0)
     mjcf = model_file(simulated)
     # The model's content, not its path, keys the checkpoints: an edited MJCF must not resume
     # learning made on another model.
