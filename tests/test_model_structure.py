@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import shutil
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -314,17 +313,6 @@ def test_exact_on_n_joint_arms(n_joints, gravity):
         assert relative_error(compose(table, target).tau, exact_torque(arm, target)[1]) < EXACT
 
 
-def test_regressor_timing():
-    """N_x1, N_x2 of a six-joint motion on the default 2001-sample grid: well under a second."""
-    s = ModelStructure(pin.buildSampleModelManipulator())
-    target = random_targets(np.random.default_rng(0), PRIMITIVE, 1, 6)[0]
-    t = np.linspace(0.0, PRIMITIVE.duration, 2001)
-    s.stacked_regressors(target, t)  # warm up
-    start = time.perf_counter()
-    s.stacked_regressors(target, t)
-    assert time.perf_counter() - start < 1.0  # measured ~0.05 s
-
-
 # -- coverage ------------------------------------------------------------------------------------
 
 
@@ -519,3 +507,34 @@ def test_nonlinear_basis_motion_rejected():
                                              Polynomial((0.0, 1.0, 0.1)), "nl")]  # fmt: skip
     with pytest.raises(BmcError, match="N_x2 is not zero"):
         p_table(exact_basis(TwoLinkArm(), motions, structure=s))
+
+
+def test_robust_composition_on_three_joints():
+    """Item 4 in part: robust composition runs on a model structure and damps noise there too."""
+    from bmc.compose import BasisMotion, BasisSet
+    from bmc.filtering import zero_phase_lowpass
+    from bmc.robust import robust_p_table
+
+    model = _three_joint(False)
+    rng = np.random.default_rng(4)
+    arm = PinocchioArm(model, rng.uniform(0.5, 3.0, 3), rng.uniform(0.5, 3.0, 3))
+    s = ModelStructure(model)
+    motions = random_basis(3, s.required_motions() + 2, seed=11)
+    exact = exact_basis(arm, motions, structure=s)
+    noise_rng = np.random.default_rng(9)
+    noisy = []
+    for b in exact.motions:
+        # Smooth noise of 0.01 N·m RMS, like a learned torque's interior error.
+        n = zero_phase_lowpass(noise_rng.normal(size=b.tau.shape), 1e-3, 5.0)
+        noisy.append(BasisMotion(b.motion, b.t, b.tau + 0.01 * n / n.std(axis=0), b.q))
+    basis = BasisSet(tuple(noisy), s)
+    plain, robust = p_table(basis, samples=1001), robust_p_table(basis)
+    worst = {"plain": 0.0, "robust": 0.0}
+    for target in random_targets(np.random.default_rng(7), PRIMITIVE, 3, 3):
+        truth = exact_torque(arm, target)[1]
+        worst["plain"] = max(worst["plain"], relative_error(compose(plain, target).tau, truth))
+        worst["robust"] = max(
+            worst["robust"], relative_error(compose(robust.table, target).tau, truth)
+        )
+    # Measured: plain 2.6e-2-3.8e-2 of peak, robust 5.5e-4-1.1e-3 (25-68x less).
+    assert worst["robust"] < worst["plain"] / 10, worst

@@ -43,6 +43,17 @@ def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> f
     return float(np.median(times))
 
 
+def _model_regressors_s(repeats: int) -> float:
+    import pinocchio
+
+    from bmc.structure import ModelStructure
+
+    structure = ModelStructure(pinocchio.buildSampleModelManipulator())
+    motion = random_targets(np.random.default_rng(0), PRIMITIVE, 1, 6)[0]
+    t = np.linspace(0.0, PRIMITIVE.duration, 2001)
+    return median_seconds(lambda: structure.stacked_regressors(motion, t), repeats)
+
+
 def run(quick: bool = False) -> dict:
     """Run every benchmark and return their figures.
 
@@ -57,6 +68,8 @@ def run(quick: bool = False) -> dict:
         ``compose_ms``: one Table II Case 1 target from a ready p-table (2001-sample primitive
         grid, 1 kHz output), median. ``compose_per_s``: targets per second, a batch of 200 random
         targets of the class composed from one p-table at 1 kHz, median over batches.
+        ``model_regressors_ms``: ``[N_x1 | N_x2]`` of a six-joint motion (Pinocchio's sample
+        manipulator, :class:`~bmc.structure.ModelStructure`) on the 2001-sample grid, median.
         ``trial_ms``: one 2.5 s trial (Table II Case 2, oracle feedforward) of the analytic plant
         at 1 kHz under the hybrid controller, median. ``mujoco_trial_ms``: the same trial on the
         MuJoCo plant (shipped MJCF, 1 ms physics step), median.
@@ -70,6 +83,7 @@ def run(quick: bool = False) -> dict:
         "compose_ms": compose_s * 1e3,
         "compose_per_s": len(batch) / batch_s,
         "compose_samples_per_target": int(np.mean([round(m.duration * 1000) + 1 for m in batch])),
+        "model_regressors_ms": _model_regressors_s(3 if quick else 20) * 1e3,
         "trial_ms": trial_ms(repeats=10 if quick else 200),
         "mujoco_trial_ms": mujoco_trial_ms(repeats=2 if quick else 20),
     }
