@@ -60,7 +60,11 @@ def test_robust_composition_in_the_stribeck_condition():
     paper's structure holds (seed 0; deterministic)."""
     from bmc.experiments.demo import run
 
-    metrics = run(None, conditions=["stribeck"], progress=lambda line: None).metrics
+    metrics = run(None, conditions=["stribeck", "realistic"], progress=lambda line: None).metrics
+    # Issue 7: with rotor-inertia columns, composition in the realistic condition is within 3x
+    # of ILC on the target in every case (measured at most 2.02x; 3.18x without the columns).
+    for row in metrics["conditions"]["realistic"]["cases"].values():
+        assert row["BMC_rotor"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"]
     m = metrics["conditions"]["stribeck"]
     cases = m["cases"]
     worst = {k: max(row[k]["vel_rms"] for row in cases.values()) for k in ("BMC_plain", "BMC")}

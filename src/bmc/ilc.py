@@ -38,6 +38,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TextIO
 
+import numba
 import numpy as np
 
 from bmc.control import HybridController
@@ -471,6 +472,25 @@ def _check_type(owner: str, name: str, value, kind) -> None:
 # Error record
 
 
+@numba.njit(cache=True)
+def _rms_and_peak(signals, refs):  # pragma: no cover - compiled
+    """RMS and largest absolute value over time of ``signals - refs``, shape (K, N, n)."""
+    k, n, m = signals.shape
+    rms = np.zeros((k, m))
+    peak = np.zeros((k, m))
+    for a in range(k):
+        for j in range(m):
+            acc = 0.0
+            top = 0.0
+            for i in range(n):
+                e = signals[a, i, j] - refs[a, i, j]
+                acc += e * e
+                top = max(top, abs(e))
+            rms[a, j] = np.sqrt(acc / n)
+            peak[a, j] = top
+    return rms, peak
+
+
 @dataclass(frozen=True)
 class TrialErrors:
     """The tracking errors of one trial, per joint: RMS and maximum of ``Δq`` and ``Δq̇``.
@@ -555,12 +575,11 @@ class TrialErrors:
             [q_true, qd_true] if q_true is not None and qd_true is not None else []
         )
         refs = (reference.q, reference.qd) * 2
-        # One stack, two reductions: the record is made every trial.
-        err = np.stack(
-            [np.asarray(x, dtype=float) - r for x, r in zip(signals, refs, strict=False)]
+        # Compiled: the record is made every trial.
+        rms, peak = _rms_and_peak(
+            np.stack([np.asarray(x, dtype=float) for x in signals]),
+            np.stack(refs[: len(signals)]),
         )
-        rms = np.sqrt(np.mean(err * err, axis=1))
-        peak = np.max(np.abs(err), axis=1)
         true = {}
         if len(signals) == 4:
             true = {

@@ -463,7 +463,7 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
     metrics = result.metrics["conditions"]
     shown = FIGURE_CONDITION if FIGURE_CONDITION in conds else next(iter(conds))
     c = conds[shown]
-    order = ("BMC_plain", "BMC", "BMC_designed", "CTM", "ILC", "PD", "oracle")
+    order = ("BMC_plain", "BMC", "BMC_designed", "BMC_rotor", "CTM", "ILC", "PD", "oracle")
     present = next(iter(next(iter(metrics.values()))["cases"].values()))
     methods = [m for m in order if m in present]
     written: list[Path] = []
@@ -574,14 +574,26 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
         for n in structure_broken:
             cases = metrics[n]["cases"]
             ratio = max(row["BMC"]["vel_rms"] / row["oracle"]["vel_rms"] for row in cases.values())
-            costs.append(f"{n}: BMC's worst case is {ratio:.2g}x the oracle's error")
+            text = f"{n}: BMC's worst case is {ratio:.2g}x the oracle's error"
+            if "BMC_rotor" in methods:
+                worst = {
+                    k: max(row[k]["vel_rms"] / row["ILC"]["vel_rms"] for row in cases.values())
+                    for k in ("BMC", "BMC_rotor")
+                }
+                text += (
+                    f", at most {worst['BMC']:.2g}x ILC's; with rotor-inertia columns "
+                    f"(BMC_rotor) at most {worst['BMC_rotor']:.2g}x ILC's"
+                )
+            costs.append(text)
         blocks.append(
             (
                 "p",
                 "Where the paper's structure is wrong (joint 2's rotor inertia adds to H22 alone, "
                 "which eq. (4) cannot express), both BMC and CTM are biased: "
                 + "; ".join(costs)
-                + ". The n-joint structure with rotor-inertia columns mends it.",
+                + ". BMC_rotor composes under the structure derived from the arm's kinematics, "
+                "which has a column for joint 2's rotor inertia (11 unknowns, six basis motions: "
+                "the designed four and Table I's (a), (b)).",
             )
         )
     if "BMC_designed" in methods:

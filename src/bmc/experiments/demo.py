@@ -12,6 +12,10 @@ the five Table II targets are then run with these feedforwards, each evaluated o
     robust composition from a basis designed for low noise amplification
     (``src/bmc/data/designed_basis.toml``, written by ``bmc design`` from the shipped envelope),
     learned on the same plant with the same learner;
+``BMC_rotor``
+    robust composition under the structure derived from the arm's MJCF kinematics with
+    rotor-inertia columns (:class:`~bmc.structure.ModelStructure`), from the designed motions and
+    Table I's (a) and (b): the columns that mend the ``rotor`` and ``realistic`` conditions;
 ``CTM``
     the computed-torque method, eq. (5) with constants identified by least squares from the
     basis-motion trial logs — the very trials whose torques BMC composes, so both see the same data;
@@ -60,8 +64,10 @@ from bmc.ilc import (
 )
 from bmc.io import save_basis
 from bmc.plants.base import Plant, Reference, TrialLog
+from bmc.plants.mujoco import default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
+from bmc.structure import ModelStructure
 from bmc.uncertainty import band
 
 __all__ = [
@@ -98,7 +104,7 @@ _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
 }
 
 #: Feedforwards compared on every target.
-METHODS = ("BMC_plain", "BMC", "BMC_designed", "CTM", "ILC", "PD", "oracle")
+METHODS = ("BMC_plain", "BMC", "BMC_designed", "BMC_rotor", "CTM", "ILC", "PD", "oracle")
 
 #: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
 BAND_Z = 1.6448536269514722
@@ -286,6 +292,21 @@ def _exact_error(spec: IlcSpec, targets: Sequence) -> float:
     return worst
 
 
+def _rotor_basis(designed: BasisSet, paper: BasisSet) -> BasisSet:
+    """Designed motions + Table I's (a), (b) under the structure from the arm's MJCF kinematics.
+
+    That structure (:class:`~bmc.structure.ModelStructure`, rotor-inertia columns on) has 11
+    unknowns, so it needs six basis motions; the four designed ones and the first two of Table I
+    are learned in every condition anyway.
+    """
+    records = [
+        replace(b, motion=replace(b.motion, name=f"designed_{b.motion.name}"))
+        for b in designed.motions
+    ]
+    records += list(paper.motions[:2])
+    return BasisSet(tuple(records), ModelStructure.from_file(default_model_path()))
+
+
 def _learn_basis(name, motions, plant, spec, learner, progress, label="basis"):
     """Learn every motion; the basis set (with each torque's estimated error), results and logs."""
     results, records, logs = {}, [], []
@@ -341,6 +362,7 @@ def _run_condition(
     table = p_table(basis)
     robust = robust_p_table(basis)
     designed_robust = robust_p_table(designed_basis)
+    rotor_robust = robust_p_table(_rotor_basis(designed_basis, basis))
     identification = estimate(logs)
 
     target_learning, cases = {}, {}
@@ -352,6 +374,7 @@ def _run_condition(
             "BMC_plain": compose(table, target, spec.rate).tau,
             "BMC": composed.tau,
             "BMC_designed": compose(designed_robust.table, target, spec.rate).tau,
+            "BMC_rotor": compose(rotor_robust.table, target, spec.rate).tau,
             "CTM": ctm_torque(identification, ref, spec.rate),
             "ILC": ilc.tau,
             "PD": np.zeros_like(ref.q),
