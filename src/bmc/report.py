@@ -408,7 +408,7 @@ FIGURE_CONDITION = "realistic"
 
 
 def _ratio_phrase(a: float, b: float) -> str:
-    return f"{b / a:.2g}x lower" if a < b else f"{a / b:.2g}x higher"
+    return f"{b / a:.3g}x lower" if a < b else f"{a / b:.3g}x higher"
 
 
 def comparison_sentence(cases: Mapping, method: str, baseline: str, key: str = "vel_rms") -> str:
