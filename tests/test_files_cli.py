@@ -48,6 +48,10 @@ def _fails(capsys, out_file: Path, *argv, match: str):
     assert not list(out_file.parent.glob(f".{out_file.name}*"))  # no temporary left behind
 
 
+def _compose_fails(capsys, basis, target, out: Path, match: str):
+    _fails(capsys, out, "compose", "--basis", basis, "--target", target, "--out", out, match=match)
+
+
 @pytest.mark.parametrize("case", range(5))
 def test_compose_through_files(files, capsys, arm, case):
     target = table_ii()[case]
@@ -198,18 +202,7 @@ def test_bad_basis(tmp_path, files, capsys, kind):
         _regenerate(manifest)
     out = tmp_path / "out" / "tau.csv"
     out.parent.mkdir()
-    _fails(
-        capsys,
-        out,
-        "compose",
-        "--basis",
-        manifest,
-        "--target",
-        files / "case1.toml",
-        "--out",
-        out,
-        match=match,
-    )
+    _compose_fails(capsys, manifest, files / "case1.toml", out, match)
 
 
 def _regenerate(manifest: Path):
@@ -254,18 +247,7 @@ def test_bad_target(tmp_path, files, capsys, kind):
     target = tmp_path / "t.toml"
     target.write_text(text)
     out = tmp_path / "tau.csv"
-    _fails(
-        capsys,
-        out,
-        "compose",
-        "--basis",
-        files / "basis" / "basis.toml",
-        "--target",
-        target,
-        "--out",
-        out,
-        match=match,
-    )
+    _compose_fails(capsys, files / "basis" / "basis.toml", target, out, match)
 
 
 def test_target_off_the_tst_path(tmp_path, files, capsys):
@@ -276,34 +258,12 @@ def test_target_off_the_tst_path(tmp_path, files, capsys):
     )
     out = tmp_path / "tau.csv"
     # The Table I motions are not on one path: the structure rejects the basis itself.
-    _fails(
-        capsys,
-        out,
-        "compose",
-        "--basis",
-        manifest,
-        "--target",
-        files / "case1.toml",
-        "--out",
-        out,
-        match="one path only",
-    )
+    _compose_fails(capsys, manifest, files / "case1.toml", out, "one path only")
 
 
 def test_missing_file(tmp_path, capsys):
     out = tmp_path / "tau.csv"
-    _fails(
-        capsys,
-        out,
-        "compose",
-        "--basis",
-        tmp_path / "nope.toml",
-        "--target",
-        tmp_path / "t.toml",
-        "--out",
-        out,
-        match="file not found",
-    )
+    _compose_fails(capsys, tmp_path / "nope.toml", tmp_path / "t.toml", out, "file not found")
 
 
 def test_console_script_and_bench(tmp_path):
@@ -344,15 +304,7 @@ def test_check_plain_solver_and_not_composable(tmp_path, files, capsys):
     base = ["check", "--basis", files / "basis" / "basis.toml", "--target", files / "case1.toml"]
     code, out, _ = _run(capsys, *base, "--solver", "plain")
     assert code == 0 and "plain eq. (26): noise amplification" in out and "robust:" not in out
-    manifest = _basis_with(
-        tmp_path,
-        files,
-        lambda m: (
-            m.replace("scales = [1.0, 1.4]", "scales = [1.0, 1.0]")
-            .replace("rate = 1.2", "rate = 1.0")
-            .replace("rate = 1.5", "rate = 1.0")
-        ),
-    )
+    manifest = _basis_with(tmp_path, files, BAD_BASIS["degenerate"][0])
     _regenerate(manifest)
     code, out, _ = _run(capsys, "check", "--basis", manifest, "--target", files / "case1.toml")
     assert code == 1 and "degenerate" in out and "not composable" in out
@@ -370,15 +322,4 @@ def test_binary_target_is_a_format_error(tmp_path, files, capsys):
     target = tmp_path / "t.toml"
     target.write_bytes(b"\xff\xfe\x00 scales")
     out = tmp_path / "tau.csv"
-    _fails(
-        capsys,
-        out,
-        "compose",
-        "--basis",
-        files / "basis" / "basis.toml",
-        "--target",
-        target,
-        "--out",
-        out,
-        match="not a UTF-8 TOML file",
-    )
+    _compose_fails(capsys, files / "basis" / "basis.toml", target, out, "not a UTF-8 TOML file")
