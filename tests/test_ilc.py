@@ -95,7 +95,18 @@ def test_q_filter_is_zero_phase_and_low_pass():
         (lambda: QFilter(-1.0), "QFilter.cutoff_hz"),
         (lambda: InertiaGuess(1.0, 0.8, 0.9), "InertiaGuess"),  # H not positive definite
         (lambda: InverseModelLaw(InertiaGuess(4, 0.8, 0.9), 1.5), "guess_scale"),
-        (lambda: ArimotoLaw((1.0,), (0.0, 0.0)), "ArimotoLaw.phi"),
+        (lambda: ArimotoLaw((1.0, -1.0)), "ArimotoLaw.phi"),
+        (lambda: ArimotoLaw((1.0,), (0.0, 0.0)), r"ArimotoLaw.psi: .*1 \(one per joint\)"),
+        (
+            lambda: InverseModelLaw(
+                InertiaGuess(4, 0.8, 0.9), 0.5, HybridController((1.0,), (1.0,))
+            ),
+            "InverseModelLaw.guess: expected an inertia guess for the controller's 1 joints",
+        ),
+        (
+            lambda: Learner(ArimotoLaw(), LearnerSettings(torque_limit=(1.0, 2.0, 3.0))),
+            "Learner.settings.torque_limit: expected 2 values",
+        ),
         (lambda: LearnerSettings(growth=1.0), "LearnerSettings.growth"),
         (lambda: LearnerSettings(backoff=1.0), "LearnerSettings.backoff"),
         (lambda: LearnerSettings(torque_limit=(1.0, 0.0)), "LearnerSettings.torque_limit"),
@@ -209,7 +220,7 @@ def test_resume_from_checkpoint_equals_an_uninterrupted_run(spec, tmp_path):
             checkpoint=tmp_path / "cut",
             on_checkpoint=stop_at_5,
         )
-    state, _ = load_state(tmp_path / "cut", ref.t)
+    state, _ = load_state(tmp_path / "cut", ref.t, 2)
     assert state.trial == 5 and state.status == "running"
     resumed = learn(plant, ref, learner, spec.controller, checkpoint=tmp_path / "cut")
     np.testing.assert_array_equal(resumed.tau, whole.tau)

@@ -293,18 +293,20 @@ def test_user_model_with_two_hinges_runs(tmp_path, actuators, option):
     ("text", "message"),
     [
         (
-            mjcf(("hinge", "hinge", "hinge")),
-            r"expected exactly two hinge joints, found 3 joint\(s\) \(hinge, hinge, hinge\)",
+            mjcf(("hinge", "slide")),
+            r"expected one or more hinge joints and nothing else, found 2 joint\(s\) "
+            r"\(hinge, slide\)",
         ),
-        (mjcf(("hinge", "slide")), r"found 2 joint\(s\) \(hinge, slide\)"),
-        (mjcf(("hinge",)), r"found 1 joint\(s\) \(hinge\)"),
         (mjcf(("free", "hinge")), r"found 2 joint\(s\) \(free, hinge\)"),
         ("<mujoco><worldbody/></mujoco>", r"found 0 joint\(s\) \(none\)"),
         (
             mjcf(actuators='<position joint="j1"/><motor joint="j2"/>'),
             r"expected actuator 0 to be a <motor>",
         ),
-        (mjcf(actuators='<motor joint="j1"/>'), "expected no actuators or two motors, found 1"),
+        (
+            mjcf(actuators='<motor joint="j1"/>'),
+            r"expected no actuators or 2 motors \(one per joint\), found 1",
+        ),
         (
             mjcf(actuators='<motor joint="j1" ctrlrange="-1 1"/><motor joint="j2"/>'),
             "without ctrlrange/forcerange",

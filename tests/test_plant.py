@@ -277,7 +277,8 @@ def _ref_parts(n=5, dt=1e-3):
 @pytest.mark.parametrize(
     ("change", "field"),
     [
-        ({"q": np.zeros((5, 3))}, r"Reference\.q: expected shape \(5, 2\)"),
+        ({"q": np.zeros((5, 3))}, r"Reference\.qd: expected shape \(5, 3\), got \(5, 2\)"),
+        ({"q": np.zeros((5, 0)), "qd": np.zeros((5, 0))}, r"Reference\.q: expected shape"),
         ({"qd": np.zeros((4, 2))}, r"Reference\.qd: expected shape \(5, 2\)"),
         ({"qdd": np.full((5, 2), np.nan)}, r"Reference\.qdd: expected finite values"),
         ({"t": 1e-3 * np.arange(5) ** 1.1}, r"Reference\.t: expected t\[k\] = k\*dt"),
@@ -332,6 +333,12 @@ def test_bad_run_trial_arguments_raise():
         plant.run_trial(ref.q, np.zeros((n, 2)), c)
     with pytest.raises(BmcError, match="controller: expected a HybridController"):
         plant.run_trial(ref, np.zeros((n, 2)), (1.4, 0.4))
+    three = HybridController(kv=(1.0, 1.0, 1.0), kp=(9.0, 9.0, 9.0))
+    with pytest.raises(BmcError, match=r"controller: expected gains for 2 joints .*got 3"):
+        plant.run_trial(ref, np.zeros((n, 2)), three)
+    ref3 = Reference(ref.t, np.zeros((n, 3)), np.zeros((n, 3)), ref.dt)
+    with pytest.raises(BmcError, match=r"reference: expected 2 joints .*got 3"):
+        plant.run_trial(ref3, np.zeros((n, 3)), three)
 
 
 @pytest.mark.parametrize(

@@ -64,15 +64,20 @@ def saturate(u, limit):
     return np.minimum(np.maximum(u, -limit), limit)
 
 
-def _positive_pair(name: str, value) -> np.ndarray:
+def _positive_gains(name: str, value, n: int | None) -> np.ndarray:
+    """One finite value > 0 per joint: ``n`` of them (any number >= 1 for ``None``)."""
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        arr = np.full(3, np.nan)  # not numbers: reported below like any other bad value
-    if arr.shape == ():
-        arr = np.full(2, float(arr))
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise BmcError(f"HybridController.{name}: expected 2 finite values > 0, got {value!r}")
+        arr = np.full(1, np.nan)  # not numbers: reported below like any other bad value
+    if arr.shape == () and n is not None:
+        arr = np.full(n, float(arr))
+    ok_shape = arr.ndim == 1 and arr.size >= 1 and n in (None, arr.size)
+    if not ok_shape or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        count = "one per joint" if n is None else f"{n} (one per joint)"
+        raise BmcError(
+            f"HybridController.{name}: expected finite values > 0, {count}, got {value!r}"
+        )
     arr.setflags(write=False)
     return arr
 
@@ -81,13 +86,16 @@ def _positive_pair(name: str, value) -> np.ndarray:
 class HybridController:
     """The hybrid PD + feedforward controller of eq. (2) with diagonal gains.
 
+    The number of joints is the length of ``kv``; a plant runs only a controller with as many.
+
     Parameters
     ----------
-    kv : array_like, shape (2,)
+    kv : array_like, shape (n_joints,)
         Diagonal of ``K_v``, N·m·s/rad, > 0. The paper's ``(1.4, 0.4)`` by default.
-    kp : array_like, shape (2,)
-        Diagonal of ``K_p``, N·m/rad, > 0. The paper's ``(23.0, 2.9)`` by default.
-    torque_limit : array_like, shape (2,) or float, optional
+    kp : array_like, shape (n_joints,) or float
+        Diagonal of ``K_p``, N·m/rad, > 0 (one value for every joint). The paper's
+        ``(23.0, 2.9)`` by default.
+    torque_limit : array_like, shape (n_joints,) or float, optional
         The controller's own symmetric limit on ``u`` per joint, N·m, > 0; ``None`` for none.
         A plant may saturate further (its actuators).
 
@@ -102,12 +110,17 @@ class HybridController:
     torque_limit: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "kv", _positive_pair("kv", self.kv))
-        object.__setattr__(self, "kp", _positive_pair("kp", self.kp))
+        kv = _positive_gains("kv", self.kv, None)
+        object.__setattr__(self, "kv", kv)
+        object.__setattr__(self, "kp", _positive_gains("kp", self.kp, kv.size))
         if self.torque_limit is not None:
-            object.__setattr__(
-                self, "torque_limit", _positive_pair("torque_limit", self.torque_limit)
-            )
+            limit = _positive_gains("torque_limit", self.torque_limit, kv.size)
+            object.__setattr__(self, "torque_limit", limit)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints, the length of the gains."""
+        return int(self.kv.size)
 
     @property
     def limit_array(self) -> np.ndarray:
@@ -115,11 +128,11 @@ class HybridController:
 
         Returns
         -------
-        numpy.ndarray, shape (2,)
+        numpy.ndarray, shape (n_joints,)
             N·m.
         """
         if self.torque_limit is None:
-            return np.full(2, np.inf)
+            return np.full(self.n_joints, np.inf)
         return np.array(self.torque_limit)
 
     def feedback(self, q, qd, q_r, qd_r) -> np.ndarray:
@@ -127,14 +140,14 @@ class HybridController:
 
         Parameters
         ----------
-        q, qd : array_like, shape (N, 2) or (2,)
+        q, qd : array_like, shape (N, n_joints) or (n_joints,)
             Measured angles (rad) and velocities (rad/s).
-        q_r, qd_r : array_like, shape (N, 2) or (2,)
+        q_r, qd_r : array_like, shape (N, n_joints) or (n_joints,)
             Reference angles (rad) and velocities (rad/s).
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2) or (2,)
+        numpy.ndarray, shape (N, n_joints) or (n_joints,)
             Feedback torque, N·m.
         """
         dq = np.asarray(q, dtype=float) - np.asarray(q_r, dtype=float)
@@ -146,16 +159,16 @@ class HybridController:
 
         Parameters
         ----------
-        q, qd : array_like, shape (N, 2) or (2,)
+        q, qd : array_like, shape (N, n_joints) or (n_joints,)
             Measured angles (rad) and velocities (rad/s).
-        q_r, qd_r : array_like, shape (N, 2) or (2,)
+        q_r, qd_r : array_like, shape (N, n_joints) or (n_joints,)
             Reference angles (rad) and velocities (rad/s).
-        feedforward : array_like, shape (N, 2) or (2,)
+        feedforward : array_like, shape (N, n_joints) or (n_joints,)
             Feedforward torque ``τ``, N·m.
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2) or (2,)
+        numpy.ndarray, shape (N, n_joints) or (n_joints,)
             Torque ``u``, N·m, clipped to ``±torque_limit``.
         """
         u = self.feedback(q, qd, q_r, qd_r) + np.asarray(feedforward, dtype=float)

@@ -70,13 +70,16 @@ from bmc.plants.two_link import PaperParameters
 __all__ = [
     "DEFAULT_MIN_SPEED",
     "MAX_CONDITION",
+    "MODEL_RCOND",
     "THETA_NAMES",
     "DifferentiationFilter",
     "Identification",
     "LogSignals",
+    "ModelIdentification",
     "RecursiveIdentification",
     "ctm_torque",
     "estimate",
+    "estimate_model",
     "estimate_recursive",
     "from_theta",
     "log_signals",
@@ -149,9 +152,9 @@ def from_theta(theta) -> PaperParameters:
 # ---------------------------------------------------------------------------------------------
 
 
-def _state(name: str, value, n: int | None) -> np.ndarray:
-    """A finite two-joint series of shape ``(n, 2)``, or raise naming it."""
-    return finite_array(name, value, (n, 2))
+def _state(name: str, value, n: int | None, n_joints: int | None = 2) -> np.ndarray:
+    """A finite series of shape ``(n, n_joints)`` (two joints for eq. 5), or raise naming it."""
+    return finite_array(name, value, (n, n_joints))
 
 
 def regressor(q, qd, qdd) -> np.ndarray:
@@ -327,11 +330,11 @@ class LogSignals:
     ----------
     t : numpy.ndarray, shape (N,)
         Sample times, s.
-    q, qd, qdd : numpy.ndarray, shape (N, 2)
+    q, qd, qdd : numpy.ndarray, shape (N, n_joints)
         Angles (rad), velocities (rad/s), accelerations (rad/s²) from the measured angles.
-    torque : numpy.ndarray, shape (N, 2)
+    torque : numpy.ndarray, shape (N, n_joints)
         Applied torque moved half a period earlier and smoothed by the same fit, N·m.
-    valid : numpy.ndarray of bool, shape (N, 2)
+    valid : numpy.ndarray of bool, shape (N, n_joints)
         Whether row ``j`` of sample ``k`` enters estimation (module notes, ``min_speed``).
     """
 
@@ -345,12 +348,14 @@ class LogSignals:
     def __post_init__(self) -> None:
         t = finite_array("LogSignals.t", self.t, (None,))
         object.__setattr__(self, "t", t)
+        nj = None
         for name in ("q", "qd", "qdd", "torque"):
-            value = finite_array(f"LogSignals.{name}", getattr(self, name), (t.size, 2))
+            value = finite_array(f"LogSignals.{name}", getattr(self, name), (t.size, nj))
+            nj = value.shape[1]
             object.__setattr__(self, name, value)
         valid = np.array(self.valid, dtype=bool)
-        if valid.shape != (t.size, 2):
-            raise BmcError(f"LogSignals.valid: expected shape ({t.size}, 2), got {valid.shape}")
+        if valid.shape != (t.size, nj):
+            raise BmcError(f"LogSignals.valid: expected shape ({t.size}, {nj}), got {valid.shape}")
         valid.setflags(write=False)
         object.__setattr__(self, "valid", valid)
 
@@ -376,8 +381,8 @@ def _log_arrays(log, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, fl
     t = finite_array(f"{where}.t", log.t, (None,))
     if t.size < 2:
         raise BmcError(f"{where}.t: expected at least 2 samples, got {t.size}")
-    q = finite_array(f"{where}.q", log.q, (t.size, 2))
-    torque = finite_array(f"{where}.torque", log.torque, (t.size, 2))
+    q = finite_array(f"{where}.q", log.q, (t.size, None))
+    torque = finite_array(f"{where}.torque", log.torque, (t.size, q.shape[1]))
     steps = np.diff(t)
     dt = float(np.mean(steps))
     if dt <= 0 or np.max(np.abs(steps - dt)) > _UNIFORM_STEP * dt:
@@ -426,8 +431,8 @@ def log_signals(
     ----------
     log : TrialLog
         A trial log, or any object with ``t`` (shape ``(N,)``, s, uniform), ``q`` (measured
-        angles, shape ``(N, 2)``, rad) and ``torque`` (applied torque held over each period,
-        shape ``(N, 2)``, N·m).
+        angles, shape ``(N, n_joints)``, rad) and ``torque`` (applied torque held over each
+        period, shape ``(N, n_joints)``, N·m).
     filter : DifferentiationFilter, optional
         The zero-phase fit; the default one when ``None``.
     min_speed : float
@@ -481,11 +486,15 @@ def _signals(logs, filt, speed) -> list[LogSignals]:
     return [_log_signals(log, filt, speed, f"logs[{i}]") for i, log in enumerate(logs)]
 
 
-def _stack(signals: list[LogSignals]) -> tuple[np.ndarray, np.ndarray]:
-    """Rows kept of every log: ``Y`` of shape ``(M, 7)`` and torque of shape ``(M,)``."""
+def _stack(signals: list[LogSignals], regress=None) -> tuple[np.ndarray, np.ndarray]:
+    """Rows kept of every log: ``Y`` of shape ``(M, P)`` and torque of shape ``(M,)``.
+
+    ``regress(q, qd, qdd)`` is eq. (5)'s regressor by default (``P = 7``).
+    """
+    regress = regress or _regressor
     ys, taus = [], []
     for s in signals:
-        y = _regressor(s.q, s.qd, s.qdd)
+        y = regress(s.q, s.qd, s.qdd)
         ys.append(y[s.valid])
         taus.append(s.torque[s.valid])
     return np.concatenate(ys), np.concatenate(taus)
@@ -662,6 +671,135 @@ def estimate(
         success=not why,
         message=message,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Any serial arm: the rigid-body regressor of a kinematic model.
+# ---------------------------------------------------------------------------------------------
+
+#: Singular values of the column-scaled model regressor below this fraction of the largest are
+#: the structural dependencies of the physical parameters (only base parameters act; they sit at
+#: rounding level, ~1e-15), not data: their directions are left out (minimum-norm solution). The
+#: same gap as :data:`bmc.structure.model.RANK_RTOL`'s.
+MODEL_RCOND = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class ModelIdentification:
+    """The result of batch estimation on a kinematic model's regressor (:func:`estimate_model`).
+
+    Parameters
+    ----------
+    structure : ModelStructure
+        The structure whose :meth:`~bmc.structure.ModelStructure.torque_regressor` was used.
+    theta : numpy.ndarray, shape (P,)
+        Minimum-norm estimate of the physical parameters (``structure.parameter_names``). Only
+        its base-parameter combinations are determined; ``Y θ`` (the torque) is.
+    residual_rms : numpy.ndarray, shape (n_joints,)
+        RMS of the filtered torque minus ``Y θ`` over the rows used, per joint, N·m.
+    rank : int
+        Number of parameter combinations the data determine.
+    condition_number : float
+        Of the column-scaled regressor restricted to those combinations.
+    n_samples : int
+        Number of rows ``(k, j)`` used.
+    success : bool
+        True: the data determine every base parameter the structure has.
+    message : str
+        One line: what was used, or what is missing.
+    """
+
+    structure: object
+    theta: np.ndarray
+    residual_rms: np.ndarray
+    rank: int
+    condition_number: float
+    n_samples: int
+    success: bool
+    message: str
+
+
+def estimate_model(
+    logs, structure, filter: DifferentiationFilter | None = None, min_speed=DEFAULT_MIN_SPEED
+) -> ModelIdentification:
+    """Estimate a model's inertial, rotor and friction parameters from trial logs (any arm).
+
+    The CTM baseline for arms beyond eq. (5): the logs are filtered as for :func:`estimate`, the
+    rows kept are stacked on ``structure.torque_regressor`` (rigid bodies with gravity as
+    switched, rotor inertia, viscous and Coulomb friction) and solved by least squares through
+    the SVD of the column-scaled regressor, leaving out the structural null space
+    (:data:`MODEL_RCOND`).
+
+    Parameters
+    ----------
+    logs : TrialLog or sequence of TrialLog
+        Trial logs (see :func:`estimate`) of the model's arm.
+    structure : ModelStructure
+        The arm's structure (its switches choose the columns).
+    filter : DifferentiationFilter, optional
+        The zero-phase fit; the default one when ``None``.
+    min_speed : float
+        Speed below which rows are left out, rad/s (:data:`DEFAULT_MIN_SPEED`).
+
+    Returns
+    -------
+    ModelIdentification
+
+    Raises
+    ------
+    BmcError
+        On a bad log, a log whose joints do not match the structure's, or a kept regressor whose
+        condition number exceeds :data:`MAX_CONDITION`.
+    """
+    from bmc.structure import ModelStructure  # Pinocchio only where a model is used
+
+    if not isinstance(structure, ModelStructure):
+        raise BmcError(f"structure: expected a ModelStructure, got {type(structure).__name__}")
+    signals = _signals(logs, _check_filter(filter), _check_speed(min_speed))
+    nj = structure.n_joints
+    for i, sig in enumerate(signals):
+        if sig.q.shape[1] != nj:
+            raise BmcError(
+                f"logs[{i}]: expected {nj} joints (the structure's), got {sig.q.shape[1]}"
+            )
+    y, tau = _stack(signals, structure.torque_regressor)
+    norms = np.linalg.norm(y, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    u, sv, vt = np.linalg.svd(y / scale, full_matrices=False)
+    rank = int(np.count_nonzero(sv > MODEL_RCOND * sv[0])) if sv.size and sv[0] > 0 else 0
+    cond = float(sv[0] / sv[rank - 1]) if rank else np.inf
+    if not cond <= MAX_CONDITION:
+        raise BmcError(
+            f"logs: the model regressor is ill-conditioned (condition number {cond:.3g} > "
+            f"{MAX_CONDITION:.0e}); expected logs in which every joint moves through varied "
+            "postures"
+        )
+    theta = (vt[:rank].T @ ((u[:, :rank].T @ tau) / sv[:rank])) / scale
+    rows = np.concatenate([np.nonzero(sig.valid)[1] for sig in signals])
+    residual = tau - y @ theta
+    rms = np.array([np.sqrt(np.mean(residual[rows == j] ** 2)) for j in range(nj)])
+    base = _generic_rank(structure)
+    message = f"{y.shape[0]} rows from {len(signals)} log(s), rank {rank}, condition {cond:.3g}"
+    if rank < base:
+        message = (
+            f"the logs determine {rank} of the model's {base} base parameters; the torque of "
+            "motions unlike the logged ones is a guess"
+        )
+    return ModelIdentification(
+        structure, theta, np.nan_to_num(rms), rank, cond, int(y.shape[0]), rank == base, message
+    )
+
+
+def _generic_rank(structure) -> int:
+    """Number of base parameters of ``structure.torque_regressor``: its rank at random states."""
+    from bmc.structure.model import RANK_SAMPLES
+
+    rng = np.random.default_rng(0)  # seeded: the same model gives the same count
+    q, qd, qdd = (rng.uniform(-np.pi, np.pi, (RANK_SAMPLES, structure.n_joints)) for _ in "abc")
+    y = structure.torque_regressor(q, qd, qdd).reshape(-1, len(structure.parameter_names))
+    sv = np.linalg.svd(y / np.where(np.linalg.norm(y, axis=0) > 0, np.linalg.norm(y, axis=0), 1),
+                       compute_uv=False)  # fmt: skip
+    return int(np.count_nonzero(sv > MODEL_RCOND * sv[0]))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -853,12 +991,13 @@ def estimate_recursive(
 
 
 def ctm_torque(parameters, target, rate: float = 1000.0) -> np.ndarray:
-    """The computed-torque feedforward of a target: eq. (5) with estimated constants.
+    """The computed-torque feedforward of a target: eq. (5), or a model, with estimated constants.
 
     Parameters
     ----------
-    parameters : PaperParameters or Identification or RecursiveIdentification
-        The constants of eq. (5) (an estimation result's ``parameters``).
+    parameters : PaperParameters, Identification, RecursiveIdentification or ModelIdentification
+        The constants of eq. (5) (an estimation result's ``parameters``), or the parameters of
+        a kinematic model (:func:`estimate_model`), for any arm.
     target : Motion or Trajectory or Reference
         The target. A :class:`~bmc.motion.Motion` is sampled on its real-time control grid
         ``k / rate``; a :class:`~bmc.motion.Trajectory` or :class:`~bmc.plants.base.Reference`
@@ -868,25 +1007,27 @@ def ctm_torque(parameters, target, rate: float = 1000.0) -> np.ndarray:
 
     Returns
     -------
-    numpy.ndarray, shape (N, 2)
+    numpy.ndarray, shape (N, n_joints)
         Feedforward torque at the control instants, N·m (Coulomb friction ``rho sgn(q̇_r)``,
         zero at rest).
 
     Raises
     ------
     BmcError
-        If an argument has the wrong type, the target is not a two-joint one, or its samples are
-        not on the grid ``k / rate``.
+        If an argument has the wrong type, the target's joints are not the parameters' (two for
+        eq. 5), or its samples are not on the grid ``k / rate``.
     """
+    model = isinstance(parameters, ModelIdentification)
     if isinstance(parameters, Identification | RecursiveIdentification):
         parameters = parameters.parameters
-    theta = to_theta(parameters)
+    theta = parameters.theta if model else to_theta(parameters)
+    nj = parameters.structure.n_joints if model else 2
     ok = isinstance(rate, int | float | np.integer | np.floating) and not isinstance(rate, bool)
     if not ok or not np.isfinite(rate) or rate <= 0:
         raise BmcError(f"rate: expected a positive number of Hz, got {rate!r}")
     if isinstance(target, Motion):
-        if target.n_joints != 2:
-            raise BmcError(f"target: expected a two-joint motion, got {target.n_joints} joints")
+        if target.n_joints != nj:
+            raise BmcError(f"target: expected a {nj}-joint motion, got {target.n_joints} joints")
         traj = target.sample(float(rate))
         t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
     elif isinstance(target, Trajectory | Reference):
@@ -904,7 +1045,8 @@ def ctm_torque(parameters, target, rate: float = 1000.0) -> np.ndarray:
         raise BmcError(
             f"target: expected a Motion, Trajectory or Reference, got {type(target).__name__}"
         )
-    q = _state("target.q", q, None)
-    qd = _state("target.qd", qd, q.shape[0])
-    qdd = _state("target.qdd", qdd, q.shape[0])
-    return _regressor(q, qd, qdd) @ theta
+    q = _state("target.q", q, None, nj)
+    qd = _state("target.qd", qd, q.shape[0], nj)
+    qdd = _state("target.qdd", qdd, q.shape[0], nj)
+    regress = parameters.structure.torque_regressor if model else _regressor
+    return regress(q, qd, qdd) @ theta

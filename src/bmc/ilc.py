@@ -44,7 +44,17 @@ import numpy as np
 from bmc.control import HybridController
 from bmc.errors import BmcError, FileFormatError
 from bmc.filtering import zero_phase_lowpass
-from bmc.io import _load_toml, _motion, _primitive, _Table, atomic_write, read_csv, write_csv
+from bmc.io import (
+    _load_toml,
+    _motion,
+    _primitive,
+    _Table,
+    atomic_write,
+    joint_columns,
+    joint_table,
+    read_csv,
+    write_csv,
+)
 from bmc.motion import Motion
 from bmc.plants.base import Plant, Reference
 from bmc.primitives import Primitive
@@ -59,6 +69,7 @@ __all__ = [
     "LearnerSettings",
     "LearnerState",
     "LearningResult",
+    "ModelInertiaGuess",
     "NaiveLaw",
     "QFilter",
     "StepReport",
@@ -82,19 +93,23 @@ _STATE_FORMAT = "bmc-ilc-state"
 _STATE_VERSION = 1
 
 
-def _pair(owner: str, name: str, value, *, positive: bool = False, allow_zero: bool = True):
+def _per_joint(owner: str, name: str, value, n: int | None, *, allow_zero: bool = True):
+    """One finite value >= 0 (> 0) per joint: ``n`` of them, or any number >= 1 for ``None``.
+
+    A single number is every joint's when ``n`` is given.
+    """
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        arr = np.full(3, np.nan)  # not numbers: reported below like any other bad value
-    if arr.shape == ():
-        arr = np.full(2, float(arr))
-    ok = arr.shape == (2,) and bool(np.all(np.isfinite(arr)))
-    if ok and positive:
-        ok = bool(np.all(arr >= 0 if allow_zero else arr > 0))
+        arr = np.full(1, np.nan)  # not numbers: reported below like any other bad value
+    if arr.shape == () and n is not None:
+        arr = np.full(n, float(arr))
+    ok = arr.ndim == 1 and arr.size >= 1 and n in (None, arr.size)
+    ok = ok and bool(np.all(np.isfinite(arr)) and np.all(arr >= 0 if allow_zero else arr > 0))
     if not ok:
-        rng = (">= 0" if allow_zero else "> 0") if positive else "finite"
-        raise BmcError(f"{owner}.{name}: expected 2 finite values {rng}, got {value!r}")
+        rng = ">= 0" if allow_zero else "> 0"
+        count = "one per joint" if n is None else f"{n} (one per joint)"
+        raise BmcError(f"{owner}.{name}: expected finite values {rng}, {count}, got {value!r}")
     arr.setflags(write=False)
     return arr
 
@@ -254,6 +269,78 @@ class InertiaGuess:
         h[:, 1, 1] = self.a22
         return h
 
+    @property
+    def n_joints(self) -> int:
+        """Two: eq. (4) is the two-joint arm's."""
+        return 2
+
+
+@dataclass(frozen=True, eq=False)
+class ModelInertiaGuess:
+    """A rough inertia guess for any serial arm: ``H(q)`` of a kinematic model's nominal inertias.
+
+    The mass matrix of the URDF or MJCF file's own link inertias (Pinocchio's CRBA, with the
+    file's rotor inertia where Pinocchio reads it), as from CAD. The learning law needs only a
+    rough one: :class:`InverseModelLaw` halves it by default. Composition never uses it.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The model file (see :func:`bmc.structure.model.load_model`).
+
+    Raises
+    ------
+    BmcError
+        If the file cannot be read as a model.
+    """
+
+    path: str | os.PathLike
+    model: object = field(init=False, repr=False)
+    _memo: dict = field(init=False, repr=False, default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from bmc.structure.model import load_model  # Pinocchio only where a model is used
+
+        object.__setattr__(self, "model", load_model(self.path))
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (velocity dimension) of the model."""
+        return int(self.model.nv)
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """``H(q)`` of the model's nominal inertias.
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n_joints)
+            Joint angles, rad.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_joints, n_joints)
+            kg·m².
+        """
+        import pinocchio
+
+        q = np.ascontiguousarray(q, dtype=float)
+        # Every trial of a motion asks for the same reference: compute it once.
+        key = (q.shape, hash(q.tobytes()))
+        if key not in self._memo:
+            if q.ndim != 2 or q.shape[1] != self.n_joints:
+                raise BmcError(
+                    f"ModelInertiaGuess.mass_matrix: expected q of shape (N, {self.n_joints}), "
+                    f"got {q.shape}"
+                )
+            data = self.model.createData()
+            h = np.empty((q.shape[0], self.n_joints, self.n_joints))
+            for i, qi in enumerate(q):
+                m = pinocchio.crba(self.model, data, qi)
+                h[i] = np.triu(m) + np.triu(m, 1).T  # CRBA fills the upper triangle
+            self._memo.clear()
+            self._memo[key] = h
+        return self._memo[key]
+
 
 # ---------------------------------------------------------------------------------------------
 # Learning laws
@@ -268,23 +355,28 @@ class _Law:
     def correction(self, reference: Reference, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         raise NotImplementedError  # pragma: no cover
 
+    @property
+    def n_joints(self) -> int:
+        """Number of joints the law learns for (its gains' length)."""
+        return self.controller.n_joints
+
     def update(self, tau, reference: Reference, q, qd, gain: float = 1.0) -> np.ndarray:
         """The next feedforward from this trial's feedforward and measurements.
 
         Parameters
         ----------
-        tau : array_like, shape (N, 2)
+        tau : array_like, shape (N, n_joints)
             Feedforward of this trial, N·m.
         reference : Reference
             The reference ``q_r, q̇_r`` at the control instants.
-        q, qd : array_like, shape (N, 2)
+        q, qd : array_like, shape (N, n_joints)
             Measured angles (rad) and velocities (rad/s) of this trial.
         gain : float
             Learning gain ``γ`` > 0 that scales the correction.
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2)
+        numpy.ndarray, shape (N, n_joints)
             Feedforward of the next trial, N·m.
         """
         q = np.asarray(q, dtype=float)
@@ -323,12 +415,12 @@ class NaiveLaw(_Law):
         ----------
         reference : Reference
             The reference.
-        q, qd : numpy.ndarray, shape (N, 2)
+        q, qd : numpy.ndarray, shape (N, n_joints)
             Measured angles (rad) and velocities (rad/s).
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2)
+        numpy.ndarray, shape (N, n_joints)
             N·m.
         """
         return -self.controller.feedback(q, qd, reference.q, reference.qd)
@@ -342,23 +434,29 @@ class ArimotoLaw(_Law):
 
     Parameters
     ----------
-    phi : array_like, shape (2,)
-        Diagonal of ``Φ``, N·m·s/rad, >= 0.
-    psi : array_like, shape (2,)
-        Diagonal of ``Ψ``, N·m/rad, >= 0.
+    phi : array_like, shape (n_joints,)
+        Diagonal of ``Φ``, N·m·s/rad, >= 0; its length is the number of joints.
+    psi : array_like, shape (n_joints,) or float
+        Diagonal of ``Ψ``, N·m/rad, >= 0 (one value for every joint).
     q_filter : QFilter
         ``Q``.
     """
 
     phi: np.ndarray = (1.4, 0.4)
-    psi: np.ndarray = (0.0, 0.0)
+    psi: np.ndarray = 0.0
     q_filter: QFilter = field(default_factory=QFilter)
     kind = "arimoto"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "phi", _pair("ArimotoLaw", "phi", self.phi, positive=True))
-        object.__setattr__(self, "psi", _pair("ArimotoLaw", "psi", self.psi, positive=True))
+        phi = _per_joint("ArimotoLaw", "phi", self.phi, None)
+        object.__setattr__(self, "phi", phi)
+        object.__setattr__(self, "psi", _per_joint("ArimotoLaw", "psi", self.psi, phi.size))
         _check_type("ArimotoLaw", "q_filter", self.q_filter, QFilter)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints, the length of ``phi``."""
+        return int(self.phi.size)
 
     def correction(self, reference: Reference, q, qd) -> np.ndarray:
         """``Φ Δq̇ + Ψ Δq``.
@@ -367,12 +465,12 @@ class ArimotoLaw(_Law):
         ----------
         reference : Reference
             The reference.
-        q, qd : numpy.ndarray, shape (N, 2)
+        q, qd : numpy.ndarray, shape (N, n_joints)
             Measured angles (rad) and velocities (rad/s).
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2)
+        numpy.ndarray, shape (N, n_joints)
             N·m.
         """
         return self.phi * (qd - reference.qd) + self.psi * (q - reference.q)
@@ -388,8 +486,9 @@ class InverseModelLaw(_Law):
 
     Parameters
     ----------
-    guess : InertiaGuess
-        The user's rough guess of eq. (4)'s constants.
+    guess : InertiaGuess or ModelInertiaGuess
+        The user's rough guess of eq. (4)'s constants, or of any arm's ``H`` from its model
+        file; as many joints as the controller.
     guess_scale : float
         Factor on the guess, in (0, 1]. Default 0.5: an under-estimated inertia converges, an
         over-estimated one diverges, so halving a guess that may be 50 % too high is safe; on the
@@ -400,17 +499,22 @@ class InverseModelLaw(_Law):
         ``Q``, also used to smooth ``Δq̇`` before differentiating it.
     """
 
-    guess: InertiaGuess
+    guess: InertiaGuess | ModelInertiaGuess
     guess_scale: float = 0.5
     controller: HybridController = field(default_factory=HybridController)
     q_filter: QFilter = field(default_factory=QFilter)
     kind = "inverse_model"
 
     def __post_init__(self) -> None:
-        _check_type("InverseModelLaw", "guess", self.guess, InertiaGuess)
+        _check_type("InverseModelLaw", "guess", self.guess, InertiaGuess | ModelInertiaGuess)
         scale = _number("InverseModelLaw", "guess_scale", self.guess_scale, 0.0, 1.0, open_low=True)
         object.__setattr__(self, "guess_scale", scale)
         _check_type("InverseModelLaw", "controller", self.controller, HybridController)
+        if self.guess.n_joints != self.controller.n_joints:
+            raise BmcError(
+                f"InverseModelLaw.guess: expected an inertia guess for the controller's "
+                f"{self.controller.n_joints} joints, got one for {self.guess.n_joints}"
+            )
         _check_type("InverseModelLaw", "q_filter", self.q_filter, QFilter)
 
     def correction(self, reference: Reference, q, qd) -> np.ndarray:
@@ -420,12 +524,12 @@ class InverseModelLaw(_Law):
         ----------
         reference : Reference
             The reference; ``Ĥ`` is evaluated along ``q_r``.
-        q, qd : numpy.ndarray, shape (N, 2)
+        q, qd : numpy.ndarray, shape (N, n_joints)
             Measured angles (rad) and velocities (rad/s).
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2)
+        numpy.ndarray, shape (N, n_joints)
             N·m.
         """
         dqdd = np.gradient(
@@ -449,12 +553,12 @@ def torque_error(law: _Law, reference: Reference, q, qd) -> np.ndarray:
         The learning law.
     reference : Reference
         The trial's reference.
-    q, qd : numpy.ndarray, shape (N, 2)
+    q, qd : numpy.ndarray, shape (N, n_joints)
         Measured angles (rad) and velocities (rad/s) of the trial.
 
     Returns
     -------
-    numpy.ndarray, shape (2,)
+    numpy.ndarray, shape (n_joints,)
         N·m per joint.
     """
     if isinstance(law, InverseModelLaw):
@@ -562,9 +666,9 @@ class TrialErrors:
             Learning gain in force.
         reference : Reference
             The reference ``q_r, q̇_r``.
-        q, qd : array_like, shape (N, 2)
+        q, qd : array_like, shape (N, n_joints)
             Measured angles (rad) and velocities (rad/s).
-        q_true, qd_true : array_like, shape (N, 2), optional
+        q_true, qd_true : array_like, shape (N, n_joints), optional
             True angles and velocities of a simulated plant.
 
         Returns
@@ -679,7 +783,7 @@ class LearnerSettings:
     min_fold : float
         See ``max_backoffs``, >= 1. Learning that stalls (see ``rel_tol``) before its best trial is
         ``min_fold`` times better than the first has diverged too.
-    torque_limit : array_like, shape (2,) or None
+    torque_limit : array_like, shape (n_joints,) or None
         Largest ``|τ|`` per joint, N·m; a next feedforward above it is refused (not used, not
         written) and counts as error growth. ``None`` for none.
     max_error_rad : float
@@ -713,7 +817,7 @@ class LearnerSettings:
         object.__setattr__(self, "max_backoffs", _integer(s, "max_backoffs", self.max_backoffs, 0))
         object.__setattr__(self, "min_fold", _number(s, "min_fold", self.min_fold, 1.0))
         if self.torque_limit is not None:
-            limit = _pair(s, "torque_limit", self.torque_limit, positive=True, allow_zero=False)
+            limit = _per_joint(s, "torque_limit", self.torque_limit, None, allow_zero=False)
             object.__setattr__(self, "torque_limit", limit)
         object.__setattr__(
             self,
@@ -730,7 +834,7 @@ class LearnerState:
     ----------
     trial : int
         Index of the next trial (= trials run so far), >= 0.
-    tau : numpy.ndarray, shape (N, 2)
+    tau : numpy.ndarray, shape (N, n_joints)
         Feedforward of the next trial, N·m (the best torque once learning has stopped).
     gain : float
         Learning gain ``γ`` in force.
@@ -742,7 +846,7 @@ class LearnerState:
         Why learning stopped (empty while running).
     best_trial : int or None
         Trial with the lowest score so far.
-    best_tau : numpy.ndarray, shape (N, 2), or None
+    best_tau : numpy.ndarray, shape (N, n_joints), or None
         Its feedforward, N·m.
     record : tuple of TrialErrors
         The errors of every trial run, in order.
@@ -762,8 +866,10 @@ class LearnerState:
         s = "LearnerState"
         object.__setattr__(self, "trial", _integer(s, "trial", self.trial, 0))
         tau = np.array(self.tau, dtype=float)
-        if tau.ndim != 2 or tau.shape[1] != 2 or not np.all(np.isfinite(tau)):
-            raise BmcError(f"{s}.tau: expected finite values of shape (N, 2), got {tau.shape}")
+        if tau.ndim != 2 or tau.shape[1] < 1 or not np.all(np.isfinite(tau)):
+            raise BmcError(
+                f"{s}.tau: expected finite values of shape (N, n_joints), got {tau.shape}"
+            )
         tau.setflags(write=False)
         object.__setattr__(self, "tau", tau)
         object.__setattr__(self, "gain", _number(s, "gain", self.gain, 0.0, open_low=True))
@@ -811,7 +917,7 @@ class LearningResult:
         One of :data:`STATUSES` other than ``"running"``.
     message : str
         Why learning stopped.
-    tau : numpy.ndarray, shape (N, 2)
+    tau : numpy.ndarray, shape (N, n_joints)
         The best feedforward tested (never one from a diverged trial), N·m.
     best_trial : int
         The trial that tested ``tau``.
@@ -891,6 +997,17 @@ class Learner:
     def __post_init__(self) -> None:
         _check_type("Learner", "law", self.law, _Law)
         _check_type("Learner", "settings", self.settings, LearnerSettings)
+        limit = self.settings.torque_limit
+        if limit is not None and limit.size != self.law.n_joints:
+            raise BmcError(
+                f"Learner.settings.torque_limit: expected {self.law.n_joints} values (the law's "
+                f"joints), got {limit.size}"
+            )
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints learned for, the law's."""
+        return self.law.n_joints
 
     def start(self, n_samples: int, tau0=None) -> LearnerState:
         """The state before the first trial.
@@ -899,7 +1016,7 @@ class Learner:
         ----------
         n_samples : int
             Control instants ``N`` of the reference.
-        tau0 : array_like, shape (N, 2), optional
+        tau0 : array_like, shape (N, n_joints), optional
             First feedforward, N·m; zero by default.
 
         Returns
@@ -907,9 +1024,10 @@ class Learner:
         LearnerState
         """
         n = _integer("Learner.start", "n_samples", n_samples, 2)
-        tau = np.zeros((n, 2)) if tau0 is None else np.array(tau0, dtype=float)
-        if tau.shape != (n, 2):
-            raise BmcError(f"Learner.start: tau0: expected shape ({n}, 2), got {tau.shape}")
+        nj = self.n_joints
+        tau = np.zeros((n, nj)) if tau0 is None else np.array(tau0, dtype=float)
+        if tau.shape != (n, nj):
+            raise BmcError(f"Learner.start: tau0: expected shape ({n}, {nj}), got {tau.shape}")
         self._check_limit(tau, "tau0")
         return LearnerState(trial=0, tau=tau, gain=self.settings.gain)
 
@@ -940,11 +1058,11 @@ class Learner:
             The state whose ``tau`` the trial ran.
         reference : Reference
             The reference.
-        q : array_like, shape (N, 2)
+        q : array_like, shape (N, n_joints)
             Measured angles, rad.
-        qd : array_like, shape (N, 2), optional
+        qd : array_like, shape (N, n_joints), optional
             Measured velocities, rad/s; differentiated from ``q`` when absent.
-        q_true, qd_true : array_like, shape (N, 2), optional
+        q_true, qd_true : array_like, shape (N, n_joints), optional
             True state of a simulated plant, for the record only.
 
         Returns
@@ -970,9 +1088,10 @@ class Learner:
             )
         q = np.asarray(q, dtype=float)
         qd = measured_velocity(q, reference.dt) if qd is None else np.asarray(qd, dtype=float)
-        if q.shape != (n, 2) or qd.shape != (n, 2):
+        nj = self.n_joints
+        if q.shape != (n, nj) or qd.shape != (n, nj):
             raise BmcError(
-                f"Learner.advance: expected q, qd of shape ({n}, 2), got {q.shape}, {qd.shape}"
+                f"Learner.advance: expected q, qd of shape ({n}, {nj}), got {q.shape}, {qd.shape}"
             )
         s = self.settings
         errors = TrialErrors.measure(state.trial, state.gain, reference, q, qd, q_true, qd_true)
@@ -1071,16 +1190,17 @@ def _ff_name(trial: int) -> str:
 
 
 def _write_torque(path: Path, t: np.ndarray, tau: np.ndarray) -> None:
-    write_csv(path, {"t_s": t, "tau1_Nm": tau[:, 0], "tau2_Nm": tau[:, 1]})
+    write_csv(path, {"t_s": t, **joint_table("tau", "Nm", tau)})
 
 
-def _read_torque(path: Path, t: np.ndarray) -> np.ndarray:
-    cols = read_csv(path, ["t_s", "tau1_Nm", "tau2_Nm"])
+def _read_torque(path: Path, t: np.ndarray, n_joints: int) -> np.ndarray:
+    names = joint_columns("tau", "Nm", n_joints)
+    cols = read_csv(path, ["t_s", *names])
     if cols["t_s"].size != t.size or np.max(np.abs(cols["t_s"] - t)) > 1e-9:
         raise FileFormatError(
             f"{path}: t_s does not match the reference's {t.size} control instants"
         )
-    return np.column_stack((cols["tau1_Nm"], cols["tau2_Nm"]))
+    return np.column_stack([cols[c] for c in names])
 
 
 def save_state(
@@ -1137,7 +1257,7 @@ def save_state(
                 old.unlink(missing_ok=True)
 
 
-def load_state(folder: str | os.PathLike, t) -> tuple[LearnerState, dict]:
+def load_state(folder: str | os.PathLike, t, n_joints: int) -> tuple[LearnerState, dict]:
     """Read a state written by :func:`save_state`.
 
     Parameters
@@ -1146,6 +1266,8 @@ def load_state(folder: str | os.PathLike, t) -> tuple[LearnerState, dict]:
         The state folder.
     t : array_like, shape (N,)
         Control instants the torques must be sampled at, s.
+    n_joints : int
+        Number of joints: the torque files' columns ``tau1_Nm, …``.
 
     Returns
     -------
@@ -1187,8 +1309,8 @@ def load_state(folder: str | os.PathLike, t) -> tuple[LearnerState, dict]:
             raise FileFormatError(
                 f"{path}: {key}: expected a file name in {folder}, got {doc[key]!r}"
             )
-    tau = _read_torque(folder / doc["tau"], t)
-    best = None if doc["best"] is None else _read_torque(folder / doc["best"], t)
+    tau = _read_torque(folder / doc["tau"], t, n_joints)
+    best = None if doc["best"] is None else _read_torque(folder / doc["best"], t, n_joints)
     try:
         state = LearnerState(
             trial=doc["trial"],
@@ -1291,7 +1413,7 @@ def learn(
     meta = dict(meta or {})
     state = None
     if checkpoint is not None and (Path(checkpoint) / "state.json").exists():
-        state, saved = load_state(checkpoint, reference.t)
+        state, saved = load_state(checkpoint, reference.t, reference.n_joints)
         if saved != json.loads(json.dumps(meta)):
             raise BmcError(
                 f"{checkpoint}: the checkpoint was made with other settings "
@@ -1342,7 +1464,7 @@ def evaluate(
         The plant.
     reference : Reference
         The reference.
-    tau : array_like, shape (N, 2)
+    tau : array_like, shape (N, n_joints)
         The feedforward, N·m (a learned one, or the plant's ``oracle``).
     controller : HybridController
         The controller of eq. (2).
@@ -1400,8 +1522,18 @@ class IlcSpec:
             raise BmcError(
                 f"IlcSpec.motions: expected one or more motions with unique names, got {names}"
             )
-        if any(m.n_joints != 2 for m in self.motions):
-            raise BmcError("IlcSpec.motions: expected two-joint motions")
+        nj = self.controller.n_joints
+        for m in self.motions:
+            if m.n_joints != nj:
+                raise BmcError(
+                    f"IlcSpec.motions: motion {m.name!r} has {m.n_joints} joints; expected "
+                    f"{nj}, the controller's"
+                )
+        if self.learner.n_joints != nj:
+            raise BmcError(
+                f"IlcSpec.learner: its law learns {self.learner.n_joints} joints; expected {nj}, "
+                "the controller's"
+            )
         _number("IlcSpec", "rate", self.rate, 0.0, open_low=True)
 
     def reference(self, motion: Motion) -> Reference:
@@ -1491,7 +1623,7 @@ def load_spec(path: str | os.PathLike) -> IlcSpec:
         )
         rate = ctl.get("rate_Hz", "number", "Hz", default=1000.0, required=False)
         ctl.done()
-        law = _law(law_t, controller)
+        law = _law(law_t, controller, path.parent)
         settings = {}
         if lrn is not None:
             for key, kind in _SETTINGS_KEYS:
@@ -1529,21 +1661,32 @@ _SETTINGS_KEYS = (
 )
 
 
-def _law(table: _Table, controller: HybridController) -> _Law:
+def _law(table: _Table, controller: HybridController, folder: Path) -> _Law:
     kind = table.get("kind", "string", '"inverse_model", "arimoto" or "naive"')
     cutoff = table.get("cutoff_Hz", "number", "Hz", required=False)
     order = table.get("filter_order", "number", "Butterworth order", default=4, required=False)
     q_filter = QFilter(cutoff, int(order))
     if kind == "inverse_model":
-        g = table.get("guess", "table", "{ a11, a22, a } of eq. (4), kg·m²")
-        guess = InertiaGuess(g.get("a11", "number"), g.get("a22", "number"), g.get("a", "number"))
-        g.done()
+        g = table.get("guess", "table", "{ a11, a22, a } of eq. (4), kg·m²", required=False)
+        model = table.get("guess_model", "string", "a URDF or MJCF file", required=False)
+        if (g is None) == (model is None):
+            raise FileFormatError(
+                f"{table.where}: expected one of guess (eq. 4's constants, two joints) or "
+                "guess_model (a model file relative to the spec, any arm)"
+            )
+        if g is not None:
+            guess = InertiaGuess(
+                g.get("a11", "number"), g.get("a22", "number"), g.get("a", "number")
+            )
+            g.done()
+        else:
+            guess = ModelInertiaGuess(folder / model)
         scale = table.get("guess_scale", "number", default=0.5, required=False)
         law: _Law = InverseModelLaw(guess, scale, controller, q_filter)
     elif kind == "arimoto":
         law = ArimotoLaw(
             table.get("phi", "numbers", "Φ, N·m·s/rad"),
-            table.get("psi", "numbers", "Ψ, N·m/rad", default=(0.0, 0.0), required=False),
+            table.get("psi", "numbers", "Ψ, N·m/rad", default=0.0, required=False),
             q_filter,
         )
     elif kind == "naive":
@@ -1602,8 +1745,8 @@ def init_session(
     """Start learning one motion on a real robot: write the reference and the first feedforward.
 
     Writes into ``state_dir``: ``spec.toml`` (a copy of the spec), ``reference.csv``
-    (``t_s, q1_rad, q2_rad, qd1_rad_s, qd2_rad_s``), ``feedforward_000.csv`` (``t_s, tau1_Nm,
-    tau2_Nm``, zero) and ``state.json``.
+    (``t_s, q1_rad, q2_rad, …, qd1_rad_s, qd2_rad_s, …``, one column per joint),
+    ``feedforward_000.csv`` (``t_s, tau1_Nm, tau2_Nm, …``, zero) and ``state.json``.
 
     Parameters
     ----------
@@ -1627,16 +1770,8 @@ def init_session(
             f"{state_dir}: already holds an ILC session (state.json); use another --state"
         )
     ref = spec.reference(m)
-    write_csv(
-        state_dir / _REFERENCE,
-        {
-            "t_s": ref.t,
-            "q1_rad": ref.q[:, 0],
-            "q2_rad": ref.q[:, 1],
-            "qd1_rad_s": ref.qd[:, 0],
-            "qd2_rad_s": ref.qd[:, 1],
-        },
-    )
+    cols = {"t_s": ref.t, **joint_table("q", "rad", ref.q), **joint_table("qd", "rad_s", ref.qd)}
+    write_csv(state_dir / _REFERENCE, cols)
     atomic_write(state_dir / _SESSION_SPEC, spec.source)
     state = spec.learner.start(ref.n_samples)
     meta = _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name)
@@ -1655,16 +1790,18 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
         raise FileFormatError(f"{path}: file not found") from None
     except UnicodeDecodeError:
         raise FileFormatError(f"{path}: not a text CSV file") from None
-    vel = [c for c in ("qd1_rad_s", "qd2_rad_s") if c in header]
-    if len(vel) == 1:
+    nj = ref.n_joints
+    angles, speeds = joint_columns("q", "rad", nj), joint_columns("qd", "rad_s", nj)
+    in_rad = ", ".join(angles)
+    vel = [c for c in speeds if c in header]
+    if 0 < len(vel) < nj:
+        missing = ", ".join(c for c in speeds if c not in vel)
         raise FileFormatError(
-            f"{path}: has {vel[0]} but not the other velocity; give both or neither"
+            f"{path}: has {vel[0]} but not {missing}; give every joint's velocity or none"
         )
-    if any(c in header for c in ("q1_deg", "q2_deg")):
-        raise FileFormatError(
-            f"{path}: angles in degrees (q1_deg); expected q1_rad, q2_rad in radians"
-        )
-    cols = read_csv(path, ["t_s", "q1_rad", "q2_rad", *vel])
+    if any(c in header for c in joint_columns("q", "deg", nj)):
+        raise FileFormatError(f"{path}: angles in degrees (q1_deg); expected {in_rad} in radians")
+    cols = read_csv(path, ["t_s", *angles, *vel])
     t = cols["t_s"]
     n, dt = ref.n_samples, ref.dt
     steps = np.diff(t)
@@ -1693,14 +1830,14 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
             f"{path}: time base does not match the reference: t_s = {t[i]:.9g} s at data row "
             f"{i + 1}, reference {ref.t[i]:.9g} s (expected t_s = k·{dt:g} s from 0)"
         )
-    q = np.column_stack((cols["q1_rad"], cols["q2_rad"]))
+    q = np.column_stack([cols[c] for c in angles])
     err = np.abs(q - ref.q)
     if np.max(np.abs(q)) > 2 * np.pi or (
         np.max(err) > max_error and np.max(np.abs(np.deg2rad(q) - ref.q)) < np.max(err) / 10
     ):
         raise FileFormatError(
             f"{path}: angles look like degrees (|q| up to {np.max(np.abs(q)):.4g}, reference "
-            f"within {np.max(np.abs(ref.q)):.4g} rad); expected q1_rad, q2_rad in radians"
+            f"within {np.max(np.abs(ref.q)):.4g} rad); expected {in_rad} in radians"
         )
     if np.max(err) > max_error:
         row, j = np.unravel_index(int(np.argmax(err)), err.shape)
@@ -1709,7 +1846,7 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
             f"t = {t[row]:.6g} s (limit max_error_rad = {max_error:g}); "
             "is this log from this motion?"
         )
-    qd = np.column_stack((cols["qd1_rad_s"], cols["qd2_rad_s"])) if vel else None
+    qd = np.column_stack([cols[c] for c in speeds]) if vel else None
     return q, qd
 
 
@@ -1722,22 +1859,21 @@ def _errors_csv(path: Path, record: Sequence[TrialErrors]) -> None:
         ("qd_rms", "rad_s"),
         ("qd_max", "rad_s"),
     ):
-        for j in range(2):
-            cols[f"{name.split('_')[0]}{j + 1}_{name.split('_')[1]}_{unit}"] = np.array(
-                [getattr(r, name)[j] for r in record]
-            )
+        stem, kind = name.split("_")
+        cols.update(joint_table(stem, f"{kind}_{unit}", [getattr(r, name) for r in record]))
     write_csv(path, cols)
 
 
 def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> StepReport:
     """Take one trial's measured log; write the next feedforward and append to the error record.
 
-    The log is a CSV with ``t_s, q1_rad, q2_rad`` and optionally ``qd1_rad_s, qd2_rad_s``, one row
-    per control instant of ``reference.csv``. It is checked before anything is written: a missing
-    sample, a wrong length, a non-finite value, a time base other than the reference's, angles
-    that look like degrees or are far from the reference each raise one clear error and leave the
-    state untouched. The law, the limits and the back-off are the simulated learner's: a next
-    feedforward above the torque limit is refused (not written) and the learner backs off.
+    The log is a CSV with ``t_s, q1_rad, q2_rad, …`` and optionally ``qd1_rad_s, qd2_rad_s, …``
+    (one column per joint), one row per control instant of ``reference.csv``. It is checked
+    before anything is written: a missing sample, a wrong length, a non-finite value, a time base
+    other than the reference's, angles that look like degrees or are far from the reference each
+    raise one clear error and leave the state untouched. The law, the limits and the back-off are
+    the simulated learner's: a next feedforward above the torque limit is refused (not written)
+    and the learner backs off.
 
     Parameters
     ----------
@@ -1760,7 +1896,7 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
     # The reference is rebuilt from the session's copy of the spec exactly as init wrote it.
     m = spec.motion(_saved_meta(state_dir).get("motion"))
     ref = spec.reference(m)
-    state, meta = load_state(state_dir, ref.t)
+    state, meta = load_state(state_dir, ref.t, ref.n_joints)
     if meta != _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name):
         raise BmcError(f"{state_dir}: {_SESSION_SPEC} does not match the session's state")
     if state.status != "running":

@@ -26,6 +26,8 @@ from bmc.timescale import Linear, Polynomial, TimeScale
 
 __all__ = [
     "atomic_write",
+    "joint_columns",
+    "joint_table",
     "load_basis",
     "load_target",
     "read_csv",
@@ -63,6 +65,44 @@ def atomic_write(path: str | os.PathLike, text: str) -> None:
         raise
 
 
+def joint_columns(stem: str, unit: str, n_joints: int) -> list[str]:
+    """The per-joint column names of bmc's CSVs: ``q1_rad, q2_rad, …`` for ``("q", "rad", n)``.
+
+    Parameters
+    ----------
+    stem : str
+        The quantity: ``"q"``, ``"qd"``, ``"tau"``.
+    unit : str
+        Its unit as the names spell it: ``"rad"``, ``"rad_s"``, ``"Nm"``.
+    n_joints : int
+        Number of joints.
+
+    Returns
+    -------
+    list of str
+    """
+    return [f"{stem}{j + 1}_{unit}" for j in range(n_joints)]
+
+
+def joint_table(stem: str, unit: str, values) -> dict[str, np.ndarray]:
+    """Per-joint columns for :func:`write_csv`: ``{"q1_rad": values[:, 0], …}``.
+
+    Parameters
+    ----------
+    stem, unit : str
+        As :func:`joint_columns`.
+    values : numpy.ndarray, shape (N, n_joints)
+        Time-major values.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray, each shape (N,)
+    """
+    values = np.asarray(values, dtype=float)
+    names = joint_columns(stem, unit, values.shape[1])
+    return {name: values[:, j] for j, name in enumerate(names)}
+
+
 def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray]) -> None:
     """Write equal-length columns as a CSV with a header, atomically.
 
@@ -96,8 +136,7 @@ def write_torque(
         More columns to append.
     """
     cols = {"t_s": composition.t}
-    for j in range(composition.tau.shape[1]):
-        cols[f"tau{j + 1}_Nm"] = composition.tau[:, j]
+    cols.update(joint_table("tau", "Nm", composition.tau))
     cols.update(extra or {})
     write_csv(path, cols)
 
@@ -163,8 +202,8 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
             else m.at_primitive_time(m.primitive_time(np.minimum(b.t, m.duration))).q
         )
         cols = {"t_s": b.t}
-        cols.update({f"q{j + 1}_rad": q[:, j] for j in range(m.n_joints)})
-        cols.update({f"tau{j + 1}_Nm": b.tau[:, j] for j in range(m.n_joints)})
+        cols.update(joint_table("q", "rad", q))
+        cols.update(joint_table("tau", "Nm", b.tau))
         write_csv(path.parent / f"{m.name}.csv", cols)
         parts += [
             "[[motion]]",
@@ -438,8 +477,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         t.done()
         n = motion.n_joints
         cols = read_csv(
-            data,
-            ["t_s"] + [f"q{j + 1}_rad" for j in range(n)] + [f"tau{j + 1}_Nm" for j in range(n)],
+            data, ["t_s", *joint_columns("q", "rad", n), *joint_columns("tau", "Nm", n)]
         )
         motions.append(motion)
         records.append((data, cols, tau_error))
@@ -452,8 +490,8 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
                 BasisMotion(
                     motion,
                     cols["t_s"],
-                    np.column_stack([cols[f"tau{j + 1}_Nm"] for j in range(n)]),
-                    np.column_stack([cols[f"q{j + 1}_rad"] for j in range(n)]),
+                    np.column_stack([cols[c] for c in joint_columns("tau", "Nm", n)]),
+                    np.column_stack([cols[c] for c in joint_columns("q", "rad", n)]),
                     tau_error,
                 )
             )

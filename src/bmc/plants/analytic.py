@@ -283,10 +283,12 @@ class PlantConditions:
         counted over 1 ms; through the paper's low ``K_v`` it moves the true arm very little.
     saturation : bool
         Actuator torque saturation at ``±torque_limit``.
-    torque_limit : array_like, shape (2,)
-        Saturation torque per joint, N·m, > 0. Default ``(60, 20)``: 2.5 and 2.1 times the largest
-        oracle torque of the paper's Table I and II motions on the arm with joint 2's rotor and
-        Stribeck friction (24.4 and 9.5 N·m), so saturation bites only on a bad feedforward.
+    torque_limit : array_like, shape (n_joints,)
+        Saturation torque per joint, N·m, > 0; as many values as the plant has joints when
+        ``saturation`` is on. Default ``(60, 20)`` for the two-joint arm: 2.5 and 2.1 times the
+        largest oracle torque of the paper's Table I and II motions on the arm with joint 2's
+        rotor and Stribeck friction (24.4 and 9.5 N·m), so saturation bites only on a bad
+        feedforward.
     seed : int
         Seed of the drift and the noise, >= 0; the trial index is the second key.
 
@@ -327,13 +329,41 @@ class PlantConditions:
             limit = np.asarray(self.torque_limit, dtype=float)
         except (TypeError, ValueError):
             limit = np.full(3, np.nan)  # not numbers: reported below like any other bad value
-        if limit.shape != (2,) or not np.all(np.isfinite(limit)) or np.any(limit <= 0):
+        bad = limit.ndim != 1 or limit.size < 1
+        if bad or not np.all(np.isfinite(limit)) or np.any(limit <= 0):
             raise BmcError(
-                f"PlantConditions.torque_limit: expected 2 finite values > 0 N·m, "
+                f"PlantConditions.torque_limit: expected finite values > 0 N·m, one per joint, "
                 f"got {self.torque_limit!r}"
             )
         limit.setflags(write=False)
         object.__setattr__(self, "torque_limit", limit)
+
+    def actuator_limit(self, n_joints: int) -> np.ndarray:
+        """The actuators' symmetric torque limit for a plant of ``n_joints`` joints.
+
+        Parameters
+        ----------
+        n_joints : int
+            The plant's number of joints.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n_joints,)
+            ``torque_limit`` when ``saturation`` is on, ``inf`` otherwise, N·m.
+
+        Raises
+        ------
+        BmcError
+            If saturation is on and ``torque_limit`` does not have ``n_joints`` values.
+        """
+        if not self.saturation:
+            return np.full(n_joints, np.inf)
+        if self.torque_limit.size != n_joints:
+            raise BmcError(
+                f"PlantConditions.torque_limit: expected {n_joints} values (one per joint of the "
+                f"plant), got {self.torque_limit.size}"
+            )
+        return np.array(self.torque_limit)
 
     @classmethod
     def paper(cls, seed: int = 0) -> PlantConditions:
@@ -466,7 +496,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
             friction; all ones when ``conditions.drift`` is off.
         """
         c = self.conditions
-        return drift_factors(c.seed, check_trial(trial), c.drift_std if c.drift else 0.0)
+        return drift_factors(c.seed, check_trial(trial), c.drift_std if c.drift else 0.0, 2)
 
     def _parameters(self, factors: np.ndarray) -> np.ndarray:
         """The parameter vector of the compiled loop, friction scaled by ``factors``."""
@@ -576,7 +606,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
             On a bad argument, too few substeps for ``reference.dt``, or a state that became
             non-finite (a wildly wrong feedforward without torque limits).
         """
-        ff, trial = trial_arguments(reference, feedforward, controller, trial)
+        ff, trial = trial_arguments(reference, feedforward, controller, trial, 2)
         n = reference.n_samples
         dt = reference.dt
         h_lambda = dt / self.substeps * self._stiffness
@@ -588,9 +618,11 @@ class AnalyticPlant(OracleFromInverseDynamics):
             )
         c = self.conditions
         p = self._parameters(self.friction_factors(trial))
-        noise = velocity_noise(c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0)
+        noise = velocity_noise(
+            c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0, 2
+        )
         q_step = 2.0 * np.pi / c.encoder_counts if c.quantisation else 0.0
-        act_limit = np.array(c.torque_limit) if c.saturation else np.full(2, np.inf)
+        act_limit = c.actuator_limit(2)
         out = [np.empty((n, 2)) for _ in range(6)]
         bad = _trial_loop(
             reference.q[0],

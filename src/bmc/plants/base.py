@@ -31,15 +31,21 @@ __all__ = [
 _GRID_TOLERANCE = 1e-6
 
 
-def _series(owner: str, name: str, value, n: int | None) -> np.ndarray:
-    """Return ``value`` as a finite float array of shape ``(n, 2)`` or raise naming the field."""
+def _series(owner: str, name: str, value, n: int | None, n_joints: int | None) -> np.ndarray:
+    """Return ``value`` as a finite float array of shape ``(n, n_joints)``, or raise naming it.
+
+    ``None`` for ``n`` or ``n_joints`` accepts any number of rows or (>= 1) columns.
+    """
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise BmcError(f"{owner}.{name}: expected an array of numbers, got {value!r:.60}") from None
-    if arr.ndim != 2 or arr.shape[1] != 2 or (n is not None and arr.shape[0] != n):
-        expected = f"({n}, 2)" if n is not None else "(N, 2)"
-        raise BmcError(f"{owner}.{name}: expected shape {expected}, got {arr.shape}")
+    rows_ok = n is None or (arr.ndim == 2 and arr.shape[0] == n)
+    cols_ok = arr.ndim == 2 and arr.shape[1] >= 1 and n_joints in (None, arr.shape[1])
+    if arr.ndim != 2 or not rows_ok or not cols_ok:
+        rows = "N" if n is None else n
+        cols = "n_joints" if n_joints is None else n_joints
+        raise BmcError(f"{owner}.{name}: expected shape ({rows}, {cols}), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         row = int(np.argwhere(~np.isfinite(arr))[0, 0])
         raise BmcError(f"{owner}.{name}: expected finite values, got a non-finite one at row {row}")
@@ -107,13 +113,13 @@ class Reference:
     ----------
     t : array_like, shape (N,)
         Real time of each control instant, s; ``t[k] = k dt`` (the motion starts at 0).
-    q : array_like, shape (N, 2)
+    q : array_like, shape (N, n_joints)
         Reference joint angles ``q_r``, rad.
-    qd : array_like, shape (N, 2)
+    qd : array_like, shape (N, n_joints)
         Reference joint velocities ``q̇_r`` with respect to real time, rad/s.
     dt : float
         Control period, s (1 ms by default: 1 kHz control).
-    qdd : array_like, shape (N, 2), optional
+    qdd : array_like, shape (N, n_joints), optional
         Reference accelerations ``q̈_r``, rad/s². Only the ``oracle`` feedforward (the plant's own
         inverse dynamics) uses it; without it the oracle differentiates ``qd`` numerically.
 
@@ -135,10 +141,12 @@ class Reference:
         object.__setattr__(self, "dt", float(dt))
         t = _time("Reference", self.t, self.dt)
         object.__setattr__(self, "t", t)
-        for name in ("q", "qd"):
-            object.__setattr__(self, name, _series("Reference", name, getattr(self, name), t.size))
+        q = _series("Reference", "q", self.q, t.size, None)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "qd", _series("Reference", "qd", self.qd, t.size, q.shape[1]))
         if self.qdd is not None:
-            object.__setattr__(self, "qdd", _series("Reference", "qdd", self.qdd, t.size))
+            qdd = _series("Reference", "qdd", self.qdd, t.size, q.shape[1])
+            object.__setattr__(self, "qdd", qdd)
 
     @classmethod
     def from_samples(cls, q, qd, dt: float = 1e-3, qdd=None) -> Reference:
@@ -146,11 +154,11 @@ class Reference:
 
         Parameters
         ----------
-        q, qd : array_like, shape (N, 2)
+        q, qd : array_like, shape (N, n_joints)
             Reference angles (rad) and velocities (rad/s) at the control instants.
         dt : float
             Control period, s.
-        qdd : array_like, shape (N, 2), optional
+        qdd : array_like, shape (N, n_joints), optional
             Reference accelerations, rad/s².
 
         Returns
@@ -167,6 +175,11 @@ class Reference:
         return int(self.t.size)
 
     @property
+    def n_joints(self) -> int:
+        """Number of joints, the columns of ``q``."""
+        return int(self.q.shape[1])
+
+    @property
     def duration(self) -> float:
         """Real time of the last control instant, s."""
         return float(self.t[-1])
@@ -180,17 +193,17 @@ class TrialLog:
     ----------
     t : array_like, shape (N,)
         Control instants, s.
-    q, qd : array_like, shape (N, 2)
+    q, qd : array_like, shape (N, n_joints)
         *Measured* joint angles (rad) and velocities (rad/s): what the controller saw, with encoder
         quantisation and velocity noise when the plant has them. A real robot's log has these.
-    q_true, qd_true : array_like, shape (N, 2)
+    q_true, qd_true : array_like, shape (N, n_joints)
         True joint angles (rad) and velocities (rad/s) of the simulated arm at ``t_k``.
-    torque : array_like, shape (N, 2)
+    torque : array_like, shape (N, n_joints)
         Torque applied and held over ``[t_k, t_{k+1})``, N·m: ``feedforward + feedback`` after the
         controller's and the actuator's torque limits.
-    feedforward : array_like, shape (N, 2)
+    feedforward : array_like, shape (N, n_joints)
         Feedforward part ``τ`` of eq. (2), N·m.
-    feedback : array_like, shape (N, 2)
+    feedback : array_like, shape (N, n_joints)
         Feedback part ``-K_v Δq̇ - K_p Δq`` of eq. (2) from the measured state, N·m.
     trial : int
         Trial index that seeded the noise and selected the friction drift.
@@ -214,8 +227,11 @@ class TrialLog:
     def __post_init__(self) -> None:
         t = _time("TrialLog", self.t, None)
         object.__setattr__(self, "t", t)
+        nj = None
         for name in ("q", "qd", "q_true", "qd_true", "torque", "feedforward", "feedback"):
-            object.__setattr__(self, name, _series("TrialLog", name, getattr(self, name), t.size))
+            value = _series("TrialLog", name, getattr(self, name), t.size, nj)
+            nj = value.shape[1]
+            object.__setattr__(self, name, value)
         if isinstance(self.trial, bool) or not isinstance(self.trial, int | np.integer):
             raise BmcError(f"TrialLog.trial: expected an integer >= 0, got {self.trial!r}")
         if self.trial < 0:
@@ -226,6 +242,11 @@ class TrialLog:
     def n_samples(self) -> int:
         """Number of control instants ``N``."""
         return int(self.t.size)
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints, the columns of ``q``."""
+        return int(self.q.shape[1])
 
 
 def quintic_reference(
@@ -238,10 +259,10 @@ def quintic_reference(
 
     Parameters
     ----------
-    scales : array_like, shape (2,)
+    scales : array_like, shape (n_joints,)
         Amplitude scale of the primitive per joint.
-    start_deg : array_like, shape (2,)
-        Initial joint angles, degrees.
+    start_deg : array_like, shape (n_joints,)
+        Initial joint angles, degrees (as many as ``scales``).
     rate : float
         Slope of the time scale: the motion lasts ``rate * period`` s.
     phi_deg : float
@@ -289,7 +310,7 @@ class Plant(Protocol):
         ----------
         reference : Reference
             The reference ``q_r, q̇_r`` at the control instants ``t_k = k dt``.
-        feedforward : array_like, shape (N, 2)
+        feedforward : array_like, shape (N, n_joints)
             Feedforward torque ``τ`` of eq. (2) at the control instants, N·m.
         controller : HybridController
             The gains of eq. (2) and the controller's torque limit.
@@ -324,7 +345,7 @@ class OracleFromInverseDynamics:
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2)
+        numpy.ndarray, shape (N, n_joints)
             Feedforward torque, N·m.
         """
         if not isinstance(reference, Reference):
@@ -335,23 +356,27 @@ class OracleFromInverseDynamics:
         return self.inverse_dynamics(reference.q, reference.qd, qdd)
 
 
-def trial_arguments(reference, feedforward, controller, trial) -> tuple[np.ndarray, int]:
+def trial_arguments(
+    reference, feedforward, controller, trial, n_joints: int
+) -> tuple[np.ndarray, int]:
     """Check the arguments of :meth:`Plant.run_trial`; the feedforward as an array and the trial.
 
     Parameters
     ----------
     reference : Reference
         The reference.
-    feedforward : array_like, shape (N, 2)
+    feedforward : array_like, shape (N, n_joints)
         Feedforward torque at the control instants, N·m.
     controller : HybridController
         The controller of eq. (2).
     trial : int
         Trial index, >= 0.
+    n_joints : int
+        The plant's number of joints: the reference and the controller must have as many.
 
     Returns
     -------
-    feedforward : numpy.ndarray, shape (N, 2)
+    feedforward : numpy.ndarray, shape (N, n_joints)
         C-contiguous.
     trial : int
     """
@@ -363,6 +388,16 @@ def trial_arguments(reference, feedforward, controller, trial) -> tuple[np.ndarr
         raise BmcError(
             f"run_trial: controller: expected a HybridController, got {type(controller).__name__}"
         )
+    if reference.n_joints != n_joints:
+        raise BmcError(
+            f"run_trial: reference: expected {n_joints} joints (the plant's), "
+            f"got {reference.n_joints}"
+        )
+    if controller.n_joints != n_joints:
+        raise BmcError(
+            f"run_trial: controller: expected gains for {n_joints} joints (the plant's), "
+            f"got {controller.n_joints}"
+        )
     trial = check_trial(trial)
-    ff = _series("run_trial", "feedforward", feedforward, reference.n_samples)
+    ff = _series("run_trial", "feedforward", feedforward, reference.n_samples, n_joints)
     return np.ascontiguousarray(ff), trial

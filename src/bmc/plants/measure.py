@@ -27,7 +27,7 @@ def _streams(seed: int, trial: int) -> list[np.random.SeedSequence]:
     return np.random.SeedSequence([seed, trial]).spawn(2)
 
 
-def drift_factors(seed: int, trial: int, std: float) -> np.ndarray:
+def drift_factors(seed: int, trial: int, std: float, n_joints: int) -> np.ndarray:
     """Draw the friction drift factors ``exp(σ z)``, ``z ~ N(0, 1)``, of one trial.
 
     Parameters
@@ -38,20 +38,22 @@ def drift_factors(seed: int, trial: int, std: float) -> np.ndarray:
         Trial index, >= 0 (see :func:`bmc.plants.base.check_trial`).
     std : float
         ``σ``, >= 0; 0 when drift is off.
+    n_joints : int
+        Number of joints, >= 1.
 
     Returns
     -------
-    numpy.ndarray, shape (2, 2)
-        Row 0 scales the viscous friction of joints 1 and 2, row 1 their Coulomb (and static)
+    numpy.ndarray, shape (2, n_joints)
+        Row 0 scales the viscous friction of each joint, row 1 its Coulomb (and static)
         friction; all ones when ``std`` is 0.
     """
     if std == 0.0:
-        return np.ones((2, 2))
+        return np.ones((2, n_joints))
     rng = np.random.default_rng(_streams(seed, trial)[0])
-    return np.exp(std * rng.standard_normal((2, 2)))
+    return np.exp(std * rng.standard_normal((2, n_joints)))
 
 
-def velocity_noise(seed: int, trial: int, n: int, std: float) -> np.ndarray:
+def velocity_noise(seed: int, trial: int, n: int, std: float, n_joints: int) -> np.ndarray:
     """Draw the white Gaussian velocity noise of one trial, for :func:`measure`.
 
     Parameters
@@ -64,17 +66,19 @@ def velocity_noise(seed: int, trial: int, n: int, std: float) -> np.ndarray:
         Number of control instants.
     std : float
         Standard deviation, rad/s, >= 0; 0 when velocity noise is off.
+    n_joints : int
+        Number of joints, >= 1.
 
     Returns
     -------
-    numpy.ndarray, shape (n, 2)
-        Noise added to the measured velocity of joints 1 and 2 at each control instant, rad/s;
+    numpy.ndarray, shape (n, n_joints)
+        Noise added to the measured velocity of each joint at each control instant, rad/s;
         all zeros when ``std`` is 0.
     """
     if std == 0.0:
-        return np.zeros((n, 2))
+        return np.zeros((n, n_joints))
     rng = np.random.default_rng(_streams(seed, trial)[1])
-    return std * rng.standard_normal((n, 2))
+    return std * rng.standard_normal((n, n_joints))
 
 
 @njit(cache=True)

@@ -26,9 +26,11 @@ How it relates to the analytic plant:
   encoder rounding, actuator torque limits, and the same friction drift factors scaling
   ``damping`` and ``frictionloss``. Stribeck friction has no MuJoCo counterpart and is refused.
 
-A user's MJCF may replace the shipped one if it has exactly two hinge joints and either no
-actuators (torque is applied as ``qfrc_applied``) or two unlimited ``motor`` actuators, one per
-joint (torque is applied as ``ctrl = u / gear``).
+A user's MJCF may replace the shipped one: any serial (or branched) arm of ``n`` hinge joints and
+nothing else, with either no actuators (torque is applied as ``qfrc_applied``) or ``n`` unlimited
+``motor`` actuators, one per joint (torque is applied as ``ctrl = u / gear``). Its gravity,
+joint ``damping``, ``frictionloss`` and ``armature`` act as they are written; the controller must
+have ``n`` gains.
 
 Requires the ``mujoco`` package (tested with 4.0.1); it is imported when a plant is made.
 """
@@ -42,6 +44,7 @@ from importlib import resources
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
@@ -113,28 +116,31 @@ def _load(model_path) -> tuple[Any, str]:
     return model, path
 
 
-def _check_joints(model, path: str) -> None:
+def _check_joints(model, path: str) -> int:
+    """The number of joints: every joint a hinge with one degree of freedom; at least one."""
     types = [_JOINT_TYPES.get(int(t), str(int(t))) for t in model.jnt_type]
-    if model.njnt != 2 or model.nv != 2 or any(t != "hinge" for t in types):
+    if model.njnt < 1 or model.nv != model.njnt or any(t != "hinge" for t in types):
         found = ", ".join(types) if types else "none"
         raise BmcError(
-            f"MujocoPlant.model_path: expected exactly two hinge joints, found {model.njnt} "
-            f"joint(s) ({found}) in {path}"
+            f"MujocoPlant.model_path: expected one or more hinge joints and nothing else, found "
+            f"{model.njnt} joint(s) ({found}) in {path}"
         )
+    return int(model.njnt)
 
 
-def _actuator_gears(model, path: str) -> np.ndarray | None:
-    """Gear of the motor on each joint, ``(2,)``; ``None`` when the model has no actuators."""
+def _actuator_gears(model, path: str, n_joints: int) -> np.ndarray | None:
+    """Gear of the motor on each joint, ``(n_joints,)``; ``None`` for a model without actuators."""
     mujoco = _mujoco()
     if model.nu == 0:
         return None
     where = f"in {path}"
-    if model.nu != 2:
+    if model.nu != n_joints:
         raise BmcError(
-            f"MujocoPlant.model_path: expected no actuators or two motors, found {model.nu} {where}"
+            f"MujocoPlant.model_path: expected no actuators or {n_joints} motors (one per joint), "
+            f"found {model.nu} {where}"
         )
-    gears = np.zeros(2)
-    for i in range(2):
+    gears = np.zeros(n_joints)
+    for i in range(n_joints):
         is_motor = (
             model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
             and model.actuator_dyntype[i] == mujoco.mjtDyn.mjDYN_NONE
@@ -161,6 +167,32 @@ def _actuator_gears(model, path: str) -> np.ndarray | None:
     return gears
 
 
+@njit(cache=True)
+def _control_step(
+    k, x, v, refs, gains, noise, q_step, v_step, sensed, log, force
+):  # pragma: no cover
+    """Eq. (2) at control instant ``k`` for every joint: log the instant, set the actuators.
+
+    ``refs[k]`` holds ``q_r, q̇_r, τ`` (rows), ``gains`` ``K_v, K_p``, the controller's and the
+    actuators' limits and ``1 / gear`` (rows), ``log[k]`` receives the true and measured angle
+    and velocity, the feedback and the torque (rows). The same :func:`feedback_law`,
+    :func:`saturate` and :func:`measure` as the analytic plant's compiled loop.
+    """
+    for j in range(x.size):
+        xj, vj = x[j], v[j]
+        log[k, 0, j] = xj
+        log[k, 1, j] = vj
+        if sensed:
+            xj, vj = measure(xj, vj, noise[k, j], q_step, v_step)
+        log[k, 2, j] = xj
+        log[k, 3, j] = vj
+        fb = feedback_law(gains[0, j], gains[1, j], xj - refs[k, 0, j], vj - refs[k, 1, j])
+        u = saturate(saturate(refs[k, 2, j] + fb, gains[2, j]), gains[3, j])
+        log[k, 4, j] = fb
+        log[k, 5, j] = u
+        force[j] = u * gains[4, j]
+
+
 def _check_bool(name: str, value) -> None:
     if not isinstance(value, bool | np.bool_):
         raise BmcError(f"MujocoPlant.{name}: expected True or False, got {value!r}")
@@ -168,7 +200,7 @@ def _check_bool(name: str, value) -> None:
 
 @dataclass(frozen=True, eq=False)
 class MujocoPlant(OracleFromInverseDynamics):
-    """A two-hinge MuJoCo model under the hybrid controller of eq. (2), one trial at a time.
+    """A MuJoCo model of hinge joints under the hybrid controller of eq. (2), one trial at a time.
 
     Implements :class:`bmc.plants.base.Plant`. The plant owns its ``MjModel`` and changes its
     friction fields for each trial's drift, so one plant must not run trials in two threads at once.
@@ -176,7 +208,8 @@ class MujocoPlant(OracleFromInverseDynamics):
     Parameters
     ----------
     model_path : str or os.PathLike, optional
-        An MJCF file with exactly two hinge joints; ``None`` for the shipped PA-10-like arm.
+        An MJCF file with one or more hinge joints and no other joint; ``None`` for the shipped
+        PA-10-like two-joint arm.
     conditions : PlantConditions
         Sensor noise, quantisation, friction drift and actuator saturation, applied as in
         :class:`~bmc.plants.analytic.AnalyticPlant`. ``stribeck`` must be off.
@@ -191,8 +224,8 @@ class MujocoPlant(OracleFromInverseDynamics):
     Raises
     ------
     BmcError
-        If the file cannot be loaded, does not have exactly two hinge joints, has actuators other
-        than two unlimited motors, or a field has the wrong type or range.
+        If the file cannot be loaded, has a joint that is not a hinge, has actuators other than
+        one unlimited motor per joint, or a field has the wrong type or range.
     """
 
     model_path: str | os.PathLike | None = None
@@ -202,6 +235,8 @@ class MujocoPlant(OracleFromInverseDynamics):
     timestep: float | None = None
     model: Any = field(init=False, repr=False)
     """The compiled ``mujoco.MjModel`` with the switches applied."""
+    n_joints: int = field(init=False)
+    """Number of joints (hinges) of the model."""
     _gears: np.ndarray | None = field(init=False, repr=False)
     _damping: np.ndarray = field(init=False, repr=False)
     _frictionloss: np.ndarray = field(init=False, repr=False)
@@ -220,8 +255,8 @@ class MujocoPlant(OracleFromInverseDynamics):
         _check_bool("frictionloss", self.frictionloss)
         _check_bool("armature", self.armature)
         model, path = _load(self.model_path)
-        _check_joints(model, path)
-        gears = _actuator_gears(model, path)
+        n_joints = _check_joints(model, path)
+        gears = _actuator_gears(model, path, n_joints)
         if self.timestep is not None:
             h = self.timestep
             ok = isinstance(h, int | float | np.integer | np.floating) and not isinstance(h, bool)
@@ -234,6 +269,7 @@ class MujocoPlant(OracleFromInverseDynamics):
         if not self.armature:
             model.dof_armature[:] = 0.0
         object.__setattr__(self, "model", model)
+        object.__setattr__(self, "n_joints", n_joints)
         object.__setattr__(self, "_gears", gears)
         object.__setattr__(self, "_damping", model.dof_damping.copy())
         object.__setattr__(self, "_frictionloss", model.dof_frictionloss.copy())
@@ -277,12 +313,13 @@ class MujocoPlant(OracleFromInverseDynamics):
 
         Returns
         -------
-        numpy.ndarray, shape (2, 2)
-            Row 0 scales ``damping`` of joints 1 and 2, row 1 their ``frictionloss``; all ones
-            when ``conditions.drift`` is off.
+        numpy.ndarray, shape (2, n_joints)
+            Row 0 scales each joint's ``damping``, row 1 its ``frictionloss``; all ones when
+            ``conditions.drift`` is off.
         """
         c = self.conditions
-        return drift_factors(c.seed, check_trial(trial), c.drift_std if c.drift else 0.0)
+        std = c.drift_std if c.drift else 0.0
+        return drift_factors(c.seed, check_trial(trial), std, self.n_joints)
 
     def _set_friction(self, factors: np.ndarray) -> None:
         self.model.dof_damping[:] = self._damping * factors[0]
@@ -298,25 +335,26 @@ class MujocoPlant(OracleFromInverseDynamics):
 
         Parameters
         ----------
-        q, qd, qdd : array_like, shape (N, 2)
+        q, qd, qdd : array_like, shape (N, n_joints)
             Joint angles (rad), velocities (rad/s) and accelerations (rad/s²).
         trial : int, optional
             Apply this trial's friction drift; ``None`` for the nominal plant.
 
         Returns
         -------
-        numpy.ndarray, shape (N, 2)
+        numpy.ndarray, shape (N, n_joints)
             Torque at the joints (``qfrc_inverse``), N·m.
         """
         mujoco = _mujoco()
         q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
         n = q.shape[0]
         for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
-            _series("inverse_dynamics", name, x, n)
-        factors = np.ones((2, 2)) if trial is None else self.friction_factors(trial)
+            _series("inverse_dynamics", name, x, n, self.n_joints)
+        nominal = np.ones((2, self.n_joints))
+        factors = nominal if trial is None else self.friction_factors(trial)
         model = self.model
         data = mujoco.MjData(model)
-        out = np.empty((n, 2))
+        out = np.empty((n, self.n_joints))
         self._set_friction(factors)
         try:
             for i in range(n):
@@ -326,7 +364,7 @@ class MujocoPlant(OracleFromInverseDynamics):
                 mujoco.mj_inverse(model, data)
                 out[i] = data.qfrc_inverse
         finally:
-            self._set_friction(np.ones((2, 2)))
+            self._set_friction(nominal)
         return out
 
     # -- one trial ---------------------------------------------------------------------------
@@ -345,7 +383,7 @@ class MujocoPlant(OracleFromInverseDynamics):
         reference : Reference
             The reference ``q_r, q̇_r`` at ``t_k = k dt``; the arm starts at ``q_r[0], q̇_r[0]``
             (the ILC reset axiom).
-        feedforward : array_like, shape (N, 2)
+        feedforward : array_like, shape (N, n_joints)
             Feedforward torque ``τ`` at the control instants, N·m.
         controller : HybridController
             Gains and torque limit of eq. (2).
@@ -366,62 +404,40 @@ class MujocoPlant(OracleFromInverseDynamics):
             bad-acceleration warnings, ``|x| > 1e10``).
         """
         mujoco = _mujoco()
-        ff, trial = trial_arguments(reference, feedforward, controller, trial)
+        nj = self.n_joints
+        ff, trial = trial_arguments(reference, feedforward, controller, trial, nj)
         n = reference.n_samples
         dt = reference.dt
         nstep = self.substeps(dt)
         c = self.conditions
-        noise = velocity_noise(c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0)
+        std = c.velocity_noise_std if c.velocity_noise else 0.0
+        noise = velocity_noise(c.seed, trial, n, std, nj)
         q_step = 2.0 * np.pi / c.encoder_counts if c.quantisation else 0.0
-        v_step = q_step / dt
-        act_limit = np.array(c.torque_limit) if c.saturation else np.full(2, np.inf)
-        # The loop runs on Python floats: numpy on 2-vectors costs ~1 µs an operation, which
-        # would double a trial's time. Eq. (2) is still feedback_law and saturate themselves.
-        kv1, kv2 = controller.kv.tolist()
-        kp1, kp2 = controller.kp.tolist()
-        cl1, cl2 = controller.limit_array.tolist()
-        al1, al2 = act_limit.tolist()
-        law = feedback_law.py_func  # plain arithmetic, exact on floats
-        qr, qdr, ffl = reference.q.tolist(), reference.qd.tolist(), ff.tolist()
-        noise_l = noise.tolist()
-        # Without quantisation and noise, measure is the identity: skip its calls (~1 ms a trial).
+        # Without quantisation and noise, measure is the identity: skip its calls.
         sensed = q_step > 0.0 or bool(noise.any())
+        refs = np.ascontiguousarray(np.stack([reference.q, reference.qd, ff], axis=1))
+        gears = np.ones(nj) if self._gears is None else self._gears
+        gains = np.stack(
+            [controller.kv, controller.kp, controller.limit_array, c.actuator_limit(nj), 1 / gears]
+        )
+        log = np.empty((n, 6, nj))
 
         model = self.model
         data = mujoco.MjData(model)
         data.qpos[:] = reference.q[0]
         data.qvel[:] = reference.qd[0]
-        gears = self._gears
-        force = data.qfrc_applied if gears is None else data.ctrl
-        g1, g2 = (1.0, 1.0) if gears is None else gears.tolist()
+        force = data.qfrc_applied if self._gears is None else data.ctrl
         qpos, qvel = data.qpos, data.qvel
         warn = mujoco.mjtWarning
         bad_ctrl, bad_acc = data.warning[warn.mjWARN_BADCTRL], data.warning[warn.mjWARN_BADQACC]
-        true_log, meas_log, torque_log, fb_log = [], [], [], []
         self._set_friction(self.friction_factors(trial))
         try:
             for k in range(n):
-                x1, x2 = qpos.tolist()
-                v1, v2 = qvel.tolist()
-                true_log.append((x1, x2, v1, v2))
-                if sensed:
-                    # The compiled measure, not its py_func: with quantisation on, a call to it
-                    # costs half of what the py_func's np.floor on Python floats does.
-                    e1, e2 = noise_l[k]
-                    x1, v1 = measure(x1, v1, e1, q_step, v_step)
-                    x2, v2 = measure(x2, v2, e2, q_step, v_step)
-                meas_log.append((x1, x2, v1, v2))
-                r, rd, f = qr[k], qdr[k], ffl[k]
-                fb1 = law(kv1, kp1, x1 - r[0], v1 - rd[0])
-                fb2 = law(kv2, kp2, x2 - r[1], v2 - rd[1])
-                u1 = saturate(saturate(f[0] + fb1, cl1), al1)
-                u2 = saturate(saturate(f[1] + fb2, cl2), al2)
-                fb_log.append((fb1, fb2))
-                torque_log.append((u1, u2))
+                _control_step(
+                    k, qpos, qvel, refs, gains, noise, q_step, q_step / dt, sensed, log, force
+                )
                 if k == n - 1:
                     break  # the last torque is logged; no state after the trial is needed
-                force[0] = u1 / g1
-                force[1] = u2 / g2
                 mujoco.mj_step(model, data, nstep)
                 # MuJoCo zeroes a huge control and resets the state after a huge acceleration,
                 # and only warns: catch both.
@@ -432,17 +448,16 @@ class MujocoPlant(OracleFromInverseDynamics):
                         "(set torque limits to bound it)"
                     )
         finally:
-            self._set_friction(np.ones((2, 2)))
-        true, meas = np.array(true_log), np.array(meas_log)
+            self._set_friction(np.ones((2, nj)))
         return TrialLog(
             t=reference.t,
-            q=meas[:, :2],
-            qd=meas[:, 2:],
-            q_true=true[:, :2],
-            qd_true=true[:, 2:],
-            torque=np.array(torque_log),
+            q=log[:, 2],
+            qd=log[:, 3],
+            q_true=log[:, 0],
+            qd_true=log[:, 1],
+            torque=log[:, 5],
             feedforward=ff,
-            feedback=np.array(fb_log),
+            feedback=log[:, 4],
             trial=trial,
         )
 

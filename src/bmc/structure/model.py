@@ -453,6 +453,64 @@ class ModelStructure(Structure):
                 f"{motion.n_joints}"
             )
 
+    # -- the rigid-body regressor in real time (for identification) -------------------------------
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the physical parameters of :meth:`torque_regressor`'s columns.
+
+        Returns
+        -------
+        tuple of str
+            Ten per body in Pinocchio's order (``"m[joint1]"``, ``"mx[joint1]"``, …), then
+            ``"Ir[…]"``, ``"d[…]"``, ``"rho[…]"`` per joint as the switches add them.
+        """
+        joints = [self.model.names[k] for k in range(1, self.model.njoints)]
+        names = [f"{p}[{j}]" for j in joints for p in _PARAMETERS]
+        for on, stem in ((self.rotor_inertia, "Ir"), (self.viscous, "d"), (self.coulomb, "rho")):
+            names += [f"{stem}[{j}]" for j in joints] if on else []
+        return tuple(names)
+
+    def torque_regressor(self, q, qd, qdd) -> np.ndarray:
+        """``Y(q, q̇, q̈)`` with ``tau = Y theta`` for the physical parameters (no reduction).
+
+        The joint-torque regressor of the rigid bodies (gravity as switched), then the rotor,
+        viscous and Coulomb columns (``q̈_j``, ``q̇_j``, ``sgn q̇_j`` on row ``j``). Its columns
+        are dependent (only base parameters are identifiable): estimate with a rank-revealing
+        least-squares solve (:func:`bmc.identify.estimate` with this structure).
+
+        Parameters
+        ----------
+        q, qd, qdd : numpy.ndarray, shape (N, n_joints)
+            Joint angles (rad), velocities (rad/s) and accelerations (rad/s²).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_joints, len(parameter_names))
+        """
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+        n, size = self.n_joints, q.shape[0]
+        if any(x.ndim != 2 or x.shape != (size, n) for x in (q, qd, qdd)):
+            raise BmcError(
+                f"ModelStructure.torque_regressor: expected q, qd, qdd of shape (N, {n}), "
+                f"got {q.shape}, {qd.shape}, {qdd.shape}"
+            )
+        model, data = self._free if self._heavy is None else self._heavy
+        cols = 10 * (self.model.njoints - 1)
+        extra = [x for on, x in ((self.rotor_inertia, qdd), (self.viscous, qd),
+                                 (self.coulomb, np.sign(qd))) if on]  # fmt: skip
+        out = np.zeros((size, n, cols + n * len(extra)))
+        regressor = self._pin.computeJointTorqueRegressor
+        for i in range(size):
+            out[i, :, :cols] = regressor(
+                model, data, self._configuration(q[i]), np.ascontiguousarray(qd[i]),
+                np.ascontiguousarray(qdd[i]),
+            )  # fmt: skip
+        idx = np.arange(n)
+        for k, x in enumerate(extra):
+            out[:, idx, cols + k * n + idx] = x
+        return out
+
     # -- the arm's own constants -------------------------------------------------------------------
 
     def constants(self, theta=None, rotor=None, viscous=None, coulomb=None) -> np.ndarray:
