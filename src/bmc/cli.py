@@ -85,7 +85,11 @@ def _parser() -> argparse.ArgumentParser:
         "--trials", type=_positive_int, default=DEMO_TRIALS,
         help=f"trial budget of every learning run ({DEMO_TRIALS}); fewer is a smoke test",
     )  # fmt: skip
-    _plant_arguments(p, f"run the {MUJOCO_CONDITION} condition too (~35 ms a trial)")
+    _plant_arguments(
+        p,
+        f"run the {MUJOCO_CONDITION} condition and the three-joint arm under gravity too "
+        "(~30-50 ms a trial)",
+    )
 
     p = sub.add_parser(
         "learn",
@@ -302,9 +306,17 @@ def _demo(args) -> int:
     result = demo.run(
         args.out, conditions=conditions, seed=args.seed, trials=args.trials, model=args.model
     )
+    arm = None
+    if mujoco:
+        from bmc.experiments.arm import run_arm
+
+        print("[arm] three joints under gravity on MuJoCo: learn, compose, identify, run")
+        arm = run_arm(seed=args.seed, trials=args.trials, out=args.out)
     print("[report] figures and report")
-    files = report.write_demo_report(result, args.out)
+    files = report.write_demo_report(result, args.out, arm)
     metrics = dict(result.metrics, timing={"total_s": time.perf_counter() - start})
+    if arm is not None:
+        metrics["arm3"] = arm.metrics
     atomic_write(args.out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
     print(f"report: {args.out / 'report.html'} ({len(files)} files)")
     print(f"done in {metrics['timing']['total_s']:.1f} s; outputs in {args.out}")
@@ -340,14 +352,15 @@ def _learn(args) -> int:
     files = report.plot_learning_curves(
         {name: r.record for name, r in result.results.items()}, args.out / "learning_curves", floors
     )
+    norm = np.linalg.norm  # over the joints, as the learner's score
     for name, m in motions.items():
         ev = m["evaluation"]
         learned = ev["learned_qd_true_rms_rad_s"] or ev["learned_qd_rms_rad_s"]
         print(
             f"motion {name}: {m['status']} after {m['trials']} trials; RMS velocity error "
-            f"{np.hypot(*m['first_qd_rms_rad_s']):.3g} -> {np.hypot(*m['best_qd_rms_rad_s']):.3g} "
-            f"rad/s ({m['fold']:.3g}-fold); fresh trials: learned {np.hypot(*learned):.3g}, "
-            f"oracle {np.hypot(*floors[name]):.3g} rad/s"
+            f"{norm(m['first_qd_rms_rad_s']):.3g} -> {norm(m['best_qd_rms_rad_s']):.3g} "
+            f"rad/s ({m['fold']:.3g}-fold); fresh trials: learned {norm(learned):.3g}, "
+            f"oracle {norm(floors[name]):.3g} rad/s"
         )
     print(f"basis: {result.basis_path}; record: {args.out / 'learning.json'}")
     print(f"figure: {', '.join(str(f) for f in files)}")

@@ -48,6 +48,7 @@ from bmc.io import (
     _load_toml,
     _motion,
     _primitive,
+    _structure,
     _Table,
     atomic_write,
     joint_columns,
@@ -58,6 +59,7 @@ from bmc.io import (
 from bmc.motion import Motion
 from bmc.plants.base import Plant, Reference
 from bmc.primitives import Primitive
+from bmc.structure import PaperTwoLink, Structure
 
 __all__ = [
     "STATUSES",
@@ -1507,6 +1509,9 @@ class IlcSpec:
         Law and settings.
     source : str
         The spec's text (kept with checkpoints and sessions).
+    structure : Structure, optional
+        The structure the learned basis set is composed under (the spec's ``[structure]``
+        table, as in a basis manifest); the paper's by default.
     """
 
     primitive: Primitive
@@ -1515,6 +1520,7 @@ class IlcSpec:
     rate: float
     learner: Learner
     source: str = ""
+    structure: Structure = field(default_factory=PaperTwoLink)
 
     def __post_init__(self) -> None:
         names = [m.name for m in self.motions]
@@ -1535,6 +1541,9 @@ class IlcSpec:
                 "the controller's"
             )
         _number("IlcSpec", "rate", self.rate, 0.0, open_low=True)
+        _check_type("IlcSpec", "structure", self.structure, Structure)
+        for m in self.motions:
+            self.structure.check_motion(m, f"IlcSpec motion {m.name!r}")
 
     def reference(self, motion: Motion) -> Reference:
         """The reference of a motion at the control rate (``Motion.sample``).
@@ -1612,6 +1621,7 @@ def load_spec(path: str | os.PathLike) -> IlcSpec:
     ctl = doc.get("controller", "table")
     law_t = doc.get("law", "table")
     lrn = doc.get("learning", "table", required=False)
+    structure_table = doc.get("structure", "table", required=False)
     tables = doc.get("motion", "tables")
     doc.done()
     try:
@@ -1641,7 +1651,10 @@ def load_spec(path: str | os.PathLike) -> IlcSpec:
             name = t.get("name", "string", "a motion name")
             motions.append(_motion(t, primitive, f"{path} motion[{i}] {name!r}", name))
             t.done()
-        return IlcSpec(primitive, tuple(motions), controller, rate, learner, path.read_text())
+        structure = _structure(structure_table, motions, path)
+        return IlcSpec(
+            primitive, tuple(motions), controller, rate, learner, path.read_text(), structure
+        )
     except FileFormatError:
         raise
     except BmcError as exc:

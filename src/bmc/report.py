@@ -408,7 +408,8 @@ FIGURE_CONDITION = "realistic"
 
 
 def _ratio_phrase(a: float, b: float) -> str:
-    return f"{b / a:.3g}x lower" if a < b else f"{a / b:.3g}x higher"
+    # "#": keep trailing zeros, so a near tie reads 1.00x rather than a bare 1x.
+    return f"{b / a:#.3g}x lower" if a < b else f"{a / b:#.3g}x higher"
 
 
 def comparison_sentence(cases: Mapping, method: str, baseline: str, key: str = "vel_rms") -> str:
@@ -442,7 +443,89 @@ def _worst(cases: Mapping, method: str, key: str = "vel_rms") -> float:
     return max(row[method][key] for row in cases.values())
 
 
-def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
+def _velocity_table(cases: Mapping, methods: Sequence[str], key: str = "vel_rms") -> tuple:
+    """Header and rows of a per-case error table, the best method of each case in bold."""
+    rows = []
+    for case, row in cases.items():
+        best = min(row[k][key] for k in methods)
+        rows.append(
+            [case]
+            + [
+                f"**{row[k][key]:.2e}**" if row[k][key] == best else f"{row[k][key]:.2e}"
+                for k in methods
+            ]
+        )
+    return ["case", *methods], rows
+
+
+def _arm_section(arm, figs: Path) -> tuple[list, list[Path]]:
+    """The report's blocks and figures of the three-joint example (:mod:`bmc.experiments.arm`)."""
+    m = arm.metrics
+    cases = m["cases"]
+    methods = [k for k in ("BMC_plain", "BMC", "CTM", "ILC", "PD", "oracle") if k in next(
+        iter(cases.values()))]  # fmt: skip
+    written = plot_tracking(
+        [(n, run.reference, run.logs["BMC"]) for n, run in arm.cases.items()],
+        figs / "arm3_tracking",
+        "Three-joint arm under gravity (MuJoCo) — BMC",
+    )
+    written += plot_error_norms(
+        [
+            (f"target {n}", run.reference, {k: run.logs[k] for k in methods if k != "PD"})
+            for n, run in arm.cases.items()
+        ],
+        figs / "arm3_error",
+        "Three-joint arm — velocity error",
+    )
+    written += plot_bands(
+        [
+            (n, run.reference.t, run.logs["BMC"].feedforward - run.logs["ILC"].feedforward,
+             run.band)
+            for n, run in arm.cases.items()
+        ],
+        figs / "arm3_band",
+        "Three-joint arm — BMC torque minus ILC torque, and the predicted 90 % band",
+    )  # fmt: skip
+    vs_ilc = max(row["BMC"]["vel_rms"] / row["ILC"]["vel_rms"] for row in cases.values())
+    gain = _worst(cases, "BMC_plain") / _worst(cases, "BMC")
+    coverage = min(m["band_coverage"].values())
+    blocks = [
+        ("h2", "Beyond the paper: three joints under gravity, on MuJoCo"),
+        (
+            "p",
+            f"The same pipeline on the shipped `{m['model']}`: three hinges in a vertical "
+            "plane, gravity on every joint, MuJoCo's damping, dry friction (frictionloss) and "
+            "rotor inertia (armature), with encoder quantisation, velocity noise and friction "
+            "drift. The structure comes from the MJCF's kinematics alone (rigid-body regressor "
+            f"with rotor-inertia, viscous and Coulomb columns and gravity: {m['n_unknowns']} "
+            f"unknowns, so nine motions at least); {m['basis_motions']} basis motions "
+            "(`src/bmc/data/planar3_basis.toml`) are learned by ILC and three targets with "
+            "Table II's nonlinear time scales are composed from them. CTM estimates the model's "
+            "physical parameters from the same basis-motion logs by least squares (rank "
+            f"{m['ctm_rank']}). With exact basis torques (frictionloss off), composition "
+            f"reproduces the targets' exact torques to {m['exact_composition_error']:.1e} of "
+            "peak.",
+        ),
+        (
+            "p",
+            comparison_sentence(cases, "BMC", "CTM")
+            + f" BMC's error is at most {vs_ilc:#.3g}x ILC's on the target; robust "
+            f"composition cuts the worst case's velocity RMS error {gain:.3g}-fold against "
+            f"the plain solve (cond B(t) up to {m['max_condition_B']:.0f}). The predicted 90 % "
+            f"band covers the difference to ILC's torque at {coverage:.3f} of samples or more.",
+        ),
+        ("table", _velocity_table(cases, methods)),
+    ]
+    for path, caption in (
+        ("arm3_tracking", "Three-joint arm: angles and velocities with BMC (wide: desired)."),
+        ("arm3_error", "Three-joint arm: velocity error norm per method."),
+        ("arm3_band", "Three-joint arm: BMC's torque minus ILC's, inside the predicted band."),
+    ):
+        blocks.append(("figure", (figs / f"{path}.png", caption)))
+    return blocks, written
+
+
+def write_demo_report(result, out: str | os.PathLike, arm=None) -> list[Path]:
     """Figures (PNG + SVG) and the report (Markdown + HTML) of :func:`bmc.experiments.demo.run`.
 
     Parameters
@@ -451,6 +534,8 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
         The demo's result.
     out : path-like
         Output folder; figures go to ``out/figures``.
+    arm : bmc.experiments.arm.ArmResult, optional
+        The three-joint example's result, reported in its own section.
 
     Returns
     -------
@@ -664,17 +749,7 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
     ):
         blocks.append(("h2", f"{label[0].upper()}{label[1:]}, per condition"))
         for name, m in metrics.items():
-            rows = []
-            for case, row in m["cases"].items():
-                best = min(row[k][key] for k in methods)
-                rows.append(
-                    [case]
-                    + [
-                        f"**{row[k][key]:.2e}**" if row[k][key] == best else f"{row[k][key]:.2e}"
-                        for k in methods
-                    ]
-                )
-            blocks += [("h3", name), ("table", (["case", *methods], rows))]
+            blocks += [("h3", name), ("table", _velocity_table(m["cases"], methods, key))]
     blocks.append(("h2", "CTM's identified constants, and the robust weight"))
     names = list(next(iter(metrics.values()))["identification"])
     rows = [
@@ -698,6 +773,10 @@ def write_demo_report(result, out: str | os.PathLike) -> list[Path]:
         png = figs / f"{path}.png"
         if png.exists():
             blocks.append(("figure", (png, caption)))
+    if arm is not None:
+        arm_blocks, arm_figures = _arm_section(arm, figs)
+        blocks += arm_blocks
+        written += arm_figures
     written += write_document(
         out, "report", "bmc demo: the paper's experiment in simulation", blocks
     )

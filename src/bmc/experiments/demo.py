@@ -81,8 +81,11 @@ __all__ = [
     "CaseRun",
     "ConditionResult",
     "DemoResult",
+    "case_run",
     "condition_plant",
     "designed_spec_path",
+    "learn_basis",
+    "learned_run",
     "run",
     "tracking_metrics",
 ]
@@ -166,7 +169,7 @@ class CaseRun:
         Method name to its evaluation trial.
     metrics : dict of str to dict
         Method name to :func:`tracking_metrics`.
-    band : numpy.ndarray, shape (N, 2)
+    band : numpy.ndarray, shape (N, n_joints)
         Predicted 90 % half-width of the difference between the robust composed torque and the
         torque ILC learned on the target, N·m (:func:`bmc.uncertainty.band` and ILC's own
         estimated error, :func:`bmc.ilc.torque_error`).
@@ -307,11 +310,39 @@ def _rotor_basis(designed: BasisSet, paper: BasisSet) -> BasisSet:
     return BasisSet(tuple(records), ModelStructure.from_file(default_model_path()))
 
 
-def _learn_basis(name, motions, plant, spec, learner, progress, label="basis"):
-    """Learn every motion; the basis set (with each torque's estimated error), results and logs."""
+def learn_basis(name, motions, plant, spec, learner, progress, label="basis", structure=None):
+    """Learn every motion by ILC: the basis set, each motion's learning result and its log.
+
+    Parameters
+    ----------
+    name : str
+        The condition or arm, for messages.
+    motions : sequence of Motion
+        The basis motions.
+    plant : Plant
+        Where they are learned.
+    spec : IlcSpec
+        Controller and rate.
+    learner : Learner
+        Law and settings (the trial budget).
+    progress : callable
+        Receives one line per motion.
+    label : str, optional
+        What the motions are, for messages.
+    structure : Structure, optional
+        The basis set's structure; the paper's by default.
+
+    Returns
+    -------
+    basis : BasisSet
+        Learned torques with their measured paths and estimated errors (``tau_error``).
+    results : dict of str to LearningResult
+    logs : list of TrialLog
+        The trial that tested each learned torque, replayed.
+    """
     results, records, logs = {}, [], []
     for motion in motions:
-        ref, result, log = _learned(name, motion, plant, spec, learner)
+        ref, result, log = learned_run(name, motion, plant, spec, learner)
         results[motion.name] = result
         error = torque_error(spec.learner.law, ref, log.q, log.qd)
         deviation = float(np.max(np.abs(log.q - ref.q)))
@@ -327,16 +358,74 @@ def _learn_basis(name, motions, plant, spec, learner, progress, label="basis"):
             f"  [{name}] {label} {motion.name}: {result.trials} trials, "
             f"{result.fold:.3g}-fold velocity-error reduction"
         )
-    return BasisSet(tuple(records)), results, logs
+    basis = BasisSet(tuple(records)) if structure is None else BasisSet(tuple(records), structure)
+    return basis, results, logs
 
 
-def _learned(name, motion, plant, spec, learner) -> tuple[Reference, LearningResult, TrialLog]:
+def learned_run(name, motion, plant, spec, learner) -> tuple[Reference, LearningResult, TrialLog]:
+    """Learn one motion by ILC; its reference, the result and the best trial replayed.
+
+    Parameters
+    ----------
+    name : str
+        The condition or arm, for messages.
+    motion : Motion
+        The motion.
+    plant : Plant
+        Where it is learned.
+    spec : IlcSpec
+        Controller and rate.
+    learner : Learner
+        Law and settings.
+
+    Returns
+    -------
+    reference : Reference
+    result : LearningResult
+    log : TrialLog
+        The trial that tested the best torque, replayed at its own trial index.
+    """
     ref = spec.reference(motion)
     result = learn(plant, ref, learner, spec.controller)
     if not result.success:
         raise BmcError(f"demo [{name}]: learning {motion.name!r} failed: {result.message}")
     # The trial that tested the best torque, replayed: the log a user would keep.
     return ref, result, plant.run_trial(ref, result.tau, spec.controller, trial=result.best_trial)
+
+
+def case_run(plant, spec, reference, feedforwards, robust, composed, ilc_log) -> CaseRun:
+    """Run every feedforward on one target at :data:`EVALUATION_TRIAL`; the band of ``BMC``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    spec : IlcSpec
+        Controller and learning law.
+    reference : Reference
+        The target's reference.
+    feedforwards : dict of str to numpy.ndarray, each shape (N, n_joints)
+        Method name to its feedforward, N·m; ``"BMC"`` and ``"ILC"`` among them.
+    robust : RobustTable
+        The p-table ``BMC`` was composed from.
+    composed : Composition
+        ``BMC``'s composition.
+    ilc_log : TrialLog
+        The trial that tested ILC's torque on the target (its error estimate joins the band).
+
+    Returns
+    -------
+    CaseRun
+    """
+    runs = {
+        method: plant.run_trial(reference, tau, spec.controller, trial=EVALUATION_TRIAL)
+        for method, tau in feedforwards.items()
+    }
+    metrics = {method: tracking_metrics(log, reference) for method, log in runs.items()}
+    # The band of the difference to ILC's torque: composition's band and ILC's own error.
+    ilc_error = torque_error(spec.learner.law, reference, ilc_log.q, ilc_log.qd)
+    half = np.sqrt(band(robust.table, composed) ** 2 + (BAND_Z * ilc_error) ** 2)
+    return CaseRun(reference, runs, metrics, half)
 
 
 def _run_condition(
@@ -350,10 +439,9 @@ def _run_condition(
     progress: Callable[[str], None],
 ) -> ConditionResult:
     start = time.perf_counter()
-    controller = spec.controller
     learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
-    basis, basis_learning, logs = _learn_basis(name, spec.motions, plant, spec, learner, progress)
-    designed_basis, designed_learning, _ = _learn_basis(
+    basis, basis_learning, logs = learn_basis(name, spec.motions, plant, spec, learner, progress)
+    designed_basis, designed_learning, _ = learn_basis(
         name, designed, plant, spec, learner, progress, "designed"
     )
     if out is not None:
@@ -367,7 +455,7 @@ def _run_condition(
 
     target_learning, cases = {}, {}
     for target in targets:
-        ref, ilc, ilc_log = _learned(name, target, plant, spec, learner)
+        ref, ilc, ilc_log = learned_run(name, target, plant, spec, learner)
         target_learning[target.name] = ilc
         composed = compose(robust.table, target, spec.rate)
         feedforwards = {
@@ -380,15 +468,8 @@ def _run_condition(
             "PD": np.zeros_like(ref.q),
             "oracle": plant.oracle(ref),
         }
-        runs = {
-            method: plant.run_trial(ref, tau, controller, trial=EVALUATION_TRIAL)
-            for method, tau in feedforwards.items()
-        }
-        metrics = {method: tracking_metrics(log, ref) for method, log in runs.items()}
-        # The band of the difference to ILC's torque: composition's band and ILC's own error.
-        ilc_error = torque_error(spec.learner.law, ref, ilc_log.q, ilc_log.qd)
-        half = np.sqrt(band(robust.table, composed) ** 2 + (BAND_Z * ilc_error) ** 2)
-        cases[target.name] = CaseRun(ref, runs, metrics, half)
+        cases[target.name] = case_run(plant, spec, ref, feedforwards, robust, composed, ilc_log)
+        metrics = cases[target.name].metrics
         progress(
             f"  [{name}] case {target.name}: velocity RMS error BMC "
             f"{metrics['BMC']['vel_rms']:.2e} (plain {metrics['BMC_plain']['vel_rms']:.2e}), "

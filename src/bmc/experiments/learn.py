@@ -278,7 +278,7 @@ def run(
         motions_json[motion.name]["tau_error_Nm"] = error.tolist()
         records.append(BasisMotion(motion, reference.t, result.tau, reference.q, error))
     basis_path = out / "basis.toml"
-    save_basis(basis_path, BasisSet(tuple(records)))
+    save_basis(basis_path, BasisSet(tuple(records), spec.structure))
     metrics = {
         "spec": str(spec_path),
         "spec_sha256": spec_hash,

@@ -60,10 +60,19 @@ from bmc.plants.base import (
 )
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 
-__all__ = ["DEFAULT_MODEL", "MujocoPlant", "default_model_path", "mujoco_trial_ms"]
+__all__ = [
+    "DEFAULT_MODEL",
+    "SHIPPED_MODELS",
+    "MujocoPlant",
+    "default_model_path",
+    "mujoco_trial_ms",
+]
 
 DEFAULT_MODEL = "pa10_two_link.xml"
-"""File name of the shipped MJCF in the package's ``bmc/data`` folder."""
+"""File name of the shipped two-joint MJCF in the package's ``bmc/data`` folder."""
+SHIPPED_MODELS = (DEFAULT_MODEL, "planar3.xml")
+"""The MJCF files shipped in ``bmc/data``: the two-joint arm and a three-joint planar arm that
+moves in a vertical plane (gravity on every joint; ``MujocoPlant(gravity=False)`` lays it flat)."""
 
 # A physics step must divide the control period: to this fraction of the period (a step written
 # in decimals in an MJCF, 0.000333…, is exact to ~1e-16 relative).
@@ -84,15 +93,23 @@ def _mujoco():
     return mujoco
 
 
-def default_model_path() -> str:
-    """Return the path of the shipped MJCF of the PA-10-like arm (to view or edit a copy).
+def default_model_path(name: str = DEFAULT_MODEL) -> str:
+    """Return the path of a shipped MJCF (to load, view or edit a copy).
+
+    Parameters
+    ----------
+    name : str, optional
+        One of :data:`SHIPPED_MODELS`: the PA-10-like two-joint arm (the default) or the
+        three-joint planar arm of the n-joint examples.
 
     Returns
     -------
     str
-        Path of ``bmc/data/pa10_two_link.xml`` in the installed package.
+        Path of ``bmc/data/<name>`` in the installed package.
     """
-    return str(resources.files("bmc") / "data" / DEFAULT_MODEL)
+    if name not in SHIPPED_MODELS:
+        raise BmcError(f"default_model_path: name: expected one of {SHIPPED_MODELS}, got {name!r}")
+    return str(resources.files("bmc") / "data" / name)
 
 
 def _load(model_path) -> tuple[Any, str]:
@@ -217,6 +234,9 @@ class MujocoPlant(OracleFromInverseDynamics):
         Keep the model's ``frictionloss`` (MuJoCo's dry friction); ``False`` zeroes it.
     armature : bool
         Keep the model's ``armature`` (rotor inertia); ``False`` zeroes it.
+    gravity : bool
+        Keep the model's gravity (``<option gravity>``); ``False`` zeroes it, which makes a
+        vertical arm a horizontal one.
     timestep : float, optional
         Physics time step, s, > 0; ``None`` for the model's own (1 ms in the shipped model).
         It must divide the control period of each reference.
@@ -232,6 +252,7 @@ class MujocoPlant(OracleFromInverseDynamics):
     conditions: PlantConditions = field(default_factory=PlantConditions)
     frictionloss: bool = True
     armature: bool = True
+    gravity: bool = True
     timestep: float | None = None
     model: Any = field(init=False, repr=False)
     """The compiled ``mujoco.MjModel`` with the switches applied."""
@@ -254,6 +275,7 @@ class MujocoPlant(OracleFromInverseDynamics):
             )
         _check_bool("frictionloss", self.frictionloss)
         _check_bool("armature", self.armature)
+        _check_bool("gravity", self.gravity)
         model, path = _load(self.model_path)
         n_joints = _check_joints(model, path)
         gears = _actuator_gears(model, path, n_joints)
@@ -268,6 +290,8 @@ class MujocoPlant(OracleFromInverseDynamics):
             model.dof_frictionloss[:] = 0.0
         if not self.armature:
             model.dof_armature[:] = 0.0
+        if not self.gravity:
+            model.opt.gravity[:] = 0.0
         object.__setattr__(self, "model", model)
         object.__setattr__(self, "n_joints", n_joints)
         object.__setattr__(self, "_gears", gears)

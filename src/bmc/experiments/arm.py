@@ -1,0 +1,237 @@
+"""Beyond the paper's arm: the whole pipeline on a three-joint arm in MuJoCo, under gravity.
+
+The arm is the shipped ``bmc/data/planar3.xml`` (:data:`bmc.plants.mujoco.SHIPPED_MODELS`): three
+hinges in a vertical plane, so gravity acts on every joint, with joint damping, MuJoCo's
+dry-friction ``frictionloss`` and rotor ``armature``. Its structure comes from the MJCF's
+kinematics alone (:class:`~bmc.structure.ModelStructure` with rotor-inertia, viscous and Coulomb
+columns and gravity: 25 unknowns, nine motions at least); the inertial parameters are never given
+to composition. The ten basis motions, the structure, the controller and the learner are in
+``bmc/data/planar3_basis.toml`` (:func:`arm_spec_path`), the three targets (Table II's
+nonlinear time scales on three joints) in :func:`arm_targets`.
+
+On the plant (the ``noise`` sensor conditions: encoder quantisation, velocity noise, friction
+drift), each basis motion is learned by ILC; the targets are then run, each on the same
+evaluation trial, with the feedforwards of :mod:`bmc.experiments.demo` that apply to any arm:
+``BMC_plain`` (eq. 26), ``BMC`` (robust composition), ``CTM`` (the model's physical parameters
+estimated by least squares from the basis-motion logs, :func:`bmc.identify.estimate_model`),
+``ILC`` on the target, ``PD`` and the ``oracle`` (MuJoCo's inverse dynamics).
+
+Beside them, the composition's own error: exact basis torques (MuJoCo's inverse dynamics with
+``frictionloss`` off, which the structure holds exactly) compose the targets' exact torques to
+:attr:`ArmResult.exact_error` of peak.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from bmc.compose import PTable, compose, p_table
+from bmc.experiments.demo import DEMO_TRIALS, CaseRun, case_run, learn_basis, learned_run
+from bmc.experiments.exact import exact_basis, exact_torque
+from bmc.experiments.paper import PRIMITIVE
+from bmc.identify import ModelIdentification, ctm_torque, estimate_model
+from bmc.ilc import IlcSpec, Learner, LearningResult, load_spec
+from bmc.io import save_basis
+from bmc.motion import Motion
+from bmc.plants.analytic import PlantConditions
+from bmc.plants.mujoco import MujocoPlant, default_model_path
+from bmc.robust import RobustTable, robust_p_table
+from bmc.structure import ModelStructure
+from bmc.timescale import Polynomial
+
+__all__ = ["ARM_METHODS", "ARM_MODEL", "ArmResult", "arm_spec_path", "arm_targets", "run_arm"]
+
+#: The shipped MJCF of the example.
+ARM_MODEL = "planar3.xml"
+
+#: Feedforwards compared on every target of the three-joint arm.
+ARM_METHODS = ("BMC_plain", "BMC", "CTM", "ILC", "PD", "oracle")
+
+
+def arm_spec_path() -> Path:
+    """The learning spec of the three-joint example: basis motions, controller, learner.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return Path(default_model_path(ARM_MODEL)).with_name("planar3_basis.toml")
+
+
+def arm_targets() -> list[Motion]:
+    """The example's targets: Table II's three nonlinear time scales, on three joints.
+
+    Returns
+    -------
+    list of Motion
+        ``"1"``: Case 1's time scale (2.5 s, slow start), ``"2"``: Case 3's (2.5 s, fast
+        start, slow end), ``"3"``: Case 4's (1.7 s), each joint moving by its own scale of the
+        primitive.
+    """
+    return [
+        Motion.from_degrees(PRIMITIVE, (0.8, -1.0, 1.2), (-20.0, 30.0, -10.0),
+                            Polynomial((0.0, 1.1, -0.475, 0.275)), "1"),
+        Motion.from_degrees(PRIMITIVE, (0.8, -1.0, 1.2), (-20.0, 30.0, -10.0),
+                            Polynomial((0.0, 2.5, -1.175, 0.275)), "2"),
+        Motion.from_degrees(PRIMITIVE, (-0.9, 1.1, -0.7), (40.0, -40.0, 20.0),
+                            Polynomial((0.0, 0.9, -0.075, 0.025)), "3"),
+    ]  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class ArmResult:
+    """What the three-joint example produced.
+
+    Parameters
+    ----------
+    spec : IlcSpec
+        Basis motions, controller and learner.
+    structure : ModelStructure
+        The structure composition used (from the MJCF's kinematics).
+    table : PTable
+        The plain p-table (eq. 26) of the learned basis.
+    robust : RobustTable
+        Its robust p-table.
+    identification : ModelIdentification
+        CTM's estimate from the basis-motion logs.
+    basis_learning, target_learning : dict of str to LearningResult
+        ILC on each basis motion and on each target.
+    cases : dict of str to CaseRun
+        Target name to its runs (methods :data:`ARM_METHODS`).
+    exact_error : float
+        Largest error, relative to peak, of the targets composed from exact basis torques.
+    learn_s : float
+        Wall time, s.
+    """
+
+    spec: IlcSpec
+    structure: ModelStructure
+    table: PTable
+    robust: RobustTable
+    identification: ModelIdentification
+    basis_learning: dict[str, LearningResult]
+    target_learning: dict[str, LearningResult]
+    cases: dict[str, CaseRun]
+    exact_error: float
+    learn_s: float
+
+    @property
+    def metrics(self) -> dict:
+        """The ``metrics.json`` section of the example.
+
+        Returns
+        -------
+        dict
+        """
+        return {
+            "model": ARM_MODEL,
+            "n_joints": self.structure.n_joints,
+            "n_unknowns": self.structure.n_unknowns,
+            "basis_motions": len(self.spec.motions),
+            "exact_composition_error": self.exact_error,
+            "cases": {name: run.metrics for name, run in self.cases.items()},
+            "max_condition_B": float(self.table.condition.max()),
+            "robust_weight": self.robust.weight,
+            "band_coverage": {name: run.band_coverage for name, run in self.cases.items()},
+            "ctm_rank": self.identification.rank,
+            "ctm_residual_rms_Nm": self.identification.residual_rms.tolist(),
+            "learn_s": self.learn_s,
+        }
+
+
+def _exact_error(structure: ModelStructure, spec: IlcSpec, targets) -> float:
+    """Composition's own error on the arm without frictionloss (the structure holds exactly)."""
+    arm = MujocoPlant(default_model_path(ARM_MODEL), frictionloss=False)
+    table = p_table(exact_basis(arm, spec.motions, spec.rate, structure))
+    worst = 0.0
+    for target in targets:
+        exact = exact_torque(arm, target, spec.rate)[1]
+        err = np.abs(compose(table, target, spec.rate).tau - exact)
+        worst = max(worst, float(err.max() / np.abs(exact).max()))
+    return worst
+
+
+def run_arm(
+    seed: int = 0,
+    trials: int = DEMO_TRIALS,
+    out: Path | None = None,
+    progress: Callable[[str], None] = print,
+    targets: list[Motion] | None = None,
+) -> ArmResult:
+    """Learn, compose, identify and run the three-joint example (module docstring).
+
+    Parameters
+    ----------
+    seed : int, optional
+        Seed of the plant's noise and drift.
+    trials : int, optional
+        Trial budget of every learning run.
+    out : pathlib.Path, optional
+        When given, the learned basis set is written to ``out/basis/planar3/``.
+    progress : callable, optional
+        Receives one line per stage.
+    targets : list of Motion, optional
+        The targets; :func:`arm_targets` by default.
+
+    Returns
+    -------
+    ArmResult
+    """
+    start = time.perf_counter()
+    name = "planar3"
+    spec = load_spec(arm_spec_path())
+    targets = arm_targets() if targets is None else targets
+    structure = spec.structure  # the spec's [structure]: the MJCF's kinematics
+    plant = MujocoPlant(default_model_path(ARM_MODEL), conditions=PlantConditions.noise(seed))
+    exact = _exact_error(structure, spec, targets)
+    progress(
+        f"  [{name}] {structure.n_joints} joints, {structure.n_unknowns} unknowns, "
+        f"{len(spec.motions)} basis motions; exact basis torques compose the targets to "
+        f"{exact:.1e} of peak"
+    )
+    learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
+    basis, basis_learning, logs = learn_basis(
+        name, spec.motions, plant, spec, learner, progress, structure=structure
+    )
+    if out is not None:
+        save_basis(out / "basis" / name / "basis.toml", basis)
+    table = p_table(basis)
+    robust = robust_p_table(basis)
+    identification = estimate_model(logs, structure)
+    target_learning, cases = {}, {}
+    for target in targets:
+        ref, ilc, ilc_log = learned_run(name, target, plant, spec, learner)
+        target_learning[target.name] = ilc
+        composed = compose(robust.table, target, spec.rate)
+        feedforwards = {
+            "BMC_plain": compose(table, target, spec.rate).tau,
+            "BMC": composed.tau,
+            "CTM": ctm_torque(identification, ref, spec.rate),
+            "ILC": ilc.tau,
+            "PD": np.zeros_like(ref.q),
+            "oracle": plant.oracle(ref),
+        }
+        cases[target.name] = case_run(plant, spec, ref, feedforwards, robust, composed, ilc_log)
+        m = cases[target.name].metrics
+        progress(
+            f"  [{name}] target {target.name}: velocity RMS error BMC {m['BMC']['vel_rms']:.2e} "
+            f"(plain {m['BMC_plain']['vel_rms']:.2e}), CTM {m['CTM']['vel_rms']:.2e}, "
+            f"ILC {m['ILC']['vel_rms']:.2e} rad/s"
+        )
+    return ArmResult(
+        spec,
+        structure,
+        table,
+        robust,
+        identification,
+        basis_learning,
+        target_learning,
+        cases,
+        exact,
+        time.perf_counter() - start,
+    )

@@ -1,0 +1,171 @@
+"""MuJoCo plants, ILC and identification for arms of any number of joints (issue: any serial arm).
+
+Cross-checks against Pinocchio, which bmc did not write either: MuJoCo's inverse dynamics and
+mass matrix of the shipped three-joint arm and of a six-joint arm equal Pinocchio's RNEA and CRBA
+of the same MJCF; the model-regressor identification recovers the arm's base parameters from its
+own trial logs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bmc.control import HybridController
+from bmc.errors import BmcError
+from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets, run_arm
+from bmc.identify import ctm_torque, estimate_model
+from bmc.ilc import ModelInertiaGuess, load_spec
+from bmc.plants.analytic import PlantConditions
+from bmc.plants.base import Reference, quintic_reference
+from bmc.plants.mujoco import MujocoPlant, default_model_path
+from bmc.structure import ModelStructure
+from bmc.structure.model import load_model
+
+pin = pytest.importorskip("pinocchio")
+
+PLANAR3 = default_model_path(ARM_MODEL)
+ARM6 = str(Path(__file__).parent / "data" / "arm6.xml")
+MODELS = {"planar3": PLANAR3, "arm6": ARM6}
+
+# Both sides run exact recursive algorithms on the same numbers (measured 1.8e-15 and 7.1e-15
+# N·m on torques of 11-16 N·m): 1e-10 leaves room for rounding and nothing else.
+TORQUE_TOL = 1e-10
+
+
+def _states(n: int, size: int = 7, seed: int = 1):
+    rng = np.random.default_rng(seed)
+    return tuple(rng.uniform(-2.0, 2.0, (size, n)) for _ in range(3))
+
+
+def _pinocchio_torque(path, q, qd, qdd, gravity: bool, damping) -> np.ndarray:
+    model = load_model(path)  # reads armature as Pinocchio's rotor inertia
+    if not gravity:
+        model.gravity = pin.Motion.Zero()
+    data = model.createData()
+    rigid = np.array([pin.rnea(model, data, *x) for x in zip(q, qd, qdd, strict=True)])
+    return rigid + damping * qd
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+@pytest.mark.parametrize("gravity", [True, False])
+def test_inverse_dynamics_equals_pinocchio(name, gravity):
+    plant = MujocoPlant(MODELS[name], frictionloss=False, gravity=gravity)
+    q, qd, qdd = _states(plant.n_joints)
+    expected = _pinocchio_torque(MODELS[name], q, qd, qdd, gravity, plant.model.dof_damping.copy())
+    np.testing.assert_allclose(
+        plant.inverse_dynamics(q, qd, qdd), expected, rtol=0, atol=TORQUE_TOL
+    )
+    if gravity:  # gravity does act: off, the torque differs
+        off = MujocoPlant(MODELS[name], frictionloss=False, gravity=False)
+        assert np.max(np.abs(off.inverse_dynamics(q, qd, qdd) - expected)) > 1.0
+
+
+def test_model_inertia_guess_is_mujocos_mass_matrix():
+    import mujoco
+
+    plant = MujocoPlant(ARM6)
+    q = _states(6)[0]
+    guess = ModelInertiaGuess(ARM6)
+    data = mujoco.MjData(plant.model)
+    full = np.empty((6, 6))
+    for qi, h in zip(q, guess.mass_matrix(q), strict=True):
+        data.qpos[:] = qi
+        mujoco.mj_forward(plant.model, data)
+        mujoco.mj_fullM(plant.model, data, full)
+        np.testing.assert_allclose(h, full, rtol=0, atol=1e-12)  # CRBA on both sides
+    assert guess.n_joints == 6
+
+
+def _reference(n: int) -> Reference:
+    scales = (0.8, -1.0, 1.2, 0.6, -0.7, 0.9)[:n]
+    starts = (-20.0, 30.0, -10.0, 15.0, -25.0, 5.0)[:n]
+    return quintic_reference(scales=scales, start_deg=starts, rate=1.25)
+
+
+@pytest.mark.parametrize("name", list(MODELS))
+def test_oracle_trial_tracks_and_repeats(name):
+    plant = MujocoPlant(MODELS[name], conditions=PlantConditions.noise(3))
+    n = plant.n_joints
+    ref = _reference(n)
+    controller = HybridController(np.full(n, 2.0), np.full(n, 30.0))
+    oracle = plant.run_trial(ref, plant.oracle(ref), controller, trial=4)
+    pd = plant.run_trial(ref, np.zeros_like(ref.q), controller, trial=4)
+
+    def rms(log):
+        return np.sqrt(np.mean((log.qd_true - ref.qd) ** 2))
+
+    # The oracle ignores the torque's hold over each period and the noise; PD alone lags by
+    # tenths of rad/s. Measured ratios 60-300; 20 says the feedforward does the work.
+    assert rms(oracle) * 20 < rms(pd)
+    again = plant.run_trial(ref, plant.oracle(ref), controller, trial=4)
+    np.testing.assert_array_equal(again.q, oracle.q)  # the same (seed, trial), the same trial
+    assert oracle.q.shape == (ref.n_samples, n)
+    assert np.any(oracle.q != oracle.q_true)  # quantisation and noise reach the measurement
+
+
+def test_joint_counts_must_match():
+    plant = MujocoPlant(PLANAR3)
+    ref = _reference(3)
+    with pytest.raises(BmcError, match=r"controller: expected gains for 3 joints .*got 2"):
+        plant.run_trial(ref, np.zeros_like(ref.q), HybridController())
+    two = quintic_reference()
+    with pytest.raises(BmcError, match=r"reference: expected 3 joints .*got 2"):
+        plant.run_trial(two, np.zeros_like(two.q), HybridController((1, 1, 1), (9, 9, 9)))
+    limited = MujocoPlant(PLANAR3, conditions=PlantConditions(saturation=True))
+    with pytest.raises(BmcError, match=r"PlantConditions\.torque_limit: expected 3 values"):
+        limited.run_trial(ref, np.zeros_like(ref.q), HybridController((1, 1, 1), (9, 9, 9)))
+    with pytest.raises(BmcError, match=r"MujocoPlant\.gravity: expected True or False"):
+        MujocoPlant(PLANAR3, gravity=1)
+
+
+def test_model_identification_recovers_base_parameters():
+    """Trials on the arm (frictionloss off, no noise) give back its base parameters."""
+    plant = MujocoPlant(PLANAR3, frictionloss=False)
+    structure = ModelStructure.from_file(PLANAR3, coulomb=False)
+    spec = load_spec(arm_spec_path())
+    logs = []
+    for motion in spec.motions[:6]:
+        ref = spec.reference(motion)
+        logs.append(plant.run_trial(ref, plant.oracle(ref), spec.controller))
+    ident = estimate_model(logs, structure)
+    assert ident.success, ident.message
+    model = load_model(PLANAR3)
+    theta = np.concatenate([model.inertias[k].toDynamicParameters() for k in range(1, 4)])
+    truth = structure.constants(theta, plant.model.dof_armature, plant.model.dof_damping)
+    estimate = structure.constants(ident.theta[:30], ident.theta[30:33], ident.theta[33:36])
+    # The Savitzky-Golay derivatives of the logged angles err by ~1e-4 relative (identify.py's
+    # notes); the base parameters come back to that order (measured 3e-5 of the largest).
+    np.testing.assert_allclose(estimate, truth, rtol=0, atol=1e-3 * np.abs(truth).max())
+    target = arm_targets()[0]
+    exact = plant.oracle(spec.reference(target))
+    ctm = ctm_torque(ident, target, spec.rate)
+    assert np.max(np.abs(ctm - exact)) < 1e-3 * np.abs(exact).max()
+
+
+def test_model_identification_rejects_other_arms():
+    structure = ModelStructure.from_file(PLANAR3)
+    ref = quintic_reference()
+    log = MujocoPlant().run_trial(ref, np.zeros_like(ref.q), HybridController())
+    with pytest.raises(BmcError, match=r"logs\[0\]: expected 3 joints \(the structure's\), got 2"):
+        estimate_model([log], structure)
+
+
+def test_three_joint_arm_end_to_end():
+    """Learned basis, composed target, CTM and ILC on the target, on MuJoCo under gravity."""
+    lines = []
+    result = run_arm(trials=30, progress=lines.append, targets=arm_targets()[:1])
+    m = result.metrics
+    assert m["n_joints"] == 3 and m["n_unknowns"] == 25 and m["basis_motions"] == 10
+    # Exact basis torques compose the exact torque (issue: 1e-6 of peak; measured 3.8e-12).
+    assert m["exact_composition_error"] < 1e-8
+    row = m["cases"]["1"]
+    # Measured at 30 trials: BMC 1.06x ILC, 4.4x better than plain, PD 80x worse.
+    assert row["BMC"]["vel_rms"] < 2.0 * row["ILC"]["vel_rms"]
+    assert row["BMC"]["vel_rms"] * 2 < row["BMC_plain"]["vel_rms"]
+    assert row["BMC"]["vel_rms"] * 20 < row["PD"]["vel_rms"]
+    assert row["CTM"]["vel_rms"] * 20 < row["PD"]["vel_rms"]
+    assert m["band_coverage"]["1"] >= 0.9
+    assert any("target 1" in line for line in lines)
