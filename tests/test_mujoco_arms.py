@@ -169,3 +169,33 @@ def test_three_joint_arm_end_to_end():
     assert row["CTM"]["vel_rms"] * 20 < row["PD"]["vel_rms"]
     assert m["band_coverage"]["1"] >= 0.9
     assert any("target 1" in line for line in lines)
+
+
+def test_three_joint_session_through_files(tmp_path):
+    """`bmc ilc init` / `step` on the three-joint spec: one column per joint, models found."""
+    from bmc.cli import main
+    from bmc.io import joint_columns, read_csv, write_csv
+
+    state = tmp_path / "state"
+    motion = ["--motion", "m1"]
+    assert main(["ilc", "init", str(arm_spec_path()), "--state", str(state), *motion]) == 0
+    names = ["t_s", *joint_columns("q", "rad", 3), *joint_columns("qd", "rad_s", 3)]
+    assert (state / "reference.csv").read_text().startswith(",".join(names) + "\n")
+    spec = load_spec(arm_spec_path())
+    ref = spec.reference(spec.motion("m1"))
+    plant = MujocoPlant(PLANAR3)
+    feedforward = state / "feedforward_000.csv"
+    for trial in range(2):
+        cols = read_csv(feedforward, ["t_s", *joint_columns("tau", "Nm", 3)])
+        ff = np.column_stack([cols[c] for c in joint_columns("tau", "Nm", 3)])
+        log = plant.run_trial(ref, ff, spec.controller, trial)
+        write_csv(tmp_path / "log.csv", {"t_s": log.t, "q1_rad": log.q[:, 0],
+                                         "q2_rad": log.q[:, 1], "q3_rad": log.q[:, 2]})  # fmt: skip
+        # The session's copy of the spec names planar3.xml relative to the original's folder.
+        assert main(["ilc", "step", "--state", str(state), "--log", str(tmp_path / "log.csv")]) == 0
+        feedforward = state / f"feedforward_{trial + 1:03d}.csv"
+    errors = read_csv(state / "errors.csv", ["trial", "qd1_rms_rad_s", "qd3_rms_rad_s"])
+    # Learning from zero feedforward: the second trial tracks better than the first.
+    assert errors["qd1_rms_rad_s"][1] < errors["qd1_rms_rad_s"][0]
+    write_csv(tmp_path / "bad.csv", {"t_s": log.t, "q1_rad": log.q[:, 0], "q2_rad": log.q[:, 1]})
+    assert main(["ilc", "step", "--state", str(state), "--log", str(tmp_path / "bad.csv")]) == 2

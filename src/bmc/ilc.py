@@ -1597,13 +1597,17 @@ def default_spec_path() -> Path:
     return Path(str(resources.files("bmc") / "data" / "table_i.toml"))
 
 
-def load_spec(path: str | os.PathLike) -> IlcSpec:
+def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) -> IlcSpec:
     """Read a learning spec strictly (the format is in ``bmc/data/table_i.toml``).
 
     Parameters
     ----------
     path : path-like
         The spec TOML.
+    folder : path-like, optional
+        Model files the spec names (``guess_model``, ``[structure] model``) are relative to it;
+        the spec's own folder by default (a session's copy of a spec reads them from the
+        original's folder).
 
     Returns
     -------
@@ -1615,6 +1619,7 @@ def load_spec(path: str | os.PathLike) -> IlcSpec:
         On an unknown or missing key or a bad value, naming the file and the key.
     """
     path = Path(path)
+    folder = path.parent if folder is None else Path(folder)
     data = _load_toml(path)
     doc = _Table(data, str(path))
     primitive = _primitive(doc.get("primitive", "table"))
@@ -1633,7 +1638,7 @@ def load_spec(path: str | os.PathLike) -> IlcSpec:
         )
         rate = ctl.get("rate_Hz", "number", "Hz", default=1000.0, required=False)
         ctl.done()
-        law = _law(law_t, controller, path.parent)
+        law = _law(law_t, controller, folder)
         settings = {}
         if lrn is not None:
             for key, kind in _SETTINGS_KEYS:
@@ -1651,7 +1656,7 @@ def load_spec(path: str | os.PathLike) -> IlcSpec:
             name = t.get("name", "string", "a motion name")
             motions.append(_motion(t, primitive, f"{path} motion[{i}] {name!r}", name))
             t.done()
-        structure = _structure(structure_table, motions, path)
+        structure = _structure(structure_table, motions, path, folder)
         return IlcSpec(
             primitive, tuple(motions), controller, rate, learner, path.read_text(), structure
         )
@@ -1748,8 +1753,9 @@ class StepReport:
     next_feedforward: Path
 
 
-def _session_meta(spec_hash: str, motion: str) -> dict:
-    return {"kind": "ilc-session", "spec_sha256": spec_hash, "motion": motion}
+def _session_meta(spec_hash: str, motion: str, folder: str) -> dict:
+    # The spec's folder: model files it names are read from there by every step.
+    return {"kind": "ilc-session", "spec_sha256": spec_hash, "motion": motion, "folder": folder}
 
 
 def init_session(
@@ -1787,7 +1793,8 @@ def init_session(
     write_csv(state_dir / _REFERENCE, cols)
     atomic_write(state_dir / _SESSION_SPEC, spec.source)
     state = spec.learner.start(ref.n_samples)
-    meta = _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name)
+    folder = str(Path(spec_path).resolve().parent)
+    meta = _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name, folder)
     save_state(state_dir, state, ref.t, meta, prune=False)
     return state_dir / _ff_name(0)
 
@@ -1905,12 +1912,15 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
         raise BmcError(
             f"{state_dir}: not an ILC session (no {_SESSION_SPEC}); run `bmc ilc init` first"
         )
-    spec = load_spec(spec_file)
+    saved = _saved_meta(state_dir)
+    folder = saved.get("folder")
+    spec = load_spec(spec_file, folder if isinstance(folder, str) else None)
     # The reference is rebuilt from the session's copy of the spec exactly as init wrote it.
-    m = spec.motion(_saved_meta(state_dir).get("motion"))
+    m = spec.motion(saved.get("motion"))
     ref = spec.reference(m)
     state, meta = load_state(state_dir, ref.t, ref.n_joints)
-    if meta != _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name):
+    spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
+    if meta != _session_meta(spec_hash, m.name, folder):
         raise BmcError(f"{state_dir}: {_SESSION_SPEC} does not match the session's state")
     if state.status != "running":
         raise BmcError(

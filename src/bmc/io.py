@@ -509,7 +509,11 @@ def _switch(table: _Table, key: str) -> bool:
     return value
 
 
-def _structure(table: _Table | None, motions: list[Motion], path: Path) -> Structure:
+def _structure(
+    table: _Table | None, motions: list[Motion], path: Path, folder: Path | None = None
+) -> Structure:
+    """The ``[structure]`` table of a file at ``path``; a model file is relative to ``folder``
+    (the file's own folder by default)."""
     if table is None:
         return PaperTwoLink()
     kinds = '"paper_two_link", "time_scale_only" or "model"'
@@ -521,7 +525,7 @@ def _structure(table: _Table | None, motions: list[Motion], path: Path) -> Struc
         switches = {k: _switch(table, k) for k in _MODEL_SWITCHES}
         table.done()
         try:
-            return ModelStructure.from_file(path.parent / model, **switches)
+            return ModelStructure.from_file((folder or path.parent) / model, **switches)
         except BmcError as exc:
             raise FileFormatError(f"{path}: {exc}") from None
     table.done()
