@@ -220,6 +220,7 @@ def test_runaway_state_raises(tmp_path, monkeypatch, path):
 
 def test_bench_figure():
     assert mujoco_trial_ms(repeats=1) > 0.0
+    assert mujoco_trial_ms(repeats=1, name="planar3.xml") > 0.0
     with pytest.raises(BmcError, match="repeats"):
         mujoco_trial_ms(repeats=0)
 

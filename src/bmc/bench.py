@@ -72,7 +72,8 @@ def run(quick: bool = False) -> dict:
         manipulator, :class:`~bmc.structure.ModelStructure`) on the 2001-sample grid, median.
         ``trial_ms``: one 2.5 s trial (Table II Case 2, oracle feedforward) of the analytic plant
         at 1 kHz under the hybrid controller, median. ``mujoco_trial_ms``: the same trial on the
-        MuJoCo plant (shipped MJCF, 1 ms physics step), median.
+        MuJoCo plant (shipped MJCF, 1 ms physics step), median. ``mujoco_trial3_ms``: a 2.5 s
+        trial of the shipped three-joint arm under gravity on MuJoCo, median.
     """
     table = p_table(exact_basis(TwoLinkArm(), table_i()))
     target = table_ii()[0]
@@ -86,4 +87,5 @@ def run(quick: bool = False) -> dict:
         "model_regressors_ms": _model_regressors_s(3 if quick else 20) * 1e3,
         "trial_ms": trial_ms(repeats=10 if quick else 200),
         "mujoco_trial_ms": mujoco_trial_ms(repeats=2 if quick else 20),
+        "mujoco_trial3_ms": mujoco_trial_ms(repeats=2 if quick else 20, name="planar3.xml"),
     }

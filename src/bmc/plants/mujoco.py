@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from bmc.control import HybridController, feedback_law, saturate
+from bmc.control import PAPER_KP, PAPER_KV, HybridController, feedback_law, saturate
 from bmc.errors import BmcError
 from bmc.plants.analytic import PlantConditions
 from bmc.plants.base import (
@@ -486,18 +486,28 @@ class MujocoPlant(OracleFromInverseDynamics):
         )
 
 
-def mujoco_trial_ms(repeats: int = 20) -> float:
-    """Median wall time of one 2.5 s trial at 1 kHz on the shipped MuJoCo model, ms.
+# The benchmark trial per shipped model: scales, start (deg) and the gains of its learning spec.
+_BENCH_TRIALS = {
+    DEFAULT_MODEL: ((0.8, 1.2), (-30.0, 10.0), PAPER_KV, PAPER_KP),
+    "planar3.xml": ((0.8, -1.0, 1.2), (-20.0, 30.0, -10.0), (3.0, 1.2, 0.4), (60.0, 25.0, 8.0)),
+}
 
-    For ``bmc bench`` (as ``mujoco_trial_ms``): the paper's Case 2 motion (quintic,
-    ``r(t) = 1.25 t``) with the MuJoCo oracle feedforward and the paper's gains, frictionloss
-    and armature on, the model's own time step; the time covers the whole
-    :meth:`MujocoPlant.run_trial` call, after a warm-up.
+
+def mujoco_trial_ms(repeats: int = 20, name: str = DEFAULT_MODEL) -> float:
+    """Median wall time of one 2.5 s trial at 1 kHz on a shipped MuJoCo model, ms.
+
+    For ``bmc bench`` (as ``mujoco_trial_ms`` and ``mujoco_trial3_ms``): a quintic on
+    ``r(t) = 1.25 t`` (the paper's Case 2 on the two-joint arm, a three-joint one on
+    ``planar3.xml``) with the MuJoCo oracle feedforward and the gains of the model's learning
+    spec, frictionloss, armature and gravity as the model has them, the model's own time step;
+    the time covers the whole :meth:`MujocoPlant.run_trial` call, after a warm-up.
 
     Parameters
     ----------
     repeats : int
         Number of timed trials, >= 1.
+    name : str, optional
+        One of :data:`SHIPPED_MODELS`.
 
     Returns
     -------
@@ -506,14 +516,15 @@ def mujoco_trial_ms(repeats: int = 20) -> float:
     """
     if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
         raise BmcError(f"mujoco_trial_ms: repeats: expected an integer >= 1, got {repeats!r}")
-    plant = MujocoPlant()
-    reference = quintic_reference()
+    plant = MujocoPlant(default_model_path(name))  # refuses a name not shipped
+    scales, start, kv, kp = _BENCH_TRIALS[name]
+    reference = quintic_reference(scales, start)
     feedforward = plant.oracle(reference)
-    controller = HybridController()
+    controller = HybridController(kv, kp)
     plant.run_trial(reference, feedforward, controller)  # warm the caches
     times = np.empty(int(repeats))
     for i in range(times.size):
-        start = time.perf_counter()
+        start_s = time.perf_counter()
         plant.run_trial(reference, feedforward, controller)
-        times[i] = time.perf_counter() - start
+        times[i] = time.perf_counter() - start_s
     return float(np.median(times) * 1e3)
