@@ -47,7 +47,10 @@ def test_physics_in_the_paper_condition(demo_out):
     """With the paper's structure and no noise, learning on the target itself beats the paper's
     composition (eq. 26 as written), CTM and PD, and feedback alone is worst. (Robust composition
     may beat ILC where ILC's 100 trials have not reached its floor: Case 1's slow ending.)"""
-    cases = json.loads((demo_out / "metrics.json").read_text())["conditions"]["paper"]["cases"]
+    paper = json.loads((demo_out / "metrics.json").read_text())["conditions"]["paper"]
+    cases = paper["cases"]
+    # The predicted band covers the difference to ILC's torque (measured 0.952-0.997).
+    assert min(paper["band_coverage"].values()) >= 0.9
     for case, row in cases.items():
         for key in ("vel_rms", "pos_rms"):
             for other in ("BMC_plain", "CTM", "PD"):
@@ -60,7 +63,14 @@ def test_robust_composition_in_the_stribeck_condition():
     paper's structure holds (seed 0; deterministic)."""
     from bmc.experiments.demo import run
 
-    metrics = run(None, conditions=["stribeck", "realistic"], progress=lambda line: None).metrics
+    conditions = ["stribeck", "rotor", "realistic"]
+    metrics = run(None, conditions=conditions, progress=lambda line: None).metrics
+    # Issue 6: the predicted 90 % band covers the measured difference to ILC's torque at >= 90 %
+    # of samples in every case, also where the paper's structure is wrong (measured seed 0:
+    # stribeck 0.962-0.995, rotor 0.964-0.998, realistic 0.918-0.999).
+    for name in conditions:
+        for case, coverage in metrics["conditions"][name]["band_coverage"].items():
+            assert coverage >= 0.9, (name, case)
     # Issue 7: with rotor-inertia columns, composition in the realistic condition is within 3x
     # of ILC on the target in every case (measured at most 2.02x; 3.18x without the columns).
     for row in metrics["conditions"]["realistic"]["cases"].values():
@@ -75,5 +85,3 @@ def test_robust_composition_in_the_stribeck_condition():
     for case, row in cases.items():
         assert row["BMC"]["vel_rms"] <= 1.5 * row["ILC"]["vel_rms"], case
         assert row["BMC_designed"]["vel_rms"] <= 2.5 * row["ILC"]["vel_rms"], case
-        # The predicted 90 % band holds at >= 90 % of samples (measured 0.956-0.995).
-        assert m["band_coverage"][case] >= 0.9, case

@@ -11,7 +11,8 @@ from bmc.experiments.exact import exact_basis, exact_torque
 from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
 from bmc.filtering import zero_phase_lowpass
 from bmc.motion import Motion
-from bmc.robust import RobustSettings, robust_p_table
+from bmc.plants.two_link import TwoLinkArm
+from bmc.robust import RobustSettings, _unexplained, robust_p_table
 from bmc.structure import TimeScaleOnly
 from bmc.timescale import Linear
 
@@ -38,6 +39,35 @@ def test_exact_data_stay_exact(arm, paper_basis, case):
     table = robust_p_table(paper_basis).table
     target = table_ii()[case]
     assert relative_error(compose(table, target).tau, exact_torque(arm, target)[1]) < 1e-8
+
+
+def test_form_misfit(paper_basis):
+    """``p - Φc`` is zero where eq. (22) holds, and shows a structure the arm does not have."""
+    exact = robust_p_table(paper_basis).table
+    assert exact.errors.form_misfit is not None
+    # Exact torques fit eq. (22)'s form exactly: rounding only (measured 9e-16 of p's peak).
+    assert np.abs(exact.errors.form_misfit).max() < 1e-10 * np.abs(exact.p).max()
+    rotor = robust_p_table(exact_basis(TwoLinkArm(joint2_rotor=True), table_i())).table
+    # Joint 2's rotor inertia (0.21 kg m², a quarter of H22) is no constant of eq. (22).
+    assert np.abs(rotor.errors.form_misfit).max() > 1e-2 * np.abs(rotor.p).max()
+
+
+def test_row_errors_explain_at_most_their_share():
+    """The model term keeps what the row errors (known by their RMS σ only) leave unexplained
+    either as white noise (σ² at every instant) or shaped like the residual."""
+    k, sigma = 400, np.full(4, 0.1)  # two motions, two joints
+    t = np.linspace(0.0, 1.0, k)
+    # A residual exactly the size of the row errors at every instant: nothing is left.
+    assert np.abs(_unexplained(np.full((k, 4), 0.1), sigma, 2)).max() < 1e-12  # rounding
+    # The same RMS at the ends only (where learned torques err): nothing left in the middle
+    # (the smoothing blurs the edges); at the ends, what white noise would leave (0.05 - 0.01).
+    ends = np.where((t < 0.1) | (t > 0.9), 0.1 * np.sqrt(5.0), 0.0)[:, None] * np.ones(4)
+    left = _unexplained(ends, sigma, 2)
+    assert np.abs(left[60:-60]).max() < 1e-12
+    np.testing.assert_allclose(left[:30], 0.2, rtol=1e-12)
+    # A residual beyond the row errors mid-motion is kept there, less σ².
+    middle = np.where(np.abs(t - 0.5) < 0.1, 0.3, 0.1)[:, None] * np.ones(4)
+    assert _unexplained(middle, sigma, 2)[k // 2, 0] == pytest.approx(np.sqrt(0.3**2 - 0.1**2))
 
 
 def test_noise_is_not_amplified(arm, paper_basis):

@@ -7,23 +7,33 @@ import pytest
 
 from bmc.compose import BasisMotion, BasisSet, compose, p_table
 from bmc.errors import BmcError
-from bmc.experiments.exact import exact_torque
-from bmc.experiments.paper import table_ii
+from bmc.experiments.exact import exact_basis, exact_torque
+from bmc.experiments.paper import table_i, table_ii
+from bmc.filtering import zero_phase_lowpass
 from bmc.io import load_basis, save_basis
+from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import robust_p_table
 from bmc.uncertainty import amplification, band, scaled_condition
 
 
-def _noisy(basis, sigma, seed):
+def _noisy(basis, sigma, seed, smooth_hz=None):
+    """The basis with Gaussian torque noise of std ``sigma`` N·m (optionally low-passed), and
+    ``tau_error = sigma``: noise of known size."""
     rng = np.random.default_rng(seed)
-    return BasisSet(
-        tuple(
-            BasisMotion(
-                b.motion, b.t, b.tau + rng.normal(scale=sigma, size=b.tau.shape), b.q, (sigma,) * 2
-            )
-            for b in basis.motions
-        )
-    )
+    out = []
+    for b in basis.motions:
+        noise = rng.normal(scale=sigma, size=b.tau.shape)
+        if smooth_hz is not None:
+            noise = zero_phase_lowpass(noise, 1e-3, smooth_hz)
+            noise *= sigma / noise.std(axis=0)
+        out.append(BasisMotion(b.motion, b.t, b.tau + noise, b.q, (sigma,) * 2))
+    return BasisSet(tuple(out))
+
+
+def _coverage(table, arm, target):
+    comp = compose(table, target)
+    err = np.abs(comp.tau - exact_torque(arm, target)[1])
+    return np.mean(err <= band(table, comp, 0.9), axis=0)
 
 
 @pytest.mark.parametrize("solver", ["plain", "robust"])
@@ -33,15 +43,45 @@ def test_band_covers_as_often_as_it_claims(arm, paper_basis, solver):
     for seed in range(4):
         noisy = _noisy(paper_basis, 0.05, seed)
         table = p_table(noisy) if solver == "plain" else robust_p_table(noisy).table
-        for target in table_ii():
-            comp = compose(table, target)
-            err = np.abs(comp.tau - exact_torque(arm, target)[1])
-            coverage.append(np.mean(err <= band(table, comp, 0.9)))
+        coverage += [np.mean(_coverage(table, arm, target)) for target in table_ii()]
     # Each case's errors are correlated in time, so one case's coverage scatters (measured
     # 0.87-0.99); over 20 draws the mean must reach the claim, and not overshoot it by much
-    # (measured 0.95 plain, 0.96 robust: the interpolated grid averages a little noise away).
+    # (measured 0.952 plain, 0.947 robust: the interpolated grid averages a little noise away).
     assert min(coverage) > 0.8
     assert 0.9 <= np.mean(coverage) < 0.99
+
+
+def test_band_covers_smooth_noise(arm, paper_basis):
+    """Noise low-passed at 5 Hz (a learned torque's error is smooth) of known size: robust
+    composition leans on eq. (22)'s constants, whose covariance assumes errors independent from
+    instant to instant and so comes out too small; the leave-one-motion-out residuals show what
+    it misses, and the model term keeps it (the row errors are credited only with their share
+    of the residual at each instant, see :func:`bmc.robust.robust_p_table`)."""
+    coverage = []
+    for seed in range(4):
+        table = robust_p_table(_noisy(paper_basis, 0.05, seed, smooth_hz=5.0)).table
+        coverage += [np.mean(_coverage(table, arm, target)) for target in table_ii()]
+    # Measured mean 0.917, per case 0.79-1.00 (0.43 when the row errors were credited with σ²
+    # at every instant); 20 draws of time-correlated errors scatter more than white ones.
+    assert min(coverage) > 0.75
+    assert 0.9 <= np.mean(coverage) < 0.99
+
+
+def test_band_covers_a_structure_error():
+    """Exact torques of an arm with joint 2's rotor inertia, which eq. (4) lacks: every error is
+    a model error. Cases 1 and 3 (dr/dt from 1.1 to 2.5) carry most of it to joint 1 through
+    ``N_x2 ∫p``, which no basis motion samples (their ``N_x2`` is zero); ``p``'s misfit to eq.
+    (22)'s form brings it into the band."""
+    arm = TwoLinkArm(joint2_rotor=True)
+    table = robust_p_table(exact_basis(arm, table_i())).table
+    coverage = np.array([_coverage(table, arm, target) for target in table_ii()])
+    # Measured per case 0.96, 1.00, 0.87, 1.00, 0.85 (both joints; without the misfit term 0.67,
+    # 1.00, 0.61, 0.96, 0.79), and joint 1 of Cases 1 and 3 at 0.999 and 0.948 (0.52, 0.57).
+    # Joint 2 of Cases 3 and 5 stays near 0.7-0.8: the target's own rotor torque, of other
+    # scales than any basis motion's, is extrapolated.
+    assert np.all(coverage[[0, 2], 0] > 0.9)
+    assert np.all(coverage.mean(axis=1) > 0.8)
+    assert coverage.mean() > 0.9
 
 
 def test_amplification_is_the_linear_map(arm, paper_basis):

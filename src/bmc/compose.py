@@ -211,6 +211,11 @@ class ErrorModel:
     model_error : numpy.ndarray, shape (K, n_joints), optional
         RMS error of composition that the row errors do not explain, per joint, N·m: the excess
         of leave-one-motion-out residuals over their predicted size.
+    form_misfit : numpy.ndarray, shape (N, n_unknowns), optional
+        ``p(t) − Φ(t) c`` on the table's grid (robust composition): how far ``p`` departs from
+        eq. (22)'s form with the fitted constants. Zero where the structure holds and the
+        torques are exact; a structure error (a rotor inertia the structure lacks) shows in it
+        as the part of ``p`` no constant of eq. (22) explains.
     """
 
     sensitivity: np.ndarray
@@ -219,6 +224,7 @@ class ErrorModel:
     coefficient_covariance: np.ndarray | None = None
     model_t: np.ndarray | None = None
     model_error: np.ndarray | None = None
+    form_misfit: np.ndarray | None = None
 
 
 def row_errors(basis: BasisSet) -> np.ndarray:

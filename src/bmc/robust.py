@@ -22,6 +22,12 @@ on the whole primitive grid is the minimiser of
 
 ``λ → 0`` (with ``w = 1``) is the plain eq. (26); ``λ → ∞`` is eq. (22) with fitted constants.
 Optionally the basis torques are low-pass filtered (zero-phase) first.
+
+The table's error model (:class:`~bmc.compose.ErrorModel`) carries what
+:func:`bmc.uncertainty.band` needs beyond the row errors: the part of the leave-one-motion-out
+residuals that the row errors do not explain (``model_error``), and ``p``'s misfit to eq. (22)'s
+form (``form_misfit``), the one evidence of a structure error in ``∫p``, which no basis motion of
+a linear time scale samples.
 """
 
 from __future__ import annotations
@@ -200,6 +206,27 @@ def _smooth(x: np.ndarray, width: int) -> np.ndarray:
     return np.stack([np.convolve(pad[:, j], kernel, mode="valid") for j in range(x.shape[1])], 1)
 
 
+def _unexplained(residuals: np.ndarray, sigma: np.ndarray, nj: int) -> np.ndarray:
+    """RMS of the leave-one-motion-out residuals that the row errors do not explain, per joint.
+
+    ``residuals`` (K, n_rows), N·m, are pooled over motions per joint and smoothed over ~2 % of
+    ``T`` (one instant's residual is one sample of a variance): ``s(t)``. A row's error is known
+    only as its RMS ``σ`` over the motion (``tau_error``), not its profile in time. Spread evenly
+    (white noise) it explains ``σ²`` of ``s`` at every instant; shaped like the residual (a
+    learned torque errs most where the arm starts and stops, as the residual does) it explains
+    ``σ² s(t) / mean(s)``. Both profiles have the RMS ``σ``, and which holds is unknown: each
+    instant credits the row errors with the smaller, so the model term keeps whatever either
+    reading leaves unexplained. Returns (K, nj), N·m.
+    """
+    k = residuals.shape[0]
+    mean_sq = _smooth((residuals**2).reshape(k, -1, nj).mean(axis=1), max(3, k // 50))
+    own = (sigma**2).reshape(-1, nj).mean(axis=0)
+    level = mean_sq.mean(axis=0)
+    # Exact torques leave no residual at all: nothing to explain, nothing shaped.
+    shaped = np.divide(mean_sq, level, out=np.zeros_like(mean_sq), where=level > 0)
+    return np.sqrt(np.maximum(mean_sq - own * np.minimum(shaped, 1.0), 0.0))
+
+
 def _scale(c: np.ndarray, shapes: np.ndarray) -> np.ndarray:
     s = np.abs(c) * np.abs(shapes).max(axis=0)
     if not s.max() > 0:
@@ -284,11 +311,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     cv = np.sqrt(sq / (w.size * every.size))
     best = int(np.argmin(cv))
 
-    # What the row errors do not explain, per joint, pooled over motions and smoothed over ~2 % of
-    # T (one instant's residual is one sample of a variance).
-    mean_sq = (residuals[best] ** 2).reshape(t_cv.size, -1, nj).mean(axis=1)
-    own = (sigma**2).reshape(-1, nj).mean(axis=0)
-    model_error = np.sqrt(np.maximum(_smooth(mean_sq, max(3, t_cv.size // 50)) - own, 0.0))
+    model_error = _unexplained(residuals[best], sigma, nj)
 
     t, b, y, shapes, w = _system(basis, settings.samples, settings)
     c = _fit(b, y, shapes, w, every)
@@ -301,6 +324,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         coefficient_covariance=_coefficient_covariance(b, shapes, w, rw, sigma),
         model_t=t_cv,
         model_error=model_error,
+        form_misfit=p - shapes * c,
     )
     table = PTable.from_p(structure, basis.primitive, t, p, cond, errors)
     return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)

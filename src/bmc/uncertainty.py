@@ -5,13 +5,24 @@ A composed torque is linear in the basis torques, so their errors reach it throu
 error on every basis torque row to the composed torque, over time, and :func:`band` the predicted
 half-width of the composed torque's error at a chosen coverage:
 
-``var = Σ_r (N_x1 K_r σ_r)²  +  walk  +  diag(M C Mᵀ)  +  model²``
+``var = Σ_r (N_x1 K_r σ_r)²  +  walk  +  diag(M C Mᵀ)  +  model²  +  (N_x2 ∫m)²``
 
 with ``K = ∂p/∂tau_BM`` at the instant, ``σ_r`` each row's estimated error (``tau_error``),
 ``M = N_x1 ∂p/∂c + N_x2 ∫ ∂p/∂c`` and ``C`` the covariance of robust composition's fitted
 constants, and ``model`` the part of the leave-one-motion-out residuals that the row errors do
 not explain; row errors independent from grid instant to instant add to ``N_x2 ∫p`` as a random
 walk. The half-width is ``z`` standard deviations (Gaussian).
+
+The last term is a structure error's way into the target through ``∫p``. Basis motions have
+linear time scales, so their ``N_x2`` is zero: leave-one-motion-out residuals never see an error
+of ``∫p``, yet a target with a nonlinear time scale weighs it by ``N_x2 ∝ α³β``. Robust
+composition's ``m = p − Φc`` (``ErrorModel.form_misfit``), ``p``'s misfit to eq.
+(22)'s form, is the evidence of that error: zero where the structure holds, and where it does
+not (a rotor inertia the structure lacks) the misfit's integral tracks the error of ``∫p``. It
+enters coherently (a systematic error, integrated as it is), through the target's own ``N_x2``.
+The misfit's noise, integrated, is a random walk that ``walk`` holds already; robust
+composition's weight keeps that double count small (white noise of known size leaves the
+coverage where it was, 0.947 for a 90 % claim in ``tests/test_uncertainty.py``).
 """
 
 from __future__ import annotations
@@ -128,4 +139,7 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
             [np.interp(comp.primitive_time, errors.model_t, col) for col in errors.model_error.T]
         )
         var += model**2
+    if errors.form_misfit is not None:
+        drift = cumulative_simpson(errors.form_misfit, x=table.t, axis=0, initial=0.0)
+        var += np.einsum("mju,mu->mj", n2, _at(table, comp, drift)) ** 2
     return norm.ppf(0.5 + coverage / 2.0) * np.sqrt(var)
