@@ -21,6 +21,8 @@ from bmc.design import (
     load_envelope,
     main_design,
     paper_basis,
+    population_regressors,
+    start_dependence,
 )
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
@@ -70,15 +72,37 @@ def test_objective_matches_direct_computation(five):
         assert amp.max_condition < 500
 
 
+def _params(basis):
+    """The optimiser's parameters of basis motions: one candidate, (1, M, 2 n + 1)."""
+    return np.array([[(*m.scales, *m.start, m.time_scale.rate) for m in basis]])
+
+
 def test_optimiser_kernel_agrees_with_amplification():
     env = load_envelope(SHIPPED)
-    eta, n1, n2, dt = _objective_data(env)
+    data = _objective_data(env)
     rng = np.random.default_rng(1)
     for basis in (table_i(), [_random_basis_motion(rng, i) for i in range(4)]):
-        params = np.array([[(*m.scales, m.start[1], 1.0 / m.time_scale.rate) for m in basis]])
-        kernel = _population_worst(params, eta, n1, n2, env.basis_error, dt)[0]
+        b = population_regressors(env.structure, env.primitive, _params(basis), data.t)
+        kernel = _population_worst(b, data.n1, data.n2, data.sigma, data.dt)[0]
         # Cholesky of B^T B loses cond(B)^2 eps (~4e-9 for Table I) against the SVD.
         assert kernel == pytest.approx(amplification(basis, env.targets).worst, rel=1e-7)
+
+
+def test_population_regressors_are_eq_20():
+    """The compiled population path gives PaperTwoLink's own eq. (20), to the bit."""
+    rng = np.random.default_rng(2)
+    basis = [_random_basis_motion(rng, i) for i in range(5)]
+    t = np.linspace(0.0, PRIMITIVE.duration, 41)
+    b = population_regressors(PaperTwoLink(), PRIMITIVE, _params(basis), t)[0]
+    expected = np.concatenate([PaperTwoLink().regressors(m, t)[0] for m in basis], axis=1)
+    assert np.array_equal(b, expected)
+
+
+def test_only_joint_2_start_is_designed_under_eq_20():
+    # Eq. (20) depends on joint 2's angle only: q01 is no design variable.
+    assert start_dependence(PaperTwoLink(), PRIMITIVE).tolist() == [False, True]
+    env = load_envelope(SHIPPED)
+    assert env.variables_per_motion == 4 and env.n_variables == 16
 
 
 def _random_basis_motion(rng, i):
@@ -152,8 +176,10 @@ def test_summary_names_both_objectives(designed):
 
 
 def _small(env, **changes):
-    # A short search (5 generations): for behaviour, not for quality.
-    return dataclasses.replace(env, max_iterations=5, population=5, **changes)
+    # A short search (5 generations, 200 simplex evaluations): for behaviour, not for quality.
+    return dataclasses.replace(
+        env, max_iterations=5, population=5, polish_evaluations=200, **changes
+    )
 
 
 def test_design_is_deterministic_and_least_squares_works():
