@@ -71,10 +71,11 @@ def test_robust_composition_in_the_stribeck_condition():
     for name in conditions:
         for case, coverage in metrics["conditions"][name]["band_coverage"].items():
             assert coverage >= 0.9, (name, case)
-    # Issue 7: with rotor-inertia columns, composition in the realistic condition is within 3x
-    # of ILC on the target in every case (measured at most 2.02x; 3.18x without the columns).
+    # Issue 7: with rotor-inertia columns, composition from the basis designed for them is within
+    # 3x of ILC on the target in every case of the realistic condition (measured at most 2.09x;
+    # BMC under the paper's structure 3.18x).
     for row in metrics["conditions"]["realistic"]["cases"].values():
-        assert row["BMC_rotor"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"]
+        assert row["BMC_designed_rotor"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"]
     m = metrics["conditions"]["stribeck"]
     cases = m["cases"]
     worst = {k: max(row[k]["vel_rms"] for row in cases.values()) for k in ("BMC_plain", "BMC")}

@@ -548,7 +548,9 @@ def write_demo_report(result, out: str | os.PathLike, arm=None) -> list[Path]:
     metrics = result.metrics["conditions"]
     shown = FIGURE_CONDITION if FIGURE_CONDITION in conds else next(iter(conds))
     c = conds[shown]
-    order = ("BMC_plain", "BMC", "BMC_designed", "BMC_rotor", "CTM", "ILC", "PD", "oracle")
+    order = (
+        "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle"
+    )  # fmt: skip
     present = next(iter(next(iter(metrics.values()))["cases"].values()))
     methods = [m for m in order if m in present]
     written: list[Path] = []
@@ -660,14 +662,14 @@ def write_demo_report(result, out: str | os.PathLike, arm=None) -> list[Path]:
             cases = metrics[n]["cases"]
             ratio = max(row["BMC"]["vel_rms"] / row["oracle"]["vel_rms"] for row in cases.values())
             text = f"{n}: BMC's worst case is {ratio:.2g}x the oracle's error"
-            if "BMC_rotor" in methods:
+            if "BMC_designed_rotor" in methods:
                 worst = {
                     k: max(row[k]["vel_rms"] / row["ILC"]["vel_rms"] for row in cases.values())
-                    for k in ("BMC", "BMC_rotor")
+                    for k in ("BMC", "BMC_designed_rotor")
                 }
                 text += (
-                    f", at most {worst['BMC']:.2g}x ILC's; with rotor-inertia columns "
-                    f"(BMC_rotor) at most {worst['BMC_rotor']:.2g}x ILC's"
+                    f", at most {worst['BMC']:#.3g}x ILC's; with rotor-inertia columns "
+                    f"(BMC_designed_rotor) at most {worst['BMC_designed_rotor']:#.3g}x ILC's"
                 )
             costs.append(text)
         blocks.append(
@@ -676,9 +678,10 @@ def write_demo_report(result, out: str | os.PathLike, arm=None) -> list[Path]:
                 "Where the paper's structure is wrong (joint 2's rotor inertia adds to H22 alone, "
                 "which eq. (4) cannot express), both BMC and CTM are biased: "
                 + "; ".join(costs)
-                + ". BMC_rotor composes under the structure derived from the arm's kinematics, "
-                "which has a column for joint 2's rotor inertia (11 unknowns, six basis motions: "
-                "the designed four and Table I's (a), (b)).",
+                + ". BMC_designed_rotor composes under the structure derived from the arm's "
+                "kinematics, which has a column for joint 2's rotor inertia (11 unknowns), from "
+                "seven basis motions `bmc design` chose for that structure "
+                "(`src/bmc/data/design_envelope_rotor.toml`).",
             )
         )
     if "BMC_designed" in methods:

@@ -12,10 +12,12 @@ the five Table II targets are then run with these feedforwards, each evaluated o
     robust composition from a basis designed for low noise amplification
     (``src/bmc/data/designed_basis.toml``, written by ``bmc design`` from the shipped envelope),
     learned on the same plant with the same learner;
-``BMC_rotor``
+``BMC_designed_rotor``
     robust composition under the structure derived from the arm's MJCF kinematics with
-    rotor-inertia columns (:class:`~bmc.structure.ModelStructure`), from the designed motions and
-    Table I's (a) and (b): the columns that mend the ``rotor`` and ``realistic`` conditions;
+    rotor-inertia columns (:class:`~bmc.structure.ModelStructure`, 11 unknowns), from seven
+    basis motions designed for it (``src/bmc/data/designed_rotor_basis.toml``, written by
+    ``bmc design`` from ``design_envelope_rotor.toml``): the columns that mend the ``rotor`` and
+    ``realistic`` conditions;
 ``CTM``
     the computed-torque method, eq. (5) with constants identified by least squares from the
     basis-motion trial logs — the very trials whose torques BMC composes, so both see the same data;
@@ -64,10 +66,8 @@ from bmc.ilc import (
 )
 from bmc.io import save_basis
 from bmc.plants.base import Plant, Reference, TrialLog
-from bmc.plants.mujoco import default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
-from bmc.structure import ModelStructure
 from bmc.uncertainty import band
 
 __all__ = [
@@ -83,6 +83,7 @@ __all__ = [
     "DemoResult",
     "case_run",
     "condition_plant",
+    "designed_rotor_spec_path",
     "designed_spec_path",
     "learn_basis",
     "learned_run",
@@ -107,7 +108,9 @@ _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
 }
 
 #: Feedforwards compared on every target.
-METHODS = ("BMC_plain", "BMC", "BMC_designed", "BMC_rotor", "CTM", "ILC", "PD", "oracle")
+METHODS = (
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle"
+)  # fmt: skip
 
 #: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
 BAND_Z = 1.6448536269514722
@@ -120,6 +123,18 @@ DEMO_TRIALS = 100
 #: The trial index every method is evaluated on: no learning run reaches it, and the plant keys
 #: noise and drift by trial, so every method meets the same disturbance.
 EVALUATION_TRIAL = 1_000_000
+
+
+def designed_rotor_spec_path() -> Path:
+    """The shipped basis designed by ``bmc design`` for the MJCF's structure with rotor columns.
+
+    Written from ``data/design_envelope_rotor.toml``; the spec's ``[structure]`` names it.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return default_spec_path().with_name("designed_rotor_basis.toml")
 
 
 def designed_spec_path() -> Path:
@@ -206,10 +221,14 @@ class ConditionResult:
         Its robust p-table (:func:`bmc.robust.robust_p_table`).
     designed : RobustTable
         The robust p-table of the designed basis (``bmc design``'s shipped spec).
+    designed_rotor : RobustTable
+        The robust p-table of the basis designed for the structure with rotor columns.
     basis_learning : dict of str to LearningResult
         ILC on each basis motion.
     designed_learning : dict of str to LearningResult
         ILC on each designed basis motion.
+    designed_rotor_learning : dict of str to LearningResult
+        ILC on each motion designed for the structure with rotor columns.
     target_learning : dict of str to LearningResult
         ILC on each target.
     identification : Identification
@@ -224,8 +243,10 @@ class ConditionResult:
     table: PTable
     robust: RobustTable
     designed: RobustTable
+    designed_rotor: RobustTable
     basis_learning: dict[str, LearningResult]
     designed_learning: dict[str, LearningResult]
+    designed_rotor_learning: dict[str, LearningResult]
     target_learning: dict[str, LearningResult]
     identification: Identification
     cases: dict[str, CaseRun]
@@ -293,21 +314,6 @@ def _exact_error(spec: IlcSpec, targets: Sequence) -> float:
         err = np.abs(compose(table, target, spec.rate).tau - exact)
         worst = max(worst, float(err.max() / np.abs(exact).max()))
     return worst
-
-
-def _rotor_basis(designed: BasisSet, paper: BasisSet) -> BasisSet:
-    """Designed motions + Table I's (a), (b) under the structure from the arm's MJCF kinematics.
-
-    That structure (:class:`~bmc.structure.ModelStructure`, rotor-inertia columns on) has 11
-    unknowns, so it needs six basis motions; the four designed ones and the first two of Table I
-    are learned in every condition anyway.
-    """
-    records = [
-        replace(b, motion=replace(b.motion, name=f"designed_{b.motion.name}"))
-        for b in designed.motions
-    ]
-    records += list(paper.motions[:2])
-    return BasisSet(tuple(records), ModelStructure.from_file(default_model_path()))
 
 
 def learn_basis(name, motions, plant, spec, learner, progress, label="basis", structure=None):
@@ -433,6 +439,7 @@ def _run_condition(
     plant: Plant,
     spec: IlcSpec,
     designed: Sequence,
+    rotor: IlcSpec,
     targets: Sequence,
     trials: int,
     out: Path | None,
@@ -444,13 +451,17 @@ def _run_condition(
     designed_basis, designed_learning, _ = learn_basis(
         name, designed, plant, spec, learner, progress, "designed"
     )
+    rotor_basis, rotor_learning, _ = learn_basis(
+        name, rotor.motions, plant, spec, learner, progress, "designed_rotor", rotor.structure
+    )
     if out is not None:
         save_basis(out / "basis" / name / "basis.toml", basis)
         save_basis(out / "basis" / f"{name}_designed" / "basis.toml", designed_basis)
+        save_basis(out / "basis" / f"{name}_designed_rotor" / "basis.toml", rotor_basis)
     table = p_table(basis)
     robust = robust_p_table(basis)
     designed_robust = robust_p_table(designed_basis)
-    rotor_robust = robust_p_table(_rotor_basis(designed_basis, basis))
+    rotor_robust = robust_p_table(rotor_basis)
     identification = estimate(logs)
 
     target_learning, cases = {}, {}
@@ -462,7 +473,7 @@ def _run_condition(
             "BMC_plain": compose(table, target, spec.rate).tau,
             "BMC": composed.tau,
             "BMC_designed": compose(designed_robust.table, target, spec.rate).tau,
-            "BMC_rotor": compose(rotor_robust.table, target, spec.rate).tau,
+            "BMC_designed_rotor": compose(rotor_robust.table, target, spec.rate).tau,
             "CTM": ctm_torque(identification, ref, spec.rate),
             "ILC": ilc.tau,
             "PD": np.zeros_like(ref.q),
@@ -480,8 +491,10 @@ def _run_condition(
         table,
         robust,
         designed_robust,
+        rotor_robust,
         basis_learning,
         designed_learning,
+        rotor_learning,
         target_learning,
         identification,
         cases,
@@ -542,13 +555,14 @@ def run(
     plants = {name: condition_plant(name, seed, model) for name in conditions}
     targets = table_ii()
     designed = load_spec(designed_spec_path()).motions
+    rotor = load_spec(designed_rotor_spec_path())
     exact = _exact_error(spec, targets)
     progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
     results = {}
     for i, name in enumerate(conditions, start=1):
         progress(f"[2/2] condition {name} ({i}/{len(conditions)}): learn, compose, identify, run")
         results[name] = _run_condition(
-            name, plants[name], spec, designed, targets, trials, out, progress
+            name, plants[name], spec, designed, rotor, targets, trials, out, progress
         )
     metrics = {
         "conditions": {
