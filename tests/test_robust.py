@@ -9,27 +9,14 @@ from bmc.compose import BasisMotion, BasisSet, compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
 from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
-from bmc.filtering import zero_phase_lowpass
 from bmc.motion import Motion
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustSettings, _unexplained, robust_p_table
 from bmc.structure import TimeScaleOnly
 from bmc.timescale import Linear
+from test_uncertainty import noisy_basis
 
 from conftest import relative_error
-
-
-def _noisy(basis, sigma, seed, smooth_hz=None):
-    """The basis with Gaussian torque noise of std ``sigma`` N·m (optionally low-passed)."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for b in basis.motions:
-        noise = rng.normal(scale=sigma, size=b.tau.shape)
-        if smooth_hz is not None:
-            noise = zero_phase_lowpass(noise, 1e-3, smooth_hz)
-            noise *= sigma / noise.std(axis=0)
-        out.append(BasisMotion(b.motion, b.t, b.tau + noise, b.q))
-    return BasisSet(tuple(out))
 
 
 @pytest.mark.parametrize("case", range(5))
@@ -72,7 +59,7 @@ def test_row_errors_explain_at_most_their_share():
 
 def test_noise_is_not_amplified(arm, paper_basis):
     # 0.01 N·m of smooth noise (the size of a learned torque's interior error) on every basis torque.
-    noisy = _noisy(paper_basis, 0.01, seed=3, smooth_hz=5.0)
+    noisy = noisy_basis(paper_basis, 0.01, seed=3, smooth_hz=5.0, known=False)
     plain, robust = p_table(noisy), robust_p_table(noisy)
     worst_plain = worst_robust = 0.0
     for target in table_ii():
@@ -95,7 +82,7 @@ def test_weights_follow_the_torque_error(arm):
         Motion.from_degrees(PRIMITIVE, (0.7, 1.3), (-20.0, 15.0), Linear(1.3), "e"),
     ]
     exact = exact_basis(arm, motions)
-    noisy = _noisy(exact, 0.002, seed=5, smooth_hz=5.0)
+    noisy = noisy_basis(exact, 0.002, seed=5, smooth_hz=5.0, known=False)
     rng = np.random.default_rng(6)
     recs = list(noisy.motions)
     bad = recs[4]
@@ -121,7 +108,7 @@ def test_weights_follow_the_torque_error(arm):
 
 def test_prefilter_and_its_errors(arm, paper_basis):
     # White noise of 0.05 N·m at 1 kHz: a 30 Hz zero-phase prefilter removes most of it.
-    noisy = _noisy(paper_basis, 0.05, seed=2)
+    noisy = noisy_basis(paper_basis, 0.05, seed=2, known=False)
     target = table_ii()[1]
     exact = exact_torque(arm, target)[1]
     raw = relative_error(compose(robust_p_table(noisy).table, target).tau, exact)

@@ -16,9 +16,9 @@ from bmc.robust import robust_p_table
 from bmc.uncertainty import amplification, band, scaled_condition
 
 
-def _noisy(basis, sigma, seed, smooth_hz=None):
+def noisy_basis(basis, sigma, seed, smooth_hz=None, known=True):
     """The basis with Gaussian torque noise of std ``sigma`` N·m (optionally low-passed), and
-    ``tau_error = sigma``: noise of known size."""
+    ``tau_error = sigma`` when ``known``: noise of known size."""
     rng = np.random.default_rng(seed)
     out = []
     for b in basis.motions:
@@ -26,7 +26,7 @@ def _noisy(basis, sigma, seed, smooth_hz=None):
         if smooth_hz is not None:
             noise = zero_phase_lowpass(noise, 1e-3, smooth_hz)
             noise *= sigma / noise.std(axis=0)
-        out.append(BasisMotion(b.motion, b.t, b.tau + noise, b.q, (sigma,) * 2))
+        out.append(BasisMotion(b.motion, b.t, b.tau + noise, b.q, (sigma,) * 2 if known else None))
     return BasisSet(tuple(out))
 
 
@@ -41,7 +41,7 @@ def test_band_covers_as_often_as_it_claims(arm, paper_basis, solver):
     """White noise of known size on exact basis torques: the 90 % band holds 90 % of the time."""
     coverage = []
     for seed in range(4):
-        noisy = _noisy(paper_basis, 0.05, seed)
+        noisy = noisy_basis(paper_basis, 0.05, seed)
         table = p_table(noisy) if solver == "plain" else robust_p_table(noisy).table
         coverage += [np.mean(_coverage(table, arm, target)) for target in table_ii()]
     # Each case's errors are correlated in time, so one case's coverage scatters (measured
@@ -59,7 +59,7 @@ def test_band_covers_smooth_noise(arm, paper_basis):
     of the residual at each instant, see :func:`bmc.robust.robust_p_table`)."""
     coverage = []
     for seed in range(4):
-        table = robust_p_table(_noisy(paper_basis, 0.05, seed, smooth_hz=5.0)).table
+        table = robust_p_table(noisy_basis(paper_basis, 0.05, seed, smooth_hz=5.0)).table
         coverage += [np.mean(_coverage(table, arm, target)) for target in table_ii()]
     # Measured mean 0.917, per case 0.79-1.00 (0.43 when the row errors were credited with σ²
     # at every instant); 20 draws of time-correlated errors scatter more than white ones.
@@ -106,7 +106,7 @@ def test_amplification_is_the_linear_map(arm, paper_basis):
 
 
 def test_robust_band_is_narrower_and_amplifies_less(arm, paper_basis):
-    noisy = _noisy(paper_basis, 0.05, 0)
+    noisy = noisy_basis(paper_basis, 0.05, 0)
     plain, robust = p_table(noisy), robust_p_table(noisy)
     target = table_ii()[0]
     cp, cr = compose(plain, target), compose(robust.table, target)
@@ -128,7 +128,7 @@ def test_scaled_condition(paper_basis):
 
 
 def test_tau_error_round_trips_through_files(tmp_path, paper_basis):
-    noisy = _noisy(paper_basis, 0.05, 1)
+    noisy = noisy_basis(paper_basis, 0.05, 1)
     save_basis(tmp_path / "b.toml", noisy)
     assert "tau_error_Nm = [0.05, 0.05]" in (tmp_path / "b.toml").read_text()
     back = load_basis(tmp_path / "b.toml")

@@ -500,6 +500,17 @@ def _stack(signals: list[LogSignals], regress=None) -> tuple[np.ndarray, np.ndar
     return np.concatenate(ys), np.concatenate(taus)
 
 
+def _residual_rms(signals: list[LogSignals], y, tau, theta) -> np.ndarray:
+    """RMS of ``tau - y θ`` per joint over the stacked rows of :func:`_stack`, N·m."""
+    rows = np.concatenate([np.nonzero(sig.valid)[1] for sig in signals])
+    residual = tau - y @ theta
+    nj = signals[0].valid.shape[1]
+    with np.errstate(invalid="ignore"):  # a joint with no row kept has no residual: 0
+        rms = [np.sqrt(np.mean(residual[rows == j] ** 2)) if np.any(rows == j) else 0.0
+               for j in range(nj)]  # fmt: skip
+    return np.array(rms)
+
+
 def _checked_svd(y: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
     """Column scales, condition number and SVD of the column-scaled stacked regressor.
 
@@ -656,10 +667,7 @@ def estimate(
     scale, cond, u, s, vt = _checked_svd(y)
     # Least squares through the SVD of the scaled regressor (already at hand).
     theta = (vt.T @ ((u.T @ tau) / s)) / scale
-    rows = np.concatenate([np.nonzero(sig.valid)[1] for sig in signals])
-    residual = tau - y @ theta
-    rms = np.array([np.sqrt(np.mean(residual[rows == j] ** 2)) for j in range(2)])
-    rms = np.nan_to_num(rms)  # a joint with no row kept has no residual
+    rms = _residual_rms(signals, y, tau, theta)
     why = _physical(theta)
     message = why or f"{y.shape[0]} rows from {len(signals)} log(s), condition number {cond:.3g}"
     return Identification(
@@ -775,9 +783,7 @@ def estimate_model(
             "postures"
         )
     theta = (vt[:rank].T @ ((u[:, :rank].T @ tau) / sv[:rank])) / scale
-    rows = np.concatenate([np.nonzero(sig.valid)[1] for sig in signals])
-    residual = tau - y @ theta
-    rms = np.array([np.sqrt(np.mean(residual[rows == j] ** 2)) for j in range(nj)])
+    rms = _residual_rms(signals, y, tau, theta)
     base = _generic_rank(structure)
     message = f"{y.shape[0]} rows from {len(signals)} log(s), rank {rank}, condition {cond:.3g}"
     if rank < base:
@@ -786,7 +792,7 @@ def estimate_model(
             "motions unlike the logged ones is a guess"
         )
     return ModelIdentification(
-        structure, theta, np.nan_to_num(rms), rank, cond, int(y.shape[0]), rank == base, message
+        structure, theta, rms, rank, cond, int(y.shape[0]), rank == base, message
     )
 
 

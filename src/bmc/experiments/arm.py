@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from bmc.compose import PTable, compose, p_table
-from bmc.experiments.demo import DEMO_TRIALS, CaseRun, case_run, learn_basis, learned_run
+from bmc.experiments.demo import DEMO_TRIALS, CaseRun, learn_basis, run_targets
 from bmc.experiments.exact import exact_basis, exact_torque
 from bmc.experiments.paper import PRIMITIVE
-from bmc.identify import ModelIdentification, ctm_torque, estimate_model
+from bmc.identify import ModelIdentification, estimate_model
 from bmc.ilc import IlcSpec, Learner, LearningResult, load_spec
 from bmc.io import save_basis
 from bmc.motion import Motion
@@ -203,26 +203,10 @@ def run_arm(
     table = p_table(basis)
     robust = robust_p_table(basis)
     identification = estimate_model(logs, structure)
-    target_learning, cases = {}, {}
-    for target in targets:
-        ref, ilc, ilc_log = learned_run(name, target, plant, spec, learner)
-        target_learning[target.name] = ilc
-        composed = compose(robust.table, target, spec.rate)
-        feedforwards = {
-            "BMC_plain": compose(table, target, spec.rate).tau,
-            "BMC": composed.tau,
-            "CTM": ctm_torque(identification, ref, spec.rate),
-            "ILC": ilc.tau,
-            "PD": np.zeros_like(ref.q),
-            "oracle": plant.oracle(ref),
-        }
-        cases[target.name] = case_run(plant, spec, ref, feedforwards, robust, composed, ilc_log)
-        m = cases[target.name].metrics
-        progress(
-            f"  [{name}] target {target.name}: velocity RMS error BMC {m['BMC']['vel_rms']:.2e} "
-            f"(plain {m['BMC_plain']['vel_rms']:.2e}), CTM {m['CTM']['vel_rms']:.2e}, "
-            f"ILC {m['ILC']['vel_rms']:.2e} rad/s"
-        )
+    tables = {"BMC_plain": table, "BMC": robust}
+    target_learning, cases = run_targets(
+        name, targets, plant, spec, learner, tables, identification, progress
+    )
     return ArmResult(
         spec,
         structure,

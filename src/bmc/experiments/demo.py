@@ -81,13 +81,13 @@ __all__ = [
     "CaseRun",
     "ConditionResult",
     "DemoResult",
-    "case_run",
     "condition_plant",
     "designed_rotor_spec_path",
     "designed_spec_path",
     "learn_basis",
     "learned_run",
     "run",
+    "run_targets",
     "tracking_metrics",
 ]
 
@@ -399,39 +399,66 @@ def learned_run(name, motion, plant, spec, learner) -> tuple[Reference, Learning
     return ref, result, plant.run_trial(ref, result.tau, spec.controller, trial=result.best_trial)
 
 
-def case_run(plant, spec, reference, feedforwards, robust, composed, ilc_log) -> CaseRun:
-    """Run every feedforward on one target at :data:`EVALUATION_TRIAL`; the band of ``BMC``.
+def run_targets(name, targets, plant, spec, learner, tables, identification, progress):
+    """Learn each target by ILC, compose it, and run every method on :data:`EVALUATION_TRIAL`.
 
     Parameters
     ----------
+    name : str
+        The condition or arm, for messages.
+    targets : sequence of Motion
+        The targets.
     plant : Plant
         The plant.
     spec : IlcSpec
-        Controller and learning law.
-    reference : Reference
-        The target's reference.
-    feedforwards : dict of str to numpy.ndarray, each shape (N, n_joints)
-        Method name to its feedforward, N·m; ``"BMC"`` and ``"ILC"`` among them.
-    robust : RobustTable
-        The p-table ``BMC`` was composed from.
-    composed : Composition
-        ``BMC``'s composition.
-    ilc_log : TrialLog
-        The trial that tested ILC's torque on the target (its error estimate joins the band).
+        Controller, rate and learning law.
+    learner : Learner
+        Law and settings (the trial budget).
+    tables : dict of str to PTable or RobustTable
+        Method name to the p-table it composes from; ``"BMC_plain"`` (plain) and ``"BMC"``
+        (robust: its band is the case's) among them.
+    identification : Identification or ModelIdentification
+        CTM's estimate.
+    progress : callable
+        Receives one line per target.
 
     Returns
     -------
-    CaseRun
+    target_learning : dict of str to LearningResult
+        ILC on each target.
+    cases : dict of str to CaseRun
+        Target name to its runs: the composed methods, ``CTM``, ``ILC``, ``PD``, ``oracle``.
     """
-    runs = {
-        method: plant.run_trial(reference, tau, spec.controller, trial=EVALUATION_TRIAL)
-        for method, tau in feedforwards.items()
-    }
-    metrics = {method: tracking_metrics(log, reference) for method, log in runs.items()}
-    # The band of the difference to ILC's torque: composition's band and ILC's own error.
-    ilc_error = torque_error(spec.learner.law, reference, ilc_log.q, ilc_log.qd)
-    half = np.sqrt(band(robust.table, composed) ** 2 + (BAND_Z * ilc_error) ** 2)
-    return CaseRun(reference, runs, metrics, half)
+    target_learning, cases = {}, {}
+    for target in targets:
+        ref, ilc, ilc_log = learned_run(name, target, plant, spec, learner)
+        target_learning[target.name] = ilc
+        comps = {
+            method: compose(getattr(table, "table", table), target, spec.rate)
+            for method, table in tables.items()
+        }
+        feedforwards = {method: comp.tau for method, comp in comps.items()}
+        feedforwards |= {
+            "CTM": ctm_torque(identification, ref, spec.rate),
+            "ILC": ilc.tau,
+            "PD": np.zeros_like(ref.q),
+            "oracle": plant.oracle(ref),
+        }
+        runs = {
+            method: plant.run_trial(ref, tau, spec.controller, trial=EVALUATION_TRIAL)
+            for method, tau in feedforwards.items()
+        }
+        metrics = {method: tracking_metrics(log, ref) for method, log in runs.items()}
+        # The band of the difference to ILC's torque: composition's band and ILC's own error.
+        ilc_error = torque_error(spec.learner.law, ref, ilc_log.q, ilc_log.qd)
+        half = np.sqrt(band(tables["BMC"].table, comps["BMC"]) ** 2 + (BAND_Z * ilc_error) ** 2)
+        cases[target.name] = CaseRun(ref, runs, metrics, half)
+        progress(
+            f"  [{name}] target {target.name}: velocity RMS error BMC "
+            f"{metrics['BMC']['vel_rms']:.2e} (plain {metrics['BMC_plain']['vel_rms']:.2e}), "
+            f"CTM {metrics['CTM']['vel_rms']:.2e}, ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
+        )
+    return target_learning, cases
 
 
 def _run_condition(
@@ -464,28 +491,15 @@ def _run_condition(
     rotor_robust = robust_p_table(rotor_basis)
     identification = estimate(logs)
 
-    target_learning, cases = {}, {}
-    for target in targets:
-        ref, ilc, ilc_log = learned_run(name, target, plant, spec, learner)
-        target_learning[target.name] = ilc
-        composed = compose(robust.table, target, spec.rate)
-        feedforwards = {
-            "BMC_plain": compose(table, target, spec.rate).tau,
-            "BMC": composed.tau,
-            "BMC_designed": compose(designed_robust.table, target, spec.rate).tau,
-            "BMC_designed_rotor": compose(rotor_robust.table, target, spec.rate).tau,
-            "CTM": ctm_torque(identification, ref, spec.rate),
-            "ILC": ilc.tau,
-            "PD": np.zeros_like(ref.q),
-            "oracle": plant.oracle(ref),
-        }
-        cases[target.name] = case_run(plant, spec, ref, feedforwards, robust, composed, ilc_log)
-        metrics = cases[target.name].metrics
-        progress(
-            f"  [{name}] case {target.name}: velocity RMS error BMC "
-            f"{metrics['BMC']['vel_rms']:.2e} (plain {metrics['BMC_plain']['vel_rms']:.2e}), "
-            f"CTM {metrics['CTM']['vel_rms']:.2e}, ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
-        )
+    tables = {
+        "BMC_plain": table,
+        "BMC": robust,
+        "BMC_designed": designed_robust,
+        "BMC_designed_rotor": rotor_robust,
+    }
+    target_learning, cases = run_targets(
+        name, targets, plant, spec, learner, tables, identification, progress
+    )
     return ConditionResult(
         name,
         table,
