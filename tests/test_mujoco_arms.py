@@ -199,3 +199,18 @@ def test_three_joint_session_through_files(tmp_path):
     assert errors["qd1_rms_rad_s"][1] < errors["qd1_rms_rad_s"][0]
     write_csv(tmp_path / "bad.csv", {"t_s": log.t, "q1_rad": log.q[:, 0], "q2_rad": log.q[:, 1]})
     assert main(["ilc", "step", "--state", str(state), "--log", str(tmp_path / "bad.csv")]) == 2
+
+
+def test_ilc_learns_on_the_six_joint_arm_under_gravity():
+    """The inverse-model law with the model file's inertia guess, on six joints with gravity."""
+    from bmc.ilc import InverseModelLaw, Learner, LearnerSettings, QFilter, learn
+
+    plant = MujocoPlant(ARM6)
+    ref = _reference(6)
+    kv = np.array([3.0, 3.0, 1.5, 0.3, 0.3, 0.1])
+    controller = HybridController(kv, 20.0 * kv)
+    law = InverseModelLaw(ModelInertiaGuess(ARM6), 0.5, controller, QFilter(20.0))
+    result = learn(plant, ref, Learner(law, LearnerSettings(max_trials=20)), controller)
+    # Measured 89-fold in 20 trials (zero feedforward sags by tenths of rad/s under gravity).
+    assert result.fold > 30
+    assert result.tau.shape == (ref.n_samples, 6)
