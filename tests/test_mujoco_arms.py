@@ -214,3 +214,34 @@ def test_ilc_learns_on_the_six_joint_arm_under_gravity():
     # Measured 89-fold in 20 trials (zero feedforward sags by tenths of rad/s under gravity).
     assert result.fold > 30
     assert result.tau.shape == (ref.n_samples, 6)
+
+
+def test_motors_listed_in_another_order_drive_their_own_joints(tmp_path):
+    """Each joint's torque goes to the motor on that joint, whatever the motors' order."""
+    text = Path(PLANAR3).read_text()
+    motors = [line for line in text.splitlines() if "<motor name=" in line]
+    shuffled = text
+    for old, new in zip(motors, (motors[2], motors[0], motors[1]), strict=True):
+        shuffled = shuffled.replace(old, new.replace("motor", "MOTOR", 1), 1)
+    path = tmp_path / "planar3.xml"
+    path.write_text(shuffled.replace("MOTOR", "motor"))
+    ref = _reference(3)
+    controller = HybridController((3.0, 1.2, 0.4), (60.0, 25.0, 8.0))
+    plant, reordered = MujocoPlant(PLANAR3), MujocoPlant(path)
+    assert list(reordered.model.actuator_trnid[:, 0]) == [2, 0, 1]
+    ff = plant.oracle(ref)
+    np.testing.assert_array_equal(
+        reordered.run_trial(ref, ff, controller).q_true, plant.run_trial(ref, ff, controller).q_true
+    )
+
+
+def test_a_runaway_state_is_caught_without_mujocos_warnings():
+    """The control step itself refuses a state beyond 1e10 (MuJoCo may not warn first)."""
+    from bmc.plants.mujoco import _control_step
+
+    refs, gains, noise = np.zeros((1, 3, 1)), np.ones((5, 1)), np.zeros((1, 1))
+    log, force, motors = np.empty((1, 6, 1)), np.zeros(1), np.zeros(1, dtype=np.int64)
+    args = (refs, gains, noise, 0.0, 0.0, False, log, force, motors)
+    assert _control_step(0, np.array([1.0]), np.array([2.0]), *args)
+    assert not _control_step(0, np.array([1.0]), np.array([2e10]), *args)
+    assert not _control_step(0, np.array([np.nan]), np.array([0.0]), *args)

@@ -145,8 +145,11 @@ def _check_joints(model, path: str) -> int:
     return int(model.njnt)
 
 
-def _actuator_gears(model, path: str, n_joints: int) -> np.ndarray | None:
-    """Gear of the motor on each joint, ``(n_joints,)``; ``None`` for a model without actuators."""
+def _actuator_gears(model, path: str, n_joints: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """Gear of the motor on each joint and that motor's index, each ``(n_joints,)``.
+
+    ``None`` for a model without actuators. A motor list need not follow the joints' order.
+    """
     mujoco = _mujoco()
     if model.nu == 0:
         return None
@@ -157,6 +160,7 @@ def _actuator_gears(model, path: str, n_joints: int) -> np.ndarray | None:
             f"found {model.nu} {where}"
         )
     gears = np.zeros(n_joints)
+    motors = np.zeros(n_joints, dtype=np.int64)
     for i in range(n_joints):
         is_motor = (
             model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
@@ -181,22 +185,32 @@ def _actuator_gears(model, path: str, n_joints: int) -> np.ndarray | None:
                 f"MujocoPlant.model_path: expected one motor with a nonzero gear per joint {where}"
             )
         gears[joint] = gear
-    return gears
+        motors[joint] = i
+    return gears, motors
+
+
+# A state beyond this (rad, rad/s) is a diverged simulation, whatever MuJoCo's warnings say.
+_STATE_BOUND = 1e10
 
 
 @njit(cache=True)
 def _control_step(
-    k, x, v, refs, gains, noise, q_step, v_step, sensed, log, force
+    k, x, v, refs, gains, noise, q_step, v_step, sensed, log, force, motors
 ):  # pragma: no cover
     """Eq. (2) at control instant ``k`` for every joint: log the instant, set the actuators.
 
     ``refs[k]`` holds ``q_r, q̇_r, τ`` (rows), ``gains`` ``K_v, K_p``, the controller's and the
     actuators' limits and ``1 / gear`` (rows), ``log[k]`` receives the true and measured angle
-    and velocity, the feedback and the torque (rows). The same :func:`feedback_law`,
-    :func:`saturate` and :func:`measure` as the analytic plant's compiled loop.
+    and velocity, the feedback and the torque (rows); joint ``j``'s torque goes to
+    ``force[motors[j]]``. The same :func:`feedback_law`, :func:`saturate` and :func:`measure` as
+    the analytic plant's compiled loop. Returns False when the state is not finite or beyond
+    :data:`_STATE_BOUND`.
     """
+    ok = True
     for j in range(x.size):
         xj, vj = x[j], v[j]
+        if not (abs(xj) <= _STATE_BOUND and abs(vj) <= _STATE_BOUND):
+            ok = False
         log[k, 0, j] = xj
         log[k, 1, j] = vj
         if sensed:
@@ -207,7 +221,8 @@ def _control_step(
         u = saturate(saturate(refs[k, 2, j] + fb, gains[2, j]), gains[3, j])
         log[k, 4, j] = fb
         log[k, 5, j] = u
-        force[j] = u * gains[4, j]
+        force[motors[j]] = u * gains[4, j]
+    return ok
 
 
 def _check_bool(name: str, value) -> None:
@@ -259,6 +274,7 @@ class MujocoPlant(OracleFromInverseDynamics):
     n_joints: int = field(init=False)
     """Number of joints (hinges) of the model."""
     _gears: np.ndarray | None = field(init=False, repr=False)
+    _motors: np.ndarray = field(init=False, repr=False)
     _damping: np.ndarray = field(init=False, repr=False)
     _frictionloss: np.ndarray = field(init=False, repr=False)
 
@@ -278,7 +294,7 @@ class MujocoPlant(OracleFromInverseDynamics):
         _check_bool("gravity", self.gravity)
         model, path = _load(self.model_path)
         n_joints = _check_joints(model, path)
-        gears = _actuator_gears(model, path, n_joints)
+        actuators = _actuator_gears(model, path, n_joints)
         if self.timestep is not None:
             h = self.timestep
             ok = isinstance(h, int | float | np.integer | np.floating) and not isinstance(h, bool)
@@ -294,7 +310,9 @@ class MujocoPlant(OracleFromInverseDynamics):
             model.opt.gravity[:] = 0.0
         object.__setattr__(self, "model", model)
         object.__setattr__(self, "n_joints", n_joints)
+        gears, motors = actuators if actuators is not None else (None, np.arange(n_joints))
         object.__setattr__(self, "_gears", gears)
+        object.__setattr__(self, "_motors", motors)
         object.__setattr__(self, "_damping", model.dof_damping.copy())
         object.__setattr__(self, "_frictionloss", model.dof_frictionloss.copy())
 
@@ -424,8 +442,8 @@ class MujocoPlant(OracleFromInverseDynamics):
         ------
         BmcError
             On a bad argument, a time step that does not divide ``reference.dt``, or a torque or
-            state that became non-finite or unbounded (MuJoCo's bad-control and
-            bad-acceleration warnings, ``|x| > 1e10``).
+            state that became non-finite or unbounded (any of MuJoCo's bad-position,
+            bad-velocity, bad-acceleration and bad-control warnings, or ``|q|, |q̇| > 1e10``).
         """
         mujoco = _mujoco()
         nj = self.n_joints
@@ -453,24 +471,27 @@ class MujocoPlant(OracleFromInverseDynamics):
         force = data.qfrc_applied if self._gears is None else data.ctrl
         qpos, qvel = data.qpos, data.qvel
         warn = mujoco.mjtWarning
-        bad_ctrl, bad_acc = data.warning[warn.mjWARN_BADCTRL], data.warning[warn.mjWARN_BADQACC]
+        kinds = (warn.mjWARN_BADQPOS, warn.mjWARN_BADQVEL, warn.mjWARN_BADQACC, warn.mjWARN_BADCTRL)
+        warnings = [data.warning[w] for w in kinds]
+        motors = self._motors
         self._set_friction(self.friction_factors(trial))
         try:
             for k in range(n):
-                _control_step(
-                    k, qpos, qvel, refs, gains, noise, q_step, q_step / dt, sensed, log, force
-                )
+                # MuJoCo zeroes a huge control and resets the state after a huge acceleration,
+                # position or velocity, and only warns: catch those and a state run away.
+                ok = _control_step(
+                    k, qpos, qvel, refs, gains, noise, q_step, q_step / dt, sensed, log, force,
+                    motors,
+                )  # fmt: skip
+                if not ok or any(w.number for w in warnings):
+                    raise BmcError(
+                        f"run_trial: the simulated state became non-finite or unbounded at t = "
+                        f"{reference.t[k]:.4g} s; expected a feedforward the arm can follow "
+                        "(set torque limits to bound it)"
+                    )
                 if k == n - 1:
                     break  # the last torque is logged; no state after the trial is needed
                 mujoco.mj_step(model, data, nstep)
-                # MuJoCo zeroes a huge control and resets the state after a huge acceleration,
-                # and only warns: catch both.
-                if bad_ctrl.number or bad_acc.number:
-                    raise BmcError(
-                        f"run_trial: the simulated state became non-finite or unbounded at t = "
-                        f"{reference.t[k + 1]:.4g} s; expected a feedforward the arm can follow "
-                        "(set torque limits to bound it)"
-                    )
         finally:
             self._set_friction(np.ones((2, nj)))
         return TrialLog(
