@@ -245,3 +245,45 @@ def test_a_runaway_state_is_caught_without_mujocos_warnings():
     assert _control_step(0, np.array([1.0]), np.array([2.0]), *args)
     assert not _control_step(0, np.array([1.0]), np.array([2e10]), *args)
     assert not _control_step(0, np.array([np.nan]), np.array([0.0]), *args)
+
+
+def test_model_inertia_guess_reads_continuous_joints_and_caches_safely(tmp_path):
+    urdf = (Path(__file__).parent / "data" / "planar3.urdf").read_text()
+    bounded = ModelInertiaGuess(Path(__file__).parent / "data" / "planar3.urdf")
+    path = tmp_path / "cont.urdf"
+    path.write_text(urdf.replace('type="revolute"', 'type="continuous"'))
+    continuous = ModelInertiaGuess(path)  # Pinocchio's configuration is (cos, sin) per joint
+    q = _states(3)[0]
+    h = continuous.mass_matrix(q)
+    np.testing.assert_allclose(h, bounded.mass_matrix(q), rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="read-only"):
+        h[0, 0, 0] = 999.0
+    q2 = q.copy()
+    q2[3, 1] += 1e-3  # another reference is computed afresh, not taken from the cache
+    assert not np.array_equal(continuous.mass_matrix(q2), h)
+    with pytest.raises(BmcError, match=r"^law\.guess_model: file not found"):
+        ModelInertiaGuess(tmp_path / "missing.xml")
+
+
+def test_sessions_step_every_joint_and_older_sessions_still_step(tmp_path, capsys):
+    import json
+
+    from bmc.cli import main
+    from bmc.io import write_csv
+
+    state = tmp_path / "state"
+    assert main(["ilc", "init", str(arm_spec_path()), "--state", str(state), "--motion", "m2"]) == 0
+    spec = load_spec(arm_spec_path())
+    ref = spec.reference(spec.motion("m2"))
+    log = MujocoPlant(PLANAR3).run_trial(ref, np.zeros_like(ref.q), spec.controller)
+    write_csv(
+        tmp_path / "log.csv", {"t_s": log.t, **{f"q{j + 1}_rad": log.q[:, j] for j in range(3)}}
+    )
+    doc = json.loads((state / "state.json").read_text())
+    del doc["meta"]["folder"]  # as a session begun before specs could name model files
+    (state / "state.json").write_text(json.dumps(doc))
+    (state / "planar3.xml").write_bytes(Path(PLANAR3).read_bytes())  # beside its spec copy
+    capsys.readouterr()
+    assert main(["ilc", "step", "--state", str(state), "--log", str(tmp_path / "log.csv")]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.count(",") == 4  # three joints' velocity errors and three joints' angle errors

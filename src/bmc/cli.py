@@ -381,10 +381,13 @@ def _ilc(args) -> int:
         return 0
     report = ilc.step_session(args.state, args.log)
     e = report.errors
+
+    def per_joint(values) -> str:
+        return ", ".join(f"{v:.3g}" for v in values)
+
     print(
-        f"trial {report.trial}: RMS velocity error {e.qd_rms[0]:.3g}, {e.qd_rms[1]:.3g} rad/s; "
-        f"RMS angle error {e.q_rms[0]:.3g}, {e.q_rms[1]:.3g} rad"
-        + (f"; {e.event}" if e.event else "")
+        f"trial {report.trial}: RMS velocity error {per_joint(e.qd_rms)} rad/s; "
+        f"RMS angle error {per_joint(e.q_rms)} rad" + (f"; {e.event}" if e.event else "")
     )
     if report.status == "running":
         print(f"next: run trial {report.trial + 1} with {report.next_feedforward}")

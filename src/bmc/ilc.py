@@ -303,7 +303,12 @@ class ModelInertiaGuess:
     def __post_init__(self) -> None:
         from bmc.structure.model import load_model  # Pinocchio only where a model is used
 
-        object.__setattr__(self, "model", load_model(self.path))
+        try:
+            model = load_model(self.path)
+        except BmcError as exc:  # load_model speaks of structure.model: this is the law's file
+            message = str(exc).removeprefix("structure.model: ")
+            raise BmcError(f"law.guess_model: {message}") from None
+        object.__setattr__(self, "model", model)
 
     @property
     def n_joints(self) -> int:
@@ -325,23 +330,27 @@ class ModelInertiaGuess:
         """
         import pinocchio
 
-        q = np.ascontiguousarray(q, dtype=float)
-        # Every trial of a motion asks for the same reference: compute it once.
-        key = (q.shape, hash(q.tobytes()))
-        if key not in self._memo:
-            if q.ndim != 2 or q.shape[1] != self.n_joints:
-                raise BmcError(
-                    f"ModelInertiaGuess.mass_matrix: expected q of shape (N, {self.n_joints}), "
-                    f"got {q.shape}"
-                )
-            data = self.model.createData()
-            h = np.empty((q.shape[0], self.n_joints, self.n_joints))
-            for i, qi in enumerate(q):
-                m = pinocchio.crba(self.model, data, qi)
-                h[i] = np.triu(m) + np.triu(m, 1).T  # CRBA fills the upper triangle
-            self._memo.clear()
-            self._memo[key] = h
-        return self._memo[key]
+        from bmc.structure.model import configuration
+
+        q = np.array(q, dtype=float)
+        # Every trial of a motion asks for the same reference: compute it once (read-only).
+        last = self._memo.get("q")
+        if last is not None and last.shape == q.shape and np.array_equal(last, q):
+            return self._memo["h"]
+        if q.ndim != 2 or q.shape[1] != self.n_joints:
+            raise BmcError(
+                f"ModelInertiaGuess.mass_matrix: expected q of shape (N, {self.n_joints}), "
+                f"got {q.shape}"
+            )
+        data = self.model.createData()
+        h = np.empty((q.shape[0], self.n_joints, self.n_joints))
+        for i, qi in enumerate(q):
+            m = pinocchio.crba(self.model, data, configuration(self.model, qi))
+            h[i] = np.triu(m) + np.triu(m, 1).T  # CRBA fills the upper triangle
+        h.setflags(write=False)
+        q.setflags(write=False)
+        self._memo.update(q=q, h=h)
+        return h
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1913,14 +1922,15 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
             f"{state_dir}: not an ILC session (no {_SESSION_SPEC}); run `bmc ilc init` first"
         )
     saved = _saved_meta(state_dir)
-    folder = saved.get("folder")
+    # Sessions begun before specs named model files have no folder: the copy's own is as good.
+    folder = saved.get("folder", str(state_dir.resolve()))
     spec = load_spec(spec_file, folder if isinstance(folder, str) else None)
     # The reference is rebuilt from the session's copy of the spec exactly as init wrote it.
     m = spec.motion(saved.get("motion"))
     ref = spec.reference(m)
     state, meta = load_state(state_dir, ref.t, ref.n_joints)
     spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
-    if meta != _session_meta(spec_hash, m.name, folder):
+    if {**meta, "folder": folder} != _session_meta(spec_hash, m.name, folder):
         raise BmcError(f"{state_dir}: {_SESSION_SPEC} does not match the session's state")
     if state.status != "running":
         raise BmcError(

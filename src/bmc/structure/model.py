@@ -69,6 +69,7 @@ __all__ = [
     "Coverage",
     "ModelStructure",
     "basis_coverage",
+    "configuration",
     "load_model",
 ]
 
@@ -143,6 +144,26 @@ def load_model(path: str | os.PathLike):
     except (RuntimeError, ValueError) as exc:
         message = " ".join(str(exc).split())
         raise BmcError(f"structure.model: {path}: Pinocchio cannot read it ({message})") from None
+
+
+def configuration(model, q: np.ndarray) -> np.ndarray:
+    """Pinocchio's configuration vector of joint angles ``q`` (``cos, sin`` of unbounded ones).
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        The model.
+    q : numpy.ndarray, shape (nv,)
+        Joint angles (rad) or positions (m).
+
+    Returns
+    -------
+    numpy.ndarray, shape (nq,)
+    """
+    if model.nq == model.nv:
+        return q
+    pin = _pinocchio()
+    return pin.integrate(model, pin.neutral(model), q)
 
 
 @dataclass(frozen=True)
@@ -249,16 +270,13 @@ class ModelStructure(Structure):
         object.__setattr__(self, "_pin", pin)
         object.__setattr__(self, "_free", (free, free.createData()))
         object.__setattr__(self, "_heavy", None if heavy is None else (heavy, heavy.createData()))
-        object.__setattr__(self, "_neutral", pin.neutral(model) if model.nq != model.nv else None)
         self._derive()
 
     # -- derivation ---------------------------------------------------------------------------
 
     def _configuration(self, q: np.ndarray) -> np.ndarray:
-        """Pinocchio's configuration of joint angles ``q`` (cos, sin for unbounded revolutes)."""
-        if self._neutral is None:
-            return q
-        return self._pin.integrate(self.model, self._neutral, q)
+        """Pinocchio's configuration of joint angles ``q`` (:func:`configuration`)."""
+        return configuration(self.model, q)
 
     def _sample(self, q: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Full ``Y_M[s]`` (with rotor columns), ``Y_C[s, s]`` and ``Y_g`` at postures ``q``.
@@ -477,7 +495,7 @@ class ModelStructure(Structure):
         The joint-torque regressor of the rigid bodies (gravity as switched), then the rotor,
         viscous and Coulomb columns (``q̈_j``, ``q̇_j``, ``sgn q̇_j`` on row ``j``). Its columns
         are dependent (only base parameters are identifiable): estimate with a rank-revealing
-        least-squares solve (:func:`bmc.identify.estimate` with this structure).
+        least-squares solve (:func:`bmc.identify.estimate_model`).
 
         Parameters
         ----------
