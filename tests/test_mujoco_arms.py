@@ -287,3 +287,16 @@ def test_sessions_step_every_joint_and_older_sessions_still_step(tmp_path, capsy
     assert main(["ilc", "step", "--state", str(state), "--log", str(tmp_path / "log.csv")]) == 0
     line = capsys.readouterr().out.splitlines()[0]
     assert line.count(",") == 4  # three joints' velocity errors and three joints' angle errors
+
+
+def test_joint_count_mismatch_is_refused_before_any_work(tmp_path, capsys):
+    from bmc.cli import main
+
+    out = tmp_path / "out"
+    spec = str(arm_spec_path())
+    assert main(["learn", spec, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "the spec's motions and gains have 3 joints, the analytic arm has 2" in err
+    assert "--plant mujoco --model FILE.xml" in err and not out.exists()
+    assert main(["demo", "--plant", "mujoco", "--model", PLANAR3, "--out", str(out)]) == 2
+    assert "the MJCF" in capsys.readouterr().err and not out.exists()

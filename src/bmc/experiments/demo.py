@@ -52,7 +52,7 @@ import numpy as np
 from bmc.compose import PATH_TOLERANCE_RAD, BasisMotion, BasisSet, PTable, compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
-from bmc.experiments.learn import make_plant, model_file
+from bmc.experiments.learn import check_joints, make_plant, model_file
 from bmc.experiments.paper import table_ii
 from bmc.identify import THETA_NAMES, Identification, ctm_torque, estimate
 from bmc.ilc import (
@@ -68,6 +68,7 @@ from bmc.io import save_basis
 from bmc.plants.base import Plant, Reference, TrialLog
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
+from bmc.structure import ModelStructure
 from bmc.uncertainty import band
 
 __all__ = [
@@ -478,8 +479,11 @@ def _run_condition(
     designed_basis, designed_learning, _ = learn_basis(
         name, designed, plant, spec, learner, progress, "designed"
     )
+    # The rotor-column structure is the arm's own: a user's MJCF brings its kinematics.
+    user_model = model_file(plant) if getattr(plant, "model_path", None) is not None else None
+    structure = ModelStructure.from_file(user_model) if user_model else rotor.structure
     rotor_basis, rotor_learning, _ = learn_basis(
-        name, rotor.motions, plant, spec, learner, progress, "designed_rotor", rotor.structure
+        name, rotor.motions, plant, spec, learner, progress, "designed_rotor", structure
     )
     if out is not None:
         save_basis(out / "basis" / name / "basis.toml", basis)
@@ -567,6 +571,8 @@ def run(
         )
     # Every plant first, so that a refused MJCF fails before minutes of learning.
     plants = {name: condition_plant(name, seed, model) for name in conditions}
+    for plant in plants.values():
+        check_joints(spec, plant, "demo")
     targets = table_ii()
     designed = load_spec(designed_spec_path()).motions
     rotor = load_spec(designed_rotor_spec_path())

@@ -31,6 +31,7 @@ from bmc.ilc import (
     IlcSpec,
     Learner,
     LearningResult,
+    ModelInertiaGuess,
     default_spec_path,
     evaluate,
     learn,
@@ -112,7 +113,7 @@ def make_plant(
     seed : int
         Seed of the noise and drift, >= 0.
     model : path-like, optional
-        An MJCF file with two hinge joints for ``mujoco``; ``None`` for the shipped one.
+        An MJCF file of hinge joints for ``mujoco``; ``None`` for the shipped two-joint one.
 
     Returns
     -------
@@ -165,6 +166,41 @@ def model_file(plant: Plant) -> str | None:
     return os.fspath(plant.model_path) if plant.model_path is not None else default_model_path()
 
 
+def _model_files(spec: IlcSpec) -> list[str]:
+    """The model files a spec names: its inertia guess's and its structure's."""
+    guess = getattr(spec.learner.law, "guess", None)
+    files = [os.fspath(guess.path)] if isinstance(guess, ModelInertiaGuess) else []
+    source = getattr(spec.structure, "source", None)
+    return files + ([source] if source else [])
+
+
+def check_joints(spec: IlcSpec, plant: Plant, where) -> None:
+    """Refuse a spec whose motions have another number of joints than the plant, saying what to do.
+
+    Parameters
+    ----------
+    spec : IlcSpec
+        The learning spec.
+    plant : Plant
+        The simulated plant (``n_joints``).
+    where : path-like
+        The spec's file, for the message.
+
+    Raises
+    ------
+    BmcError
+        If the counts differ.
+    """
+    n, m = spec.controller.n_joints, plant.n_joints
+    if n != m:
+        model = model_file(plant)
+        on = f"the MJCF {model}" if model else "the analytic arm"
+        raise BmcError(
+            f"{where}: the spec's motions and gains have {n} joints, {on} has {m}; expected "
+            f"a plant of {n} joints (--plant mujoco --model FILE.xml with {n} hinge joints)"
+        )
+
+
 def run(
     out: str | os.PathLike,
     spec_path: str | os.PathLike | None = None,
@@ -213,14 +249,20 @@ def run(
     if trials is not None:
         learner = Learner(learner.law, replace(learner.settings, max_trials=trials))
     simulated = make_plant(plant, condition, seed, model)
-    # One trial before any checkpoint is written: a plant that cannot run the spec (its control
-    # rate, say) must fail with nothing left behind.
-    first = spec.reference(spec.motions[0])
-    simulated.run_trial(first, np.zeros_like(first.q), spec.controller, trial=0)
     mjcf = model_file(simulated)
-    # The model's content, not its path, keys the checkpoints: an edited MJCF must not resume
-    # learning made on another model.
+    check_joints(spec, simulated, spec_path)
+    # One trial and one update before any checkpoint is written: a plant that cannot run the
+    # spec (its control rate, say) or a law that cannot learn on it must fail leaving nothing.
+    first = spec.reference(spec.motions[0])
+    log = simulated.run_trial(first, np.zeros_like(first.q), spec.controller, trial=0)
+    learner.law.update(np.zeros_like(first.q), first, log.q, log.qd)
+    # The models' content, not their paths, keys the checkpoints: an edited MJCF, inertia guess
+    # or structure model must not resume learning made with another.
     model_sha = hashlib.sha256(Path(mjcf).read_bytes()).hexdigest() if mjcf else None
+    spec_models = {
+        str(path): hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        for path in _model_files(spec)
+    }
     spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
     results: dict[str, LearningResult] = {}
     motions_json: dict[str, dict] = {}
@@ -232,6 +274,7 @@ def run(
             "motion": motion.name,
             "plant": plant,
             "model_sha256": model_sha,
+            "spec_models_sha256": spec_models,
             "condition": condition,
             "seed": seed,
             "max_trials": learner.settings.max_trials,

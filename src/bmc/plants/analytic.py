@@ -460,6 +460,8 @@ class AnalyticPlant(OracleFromInverseDynamics):
 
     arm: TwoLinkArm = field(default_factory=TwoLinkArm)
     conditions: PlantConditions = field(default_factory=PlantConditions)
+    n_joints = 2
+    """Number of joints: the arm of eq. (1) has two."""
     substeps: int = 3
     _stiffness: float = field(init=False, repr=False)
 
