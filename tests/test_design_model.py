@@ -312,3 +312,19 @@ def test_envelope_refuses_a_time_scale_only_structure():
             env.scale_abs_min, env.joint_min, env.joint_max, env.speed_limit, env.rate_min,
             env.rate_max, 4, env.targets, structure=TimeScaleOnly(env.targets[1]),
         )  # fmt: skip
+
+
+def test_model_files_relative_to_the_envelope_are_named_from_the_spec(tmp_path):
+    """An envelope naming its model beside it; the spec goes to another folder and loads."""
+    (tmp_path / PLANAR3.name).write_bytes(PLANAR3.read_bytes())
+    text = _planar3_envelope(tmp_path, gravity=False, n_motions=6).read_text()
+    text = text.replace(json.dumps(str(PLANAR3)), f'"{PLANAR3.name}"')
+    assert text.count(f'"{PLANAR3.name}"') == 2  # the structure's model and the law's guess
+    path = tmp_path / "env.toml"
+    path.write_text(text)
+    out = tmp_path / "sub" / "spec.toml"
+    out.parent.mkdir()
+    assert main_design(path, out, progress=lambda line: None) == 0
+    spec = load_spec(out)  # both files found from the spec's own folder
+    assert spec.learner.law.guess.n_joints == 3 and spec.structure.n_joints == 3
+    assert out.read_text().count(json.dumps(str((tmp_path / PLANAR3.name).resolve()))) == 2

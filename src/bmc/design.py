@@ -176,6 +176,7 @@ from bmc.io import (
     _Table,
     _time_scale,
     atomic_write,
+    file_reference,
 )
 from bmc.motion import Motion
 from bmc.primitives import Primitive, Quintic
@@ -1186,7 +1187,12 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
         for name in _LEARNING_TABLES:
             table = doc.get(name, "table", required=False)
             if table is not None:
-                learning[name] = table.data
+                learning[name] = dict(table.data)
+        # A law's model file is the envelope's, relative to it: hold it absolute, so that the
+        # spec names it from wherever it is written.
+        law = learning.get("law", {})
+        if isinstance(law.get("guess_model"), str):
+            law["guess_model"] = str((path.parent / law["guess_model"]).resolve())
         doc.done()
         structure = _envelope_structure(structure_table, path)
         n = structure.n_joints
@@ -1314,9 +1320,10 @@ def spec_text(
     ----------
     envelope : Envelope
         Gives the primitive, the ``controller``, ``law`` and ``learning`` tables (the shipped
-        default spec's where the envelope has none; copied as written, so a ``guess_model`` is
-        relative to the spec's folder) and the structure, written as the spec's ``[structure]``
-        table (none for the paper's), which ``bmc learn`` writes into the basis manifest.
+        default spec's where the envelope has none; a ``guess_model``, relative to the envelope,
+        is named from ``path`` like the structure's model) and the structure, written as the
+        spec's ``[structure]`` table (none for the paper's), which ``bmc learn`` writes into the
+        basis manifest.
     motions : sequence of Motion
         The basis motions, linear time scales.
     header : sequence of str, optional
@@ -1346,7 +1353,11 @@ def spec_text(
         if table is None:
             continue
         lines.append(f"[{name}]")
-        lines += [f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items()]
+        lines += [
+            f"{_toml_key(k)} = "
+            + (file_reference(v, path) if k == "guess_model" else _toml_value(v))
+            for k, v in table.items()
+        ]
         lines.append("")
     lines += _structure_toml(envelope.structure, Path(path))
     for m in motions:

@@ -26,6 +26,7 @@ from bmc.timescale import Linear, Polynomial, TimeScale
 
 __all__ = [
     "atomic_write",
+    "file_reference",
     "joint_columns",
     "joint_table",
     "load_basis",
@@ -223,6 +224,31 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
 _MODEL_SWITCHES = ("rotor_inertia", "viscous", "coulomb", "gravity")
 
 
+def file_reference(source: str | os.PathLike, written_at: str | os.PathLike) -> str:
+    """How a file written at ``written_at`` names ``source``, as a TOML string.
+
+    Relative when ``source`` sits in the written file's folder tree (the folder moves as one),
+    absolute otherwise (a model kept elsewhere stays where it is).
+
+    Parameters
+    ----------
+    source : path-like
+        The file named (a model).
+    written_at : path-like
+        The file that names it (a manifest, a spec).
+
+    Returns
+    -------
+    str
+        A TOML basic string, quotes included.
+    """
+    source = Path(source).resolve()
+    folder = Path(written_at).parent.resolve()
+    name = source.relative_to(folder) if source.is_relative_to(folder) else source
+    # A JSON string is a valid TOML basic string (quotes, backslashes and non-ASCII escaped).
+    return json.dumps(name.as_posix())
+
+
 def _structure_toml(structure: Structure, manifest: Path) -> list[str]:
     """The manifest's ``[structure]`` table (none for the default paper structure)."""
     if isinstance(structure, PaperTwoLink):
@@ -234,17 +260,7 @@ def _structure_toml(structure: Structure, manifest: Path) -> list[str]:
                 "structure.model: a model built in code has no file form; build the structure "
                 "with ModelStructure.from_file to save the basis set"
             )
-        # Relative when the model sits in the manifest's folder tree (the folder moves as one),
-        # absolute otherwise (a model kept elsewhere stays where it is).
-        source = Path(structure.source).resolve()
-        folder = manifest.parent.resolve()
-        model = (
-            source.relative_to(folder).as_posix()
-            if source.is_relative_to(folder)
-            else source.as_posix()
-        )
-        # A JSON string is a valid TOML basic string (quotes, backslashes and non-ASCII escaped).
-        lines.append(f"model = {json.dumps(model)}")
+        lines.append(f"model = {file_reference(structure.source, manifest)}")
         lines += [f"{k} = {str(getattr(structure, k)).lower()}" for k in _MODEL_SWITCHES]
     return [*lines, ""]
 
