@@ -137,3 +137,13 @@ def test_needs_a_structure_with_a_form(arm):
 def test_bad_settings(kwargs, field):
     with pytest.raises(BmcError, match=f"RobustSettings.{field}"):
         RobustSettings(**kwargs)
+
+
+def test_edge_says_when_cross_validation_chose_an_end_of_the_grid(paper_basis):
+    from dataclasses import replace
+
+    rt = robust_p_table(noisy_basis(paper_basis, 0.05, seed=2, known=False))
+    # White noise on torques the structure holds exactly: eq. (22)'s fitted form is best.
+    assert rt.edge == "top" and rt.weight == rt.weights.max()
+    assert replace(rt, weight=float(rt.weights[3])).edge == ""
+    assert replace(rt, weight=float(rt.weights.min())).edge == "bottom"

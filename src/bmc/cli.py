@@ -132,7 +132,8 @@ def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
     )  # fmt: skip
     p.add_argument(
         "--model", type=Path, metavar="FILE.xml",
-        help="with --plant mujoco, a user MJCF with two hinge joints (default: the shipped one)",
+        help="with --plant mujoco, a user MJCF of hinge joints, as many as the spec's (demo: "
+        "two) (default: the shipped two-joint arm)",
     )  # fmt: skip
 
 
@@ -237,9 +238,13 @@ def _check(args) -> int:
                 f"cond B(t) with columns at their physical size: min {scaled.min():.4g}, "
                 f"median {np.median(scaled):.4g}, max {scaled.max():.4g}"
             )
+            edge = {
+                "top": "; the largest candidate: p is eq. (22)'s fitted form, a parametric fit",
+                "bottom": "; the smallest candidate: nearly the plain eq. (26)",
+            }.get(robust.edge, "")
             print(
                 f"robust composition: weight {robust.weight:.3g} N·m by leave-one-motion-out "
-                f"cross-validation (error {robust.cv_error.min():.3g} N·m)"
+                f"cross-validation (error {robust.cv_error.min():.3g} N·m){edge}"
             )
     if args.target is not None:
         target = load_target(args.target, basis.primitive)

@@ -512,7 +512,15 @@ def _arm_section(arm, figs: Path) -> tuple[list, list[Path]]:
             + f" BMC's error is at most {vs_ilc:#.3g}x ILC's on the target; robust "
             f"composition cuts the worst case's velocity RMS error {gain:.3g}-fold against "
             f"the plain solve (cond B(t) up to {m['max_condition_B']:.0f}). The predicted 90 % "
-            f"band covers the difference to ILC's torque at {coverage:.3f} of samples or more.",
+            f"band covers the difference to ILC's torque at {coverage:.3f} of samples or more."
+            + (
+                " Cross-validation chose the largest robust weight "
+                f"({m['robust_weight']:.3g} N·m): here p(t) is eq. (22)'s form with constants "
+                "fitted to the basis torques — a parametric fit of the same structure, which is "
+                "why BMC and CTM come this close."
+                if m.get("robust_weight_edge") == "top"
+                else ""
+            ),
         ),
         ("table", _velocity_table(cases, methods)),
     ]

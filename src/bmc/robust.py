@@ -136,6 +136,21 @@ class RobustTable:
     coefficients: np.ndarray
     scale: np.ndarray
 
+    @property
+    def edge(self) -> str:
+        """Whether cross-validation chose an end of the candidate weights, in words.
+
+        Returns
+        -------
+        str
+            ``"top"``: the largest weight, so ``p`` is (nearly) eq. (22)'s form with the fitted
+            constants, a parametric fit; ``"bottom"``: the smallest, nearly the plain eq. (26);
+            ``""`` otherwise.
+        """
+        if self.weight >= np.max(self.weights):
+            return "top"
+        return "bottom" if self.weight <= np.min(self.weights) else ""
+
 
 def _fading(basis: BasisSet, t: np.ndarray, rest_speed: float) -> np.ndarray:
     speed = np.abs(basis.primitive.derivatives(t)[1])

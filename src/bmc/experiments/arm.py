@@ -137,6 +137,7 @@ class ArmResult:
             "cases": {name: run.metrics for name, run in self.cases.items()},
             "max_condition_B": float(self.table.condition.max()),
             "robust_weight": self.robust.weight,
+            "robust_weight_edge": self.robust.edge,
             "band_coverage": {name: run.band_coverage for name, run in self.cases.items()},
             "ctm_rank": self.identification.rank,
             "ctm_residual_rms_Nm": self.identification.residual_rms.tolist(),

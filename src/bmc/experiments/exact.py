@@ -25,10 +25,11 @@ def exact_torque(arm: TwoLinkArm, motion: Motion, rate: float = 1000.0):
 
     Parameters
     ----------
-    arm : TwoLinkArm
-        The arm whose inverse dynamics give the torque.
+    arm : TwoLinkArm or MujocoPlant
+        Anything with ``inverse_dynamics(q, qd, qdd)``: the arm whose inverse dynamics give the
+        torque.
     motion : Motion
-        A two-joint motion.
+        A motion with the arm's number of joints.
     rate : float, optional
         Sample rate, Hz.
 

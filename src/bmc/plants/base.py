@@ -294,7 +294,8 @@ def quintic_reference(
 class Plant(Protocol):
     """A plant runs one trial of the hybrid controller of eq. (2) along a reference.
 
-    Implementations: :class:`bmc.plants.analytic.AnalyticPlant` (the analytic arm of eq. 1).
+    Implementations: :class:`bmc.plants.analytic.AnalyticPlant` (the analytic arm of eq. 1) and
+    :class:`bmc.plants.mujoco.MujocoPlant` (any MJCF of hinge joints).
     """
 
     def run_trial(

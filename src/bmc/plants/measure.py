@@ -9,9 +9,8 @@ plant, and a trial's noise does not depend on whether drift is on.
 :func:`measure` is the sensor model of one joint at one control instant: the angle is rounded to
 the encoder count ``δ = 2π / counts``; the velocity gets its noise and is rounded to ``δ / dt``,
 the resolution of a velocity counted by the same encoder over one control period. It is compiled,
-so the analytic plant's compiled trial loop calls it inline; the MuJoCo plant's Python loop calls
-the compiled function too (with quantisation on, ~0.2 µs a call against ~0.45 µs for its
-``py_func``, whose ``np.floor`` on a Python float is slow).
+so the analytic plant's compiled trial loop and the MuJoCo plant's compiled control step call it
+inline.
 """
 
 from __future__ import annotations
