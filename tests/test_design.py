@@ -210,8 +210,9 @@ def test_learning_tables_are_copied(tmp_path):
         assert m.sample(500.0).t[-1] == pytest.approx(m.duration, abs=1e-9)
 
 
-def _bad(tmp_path, old, new):
-    text = SHIPPED.read_text()
+def edited_envelope(tmp_path, old, new, source=SHIPPED):
+    """A copy of an envelope in ``tmp_path`` with one edit (``old`` must be in it)."""
+    text = Path(source).read_text()
     assert old in text
     path = tmp_path / "env.toml"
     path.write_text(text.replace(old, new, 1))
@@ -248,7 +249,7 @@ def _bad(tmp_path, old, new):
 )  # fmt: skip
 def test_bad_envelopes_give_one_line_errors(tmp_path, old, new, field):
     with pytest.raises(BmcError) as info:
-        load_envelope(_bad(tmp_path, old, new))
+        load_envelope(edited_envelope(tmp_path, old, new))
     message = str(info.value)
     assert "\n" not in message and field in message
     assert str(tmp_path / "env.toml") in message
@@ -265,7 +266,9 @@ def test_targets_are_required(tmp_path):
 
 def test_unsatisfiable_bounds(tmp_path):
     # Joint 2 may only start at 100-120 deg but must stay below 110 deg with |n| >= 0.25 (20 deg).
-    path = _bad(tmp_path, "start_deg_min = [-55.0, -110.0]", "start_deg_min = [-55.0, 100.0]")
+    path = edited_envelope(
+        tmp_path, "start_deg_min = [-55.0, -110.0]", "start_deg_min = [-55.0, 100.0]"
+    )
     with pytest.raises(BmcError, match=r"bounds: no start .* joint 2"):
         load_envelope(path)
 

@@ -30,6 +30,7 @@ from bmc.plants.mujoco import default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import ModelStructure, PaperTwoLink, basis_coverage
 from bmc.timescale import Linear
+from test_design import edited_envelope
 
 from conftest import relative_error
 
@@ -254,12 +255,8 @@ def test_three_joint_envelope_needs_its_own_controller(tmp_path):
 
 
 def _bad(tmp_path, old, new):
-    text = ROTOR_ENVELOPE.read_text()
-    assert old in text
     (tmp_path / "pa10_two_link.xml").write_bytes(Path(default_model_path()).read_bytes())
-    path = tmp_path / "env.toml"
-    path.write_text(text.replace(old, new, 1))
-    return path
+    return edited_envelope(tmp_path, old, new, ROTOR_ENVELOPE)
 
 
 @pytest.mark.parametrize(
