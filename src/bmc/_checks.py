@@ -45,6 +45,41 @@ def finite_array(name: str, value, shape: tuple[int | None, ...] | None = None) 
     return arr
 
 
+def per_joint(name: str, value, n: int | None = None, *, allow_zero: bool = False) -> np.ndarray:
+    """Return one finite value > 0 (>= 0 with ``allow_zero``) per joint, or raise naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the message (``"HybridController.kv"``).
+    value : float or array_like
+        The values; a single number is every joint's when ``n`` is given.
+    n : int, optional
+        The number of joints; any number >= 1 when ``None``.
+    allow_zero : bool, optional
+        Accept zeros.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        A read-only float copy.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.full(1, np.nan)  # not numbers: reported below like any other bad value
+    if arr.shape == () and n is not None:
+        arr = np.full(n, float(arr))
+    ok = arr.ndim == 1 and arr.size >= 1 and n in (None, arr.size)
+    ok = ok and bool(np.all(np.isfinite(arr)) and np.all(arr >= 0 if allow_zero else arr > 0))
+    if not ok:
+        sign = ">= 0" if allow_zero else "> 0"
+        count = "one per joint" if n is None else f"{n} (one per joint)"
+        raise BmcError(f"{name}: expected finite values {sign}, {count}, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
 def check_derivatives(
     what: str,
     f: Callable[[np.ndarray], np.ndarray],

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bmc.errors import BmcError
+from bmc._checks import per_joint
 
 __all__ = ["PAPER_KP", "PAPER_KV", "HybridController", "feedback_law", "saturate"]
 
@@ -64,24 +64,6 @@ def saturate(u, limit):
     return np.minimum(np.maximum(u, -limit), limit)
 
 
-def _positive_gains(name: str, value, n: int | None) -> np.ndarray:
-    """One finite value > 0 per joint: ``n`` of them (any number >= 1 for ``None``)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = np.full(1, np.nan)  # not numbers: reported below like any other bad value
-    if arr.shape == () and n is not None:
-        arr = np.full(n, float(arr))
-    ok_shape = arr.ndim == 1 and arr.size >= 1 and n in (None, arr.size)
-    if not ok_shape or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        count = "one per joint" if n is None else f"{n} (one per joint)"
-        raise BmcError(
-            f"HybridController.{name}: expected finite values > 0, {count}, got {value!r}"
-        )
-    arr.setflags(write=False)
-    return arr
-
-
 @dataclass(frozen=True, eq=False)
 class HybridController:
     """The hybrid PD + feedforward controller of eq. (2) with diagonal gains.
@@ -110,11 +92,11 @@ class HybridController:
     torque_limit: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        kv = _positive_gains("kv", self.kv, None)
+        kv = per_joint("HybridController.kv", self.kv)
         object.__setattr__(self, "kv", kv)
-        object.__setattr__(self, "kp", _positive_gains("kp", self.kp, kv.size))
+        object.__setattr__(self, "kp", per_joint("HybridController.kp", self.kp, kv.size))
         if self.torque_limit is not None:
-            limit = _positive_gains("torque_limit", self.torque_limit, kv.size)
+            limit = per_joint("HybridController.torque_limit", self.torque_limit, kv.size)
             object.__setattr__(self, "torque_limit", limit)
 
     @property

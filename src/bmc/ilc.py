@@ -41,6 +41,7 @@ from typing import TextIO
 import numba
 import numpy as np
 
+from bmc._checks import per_joint
 from bmc.control import HybridController
 from bmc.errors import BmcError, FileFormatError
 from bmc.filtering import zero_phase_lowpass
@@ -93,27 +94,6 @@ STATUSES = ("running", "converged", "budget", "diverged")
 
 _STATE_FORMAT = "bmc-ilc-state"
 _STATE_VERSION = 1
-
-
-def _per_joint(owner: str, name: str, value, n: int | None, *, allow_zero: bool = True):
-    """One finite value >= 0 (> 0) per joint: ``n`` of them, or any number >= 1 for ``None``.
-
-    A single number is every joint's when ``n`` is given.
-    """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = np.full(1, np.nan)  # not numbers: reported below like any other bad value
-    if arr.shape == () and n is not None:
-        arr = np.full(n, float(arr))
-    ok = arr.ndim == 1 and arr.size >= 1 and n in (None, arr.size)
-    ok = ok and bool(np.all(np.isfinite(arr)) and np.all(arr >= 0 if allow_zero else arr > 0))
-    if not ok:
-        rng = ">= 0" if allow_zero else "> 0"
-        count = "one per joint" if n is None else f"{n} (one per joint)"
-        raise BmcError(f"{owner}.{name}: expected finite values {rng}, {count}, got {value!r}")
-    arr.setflags(write=False)
-    return arr
 
 
 def _number(owner: str, name: str, value, low: float, high: float = math.inf, *, open_low=False):
@@ -459,9 +439,10 @@ class ArimotoLaw(_Law):
     kind = "arimoto"
 
     def __post_init__(self) -> None:
-        phi = _per_joint("ArimotoLaw", "phi", self.phi, None)
+        phi = per_joint("ArimotoLaw.phi", self.phi, allow_zero=True)
         object.__setattr__(self, "phi", phi)
-        object.__setattr__(self, "psi", _per_joint("ArimotoLaw", "psi", self.psi, phi.size))
+        psi = per_joint("ArimotoLaw.psi", self.psi, phi.size, allow_zero=True)
+        object.__setattr__(self, "psi", psi)
         _check_type("ArimotoLaw", "q_filter", self.q_filter, QFilter)
 
     @property
@@ -828,7 +809,7 @@ class LearnerSettings:
         object.__setattr__(self, "max_backoffs", _integer(s, "max_backoffs", self.max_backoffs, 0))
         object.__setattr__(self, "min_fold", _number(s, "min_fold", self.min_fold, 1.0))
         if self.torque_limit is not None:
-            limit = _per_joint(s, "torque_limit", self.torque_limit, None, allow_zero=False)
+            limit = per_joint(f"{s}.torque_limit", self.torque_limit)
             object.__setattr__(self, "torque_limit", limit)
         object.__setattr__(
             self,

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from bmc._checks import per_joint
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
 from bmc.plants.base import (
@@ -325,17 +326,7 @@ class PlantConditions:
                     f"PlantConditions.{name}: expected an integer >= {low}, got {value!r}"
                 )
             object.__setattr__(self, name, int(value))
-        try:
-            limit = np.asarray(self.torque_limit, dtype=float)
-        except (TypeError, ValueError):
-            limit = np.full(3, np.nan)  # not numbers: reported below like any other bad value
-        bad = limit.ndim != 1 or limit.size < 1
-        if bad or not np.all(np.isfinite(limit)) or np.any(limit <= 0):
-            raise BmcError(
-                f"PlantConditions.torque_limit: expected finite values > 0 N·m, one per joint, "
-                f"got {self.torque_limit!r}"
-            )
-        limit.setflags(write=False)
+        limit = per_joint("PlantConditions.torque_limit", self.torque_limit)
         object.__setattr__(self, "torque_limit", limit)
 
     def actuator_limit(self, n_joints: int) -> np.ndarray:
@@ -498,7 +489,9 @@ class AnalyticPlant(OracleFromInverseDynamics):
             friction; all ones when ``conditions.drift`` is off.
         """
         c = self.conditions
-        return drift_factors(c.seed, check_trial(trial), c.drift_std if c.drift else 0.0, 2)
+        return drift_factors(
+            c.seed, check_trial(trial), c.drift_std if c.drift else 0.0, self.n_joints
+        )
 
     def _parameters(self, factors: np.ndarray) -> np.ndarray:
         """The parameter vector of the compiled loop, friction scaled by ``factors``."""
@@ -608,7 +601,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
             On a bad argument, too few substeps for ``reference.dt``, or a state that became
             non-finite (a wildly wrong feedforward without torque limits).
         """
-        ff, trial = trial_arguments(reference, feedforward, controller, trial, 2)
+        ff, trial = trial_arguments(reference, feedforward, controller, trial, self.n_joints)
         n = reference.n_samples
         dt = reference.dt
         h_lambda = dt / self.substeps * self._stiffness
@@ -621,10 +614,10 @@ class AnalyticPlant(OracleFromInverseDynamics):
         c = self.conditions
         p = self._parameters(self.friction_factors(trial))
         noise = velocity_noise(
-            c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0, 2
+            c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0, self.n_joints
         )
         q_step = 2.0 * np.pi / c.encoder_counts if c.quantisation else 0.0
-        act_limit = c.actuator_limit(2)
+        act_limit = c.actuator_limit(self.n_joints)
         out = [np.empty((n, 2)) for _ in range(6)]
         bad = _trial_loop(
             reference.q[0],
