@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from bmc.cli import main
+from bmc.errors import BmcError
 from bmc.experiments.exact import exact_torque
 from bmc.experiments.paper import table_ii
 from bmc.io import load_basis, read_csv, save_basis, save_target
@@ -276,6 +277,12 @@ def test_console_script_and_bench(tmp_path):
     assert proc.returncode == 0, proc.stderr
     figures = json.loads(proc.stdout)
     assert figures["compose_ms"] > 0 and figures["compose_per_s"] > 0
+    for key in ("trial_ms", "mujoco_trial_ms", "mujoco_trial3_ms", "model_regressors_ms"):
+        assert figures[key] > 0, key
+    from bmc.bench import median_seconds
+
+    with pytest.raises(BmcError, match="repeats"):
+        median_seconds(lambda: None, 0)
 
 
 def test_compose_band_and_solvers(files, capsys, arm):

@@ -14,7 +14,7 @@ from bmc.plants.two_link import TwoLinkArm
 
 pytest.importorskip("mujoco")
 
-from bmc.plants.mujoco import MujocoPlant, default_model_path, mujoco_trial_ms
+from bmc.plants.mujoco import MujocoPlant, default_model_path
 
 # Both sides evaluate the same closed-form rigid-body terms in double precision on torques of
 # ~20 N·m (rounding ~1e-14 N·m); 1e-9 N·m is the bound, and any wrong term (the smallest,
@@ -216,13 +216,6 @@ def test_runaway_state_raises(tmp_path, monkeypatch, path):
     ff = np.full((ref.n_samples, 2), 1e200)
     with pytest.raises(BmcError, match=r"non-finite or unbounded at t = 0\.001 s"):
         plant.run_trial(ref, ff, HybridController())
-
-
-def test_bench_figure():
-    assert mujoco_trial_ms(repeats=1) > 0.0
-    assert mujoco_trial_ms(repeats=1, name="planar3.xml") > 0.0
-    with pytest.raises(BmcError, match="repeats"):
-        mujoco_trial_ms(repeats=0)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -8,10 +8,15 @@ from collections.abc import Callable
 import numpy as np
 
 from bmc.compose import compose, compose_many, p_table
+from bmc.control import HybridController
+from bmc.errors import BmcError
+from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets
 from bmc.experiments.exact import exact_basis, random_targets
 from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
-from bmc.plants.analytic import trial_ms
-from bmc.plants.mujoco import mujoco_trial_ms
+from bmc.ilc import load_spec
+from bmc.plants.analytic import AnalyticPlant
+from bmc.plants.base import quintic_reference
+from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.plants.two_link import TwoLinkArm
 
 __all__ = ["median_seconds", "run"]
@@ -33,6 +38,8 @@ def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> f
     -------
     float
     """
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise BmcError(f"median_seconds: repeats: expected an integer >= 1, got {repeats!r}")
     for _ in range(warmup):
         fn()
     times = []
@@ -54,6 +61,22 @@ def _model_regressors_s(repeats: int) -> float:
     return median_seconds(lambda: structure.stacked_regressors(motion, t), repeats)
 
 
+def _trial_s(plant, reference, controller, repeats: int) -> float:
+    """Median wall time of one whole ``run_trial`` with the plant's oracle feedforward, s."""
+    feedforward = plant.oracle(reference)
+    # Three warm-up trials: compile (or load numba's cache) and warm MuJoCo's and numpy's caches.
+    return median_seconds(
+        lambda: plant.run_trial(reference, feedforward, controller), repeats, warmup=3
+    )
+
+
+def _arm_trial_s(repeats: int) -> float:
+    """A trial of the shipped three-joint arm under gravity: its first target, its spec's gains."""
+    spec = load_spec(arm_spec_path())
+    plant = MujocoPlant(default_model_path(ARM_MODEL))
+    return _trial_s(plant, spec.reference(arm_targets()[0]), spec.controller, repeats)
+
+
 def run(quick: bool = False) -> dict:
     """Run every benchmark and return their figures.
 
@@ -73,9 +96,12 @@ def run(quick: bool = False) -> dict:
         ``trial_ms``: one 2.5 s trial (Table II Case 2, oracle feedforward) of the analytic plant
         at 1 kHz under the hybrid controller, median. ``mujoco_trial_ms``: the same trial on the
         MuJoCo plant (shipped MJCF, 1 ms physics step), median. ``mujoco_trial3_ms``: a 2.5 s
-        trial of the shipped three-joint arm under gravity on MuJoCo, median.
+        trial of the shipped three-joint arm under gravity on MuJoCo (its example's first target
+        and gains, :mod:`bmc.experiments.arm`), median. Each trial time covers the whole
+        ``run_trial`` call with the plant's oracle feedforward, after three warm-up trials.
     """
     table = p_table(exact_basis(TwoLinkArm(), table_i()))
+    case2, paper = quintic_reference(), HybridController()  # Table II Case 2, the paper's gains
     target = table_ii()[0]
     batch = random_targets(np.random.default_rng(0), PRIMITIVE, 200)
     compose_s = median_seconds(lambda: compose(table, target), 20 if quick else 300)
@@ -85,7 +111,7 @@ def run(quick: bool = False) -> dict:
         "compose_per_s": len(batch) / batch_s,
         "compose_samples_per_target": int(np.mean([round(m.duration * 1000) + 1 for m in batch])),
         "model_regressors_ms": _model_regressors_s(3 if quick else 20) * 1e3,
-        "trial_ms": trial_ms(repeats=10 if quick else 200),
-        "mujoco_trial_ms": mujoco_trial_ms(repeats=2 if quick else 20),
-        "mujoco_trial3_ms": mujoco_trial_ms(repeats=2 if quick else 20, name="planar3.xml"),
+        "trial_ms": _trial_s(AnalyticPlant(), case2, paper, 10 if quick else 200) * 1e3,
+        "mujoco_trial_ms": _trial_s(MujocoPlant(), case2, paper, 2 if quick else 20) * 1e3,
+        "mujoco_trial3_ms": _arm_trial_s(2 if quick else 20) * 1e3,
     }

@@ -32,7 +32,6 @@ encoder count ``δ = 2π / counts``; measured velocities get white Gaussian nois
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,7 +45,6 @@ from bmc.plants.base import (
     Reference,
     TrialLog,
     check_trial,
-    quintic_reference,
     trial_arguments,
 )
 from bmc.plants.measure import drift_factors, measure, velocity_noise
@@ -58,7 +56,6 @@ __all__ = [
     "AnalyticPlant",
     "PlantConditions",
     "demo_plant",
-    "trial_ms",
 ]
 
 COULOMB_VELOCITY_SCALE = 2e-3
@@ -693,36 +690,3 @@ def demo_plant(name: str, seed: int = 0, substeps: int = 3) -> AnalyticPlant:
         )
     rotor, make = makers[name]
     return AnalyticPlant(TwoLinkArm(joint2_rotor=rotor), make(seed), substeps)
-
-
-def trial_ms(repeats: int = 50) -> float:
-    """Median wall time of one 2.5 s trial at 1 kHz on the default plant, ms (``bmc bench``).
-
-    The trial is the paper's Case 2 motion (quintic, ``r(t) = 1.25 t``) with the oracle
-    feedforward and the paper's gains, on the paper-structure plant with the default substeps;
-    the time covers the whole :meth:`AnalyticPlant.run_trial` call, after a warm-up.
-
-    Parameters
-    ----------
-    repeats : int
-        Number of timed trials, >= 1.
-
-    Returns
-    -------
-    float
-        Median wall time, ms.
-    """
-    if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
-        raise BmcError(f"trial_ms: repeats: expected an integer >= 1, got {repeats!r}")
-    plant = AnalyticPlant()
-    reference = quintic_reference()
-    feedforward = plant.oracle(reference)
-    controller = HybridController()
-    for _ in range(3):  # compile (or load the cache) and warm the caches
-        plant.run_trial(reference, feedforward, controller)
-    times = np.empty(int(repeats))
-    for i in range(times.size):
-        start = time.perf_counter()
-        plant.run_trial(reference, feedforward, controller)
-        times[i] = time.perf_counter() - start
-    return float(np.median(times) * 1e3)

@@ -38,7 +38,6 @@ Requires the ``mujoco`` package (tested with 4.0.1); it is imported when a plant
 from __future__ import annotations
 
 import os
-import time
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
@@ -46,7 +45,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from bmc.control import PAPER_KP, PAPER_KV, HybridController, feedback_law, saturate
+from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
 from bmc.plants.analytic import PlantConditions
 from bmc.plants.base import (
@@ -55,7 +54,6 @@ from bmc.plants.base import (
     TrialLog,
     _series,
     check_trial,
-    quintic_reference,
     trial_arguments,
 )
 from bmc.plants.measure import drift_factors, measure, velocity_noise
@@ -65,7 +63,6 @@ __all__ = [
     "SHIPPED_MODELS",
     "MujocoPlant",
     "default_model_path",
-    "mujoco_trial_ms",
 ]
 
 DEFAULT_MODEL = "pa10_two_link.xml"
@@ -505,47 +502,3 @@ class MujocoPlant(OracleFromInverseDynamics):
             feedback=log[:, 4],
             trial=trial,
         )
-
-
-# The benchmark trial per shipped model: scales, start (deg) and the gains of its learning spec.
-_BENCH_TRIALS = {
-    DEFAULT_MODEL: ((0.8, 1.2), (-30.0, 10.0), PAPER_KV, PAPER_KP),
-    "planar3.xml": ((0.8, -1.0, 1.2), (-20.0, 30.0, -10.0), (3.0, 1.2, 0.4), (60.0, 25.0, 8.0)),
-}
-
-
-def mujoco_trial_ms(repeats: int = 20, name: str = DEFAULT_MODEL) -> float:
-    """Median wall time of one 2.5 s trial at 1 kHz on a shipped MuJoCo model, ms.
-
-    For ``bmc bench`` (as ``mujoco_trial_ms`` and ``mujoco_trial3_ms``): a quintic on
-    ``r(t) = 1.25 t`` (the paper's Case 2 on the two-joint arm, a three-joint one on
-    ``planar3.xml``) with the MuJoCo oracle feedforward and the gains of the model's learning
-    spec, frictionloss, armature and gravity as the model has them, the model's own time step;
-    the time covers the whole :meth:`MujocoPlant.run_trial` call, after a warm-up.
-
-    Parameters
-    ----------
-    repeats : int
-        Number of timed trials, >= 1.
-    name : str, optional
-        One of :data:`SHIPPED_MODELS`.
-
-    Returns
-    -------
-    float
-        Median wall time, ms.
-    """
-    if isinstance(repeats, bool) or not isinstance(repeats, int | np.integer) or repeats < 1:
-        raise BmcError(f"mujoco_trial_ms: repeats: expected an integer >= 1, got {repeats!r}")
-    plant = MujocoPlant(default_model_path(name))  # refuses a name not shipped
-    scales, start, kv, kp = _BENCH_TRIALS[name]
-    reference = quintic_reference(scales, start)
-    feedforward = plant.oracle(reference)
-    controller = HybridController(kv, kp)
-    plant.run_trial(reference, feedforward, controller)  # warm the caches
-    times = np.empty(int(repeats))
-    for i in range(times.size):
-        start_s = time.perf_counter()
-        plant.run_trial(reference, feedforward, controller)
-        times[i] = time.perf_counter() - start_s
-    return float(np.median(times) * 1e3)
