@@ -70,7 +70,6 @@ from bmc.plants.two_link import PaperParameters
 __all__ = [
     "DEFAULT_MIN_SPEED",
     "MAX_CONDITION",
-    "MODEL_RCOND",
     "THETA_NAMES",
     "DifferentiationFilter",
     "Identification",
@@ -511,6 +510,13 @@ def _residual_rms(signals: list[LogSignals], y, tau, theta) -> np.ndarray:
     return np.array(rms)
 
 
+def _scaled_svd(y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Column scales (unit norm) and the thin SVD ``u, s, vt`` of the column-scaled ``y``."""
+    norms = np.linalg.norm(y, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)  # a zero column stays zero and shows as s = 0
+    return (scale, *np.linalg.svd(y / scale, full_matrices=False))
+
+
 def _checked_svd(y: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
     """Column scales, condition number and SVD of the column-scaled stacked regressor.
 
@@ -522,9 +528,8 @@ def _checked_svd(y: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarr
             f"logs: expected at least {len(THETA_NAMES)} rows (joint samples) moving faster "
             f"than min_speed, got {y.shape[0]}"
         )
+    scale, u, s, vt = _scaled_svd(y)
     norms = np.linalg.norm(y, axis=0)
-    scale = np.where(norms > 0, norms, 1.0)  # a zero column stays zero and shows as s = 0
-    u, s, vt = np.linalg.svd(y / scale, full_matrices=False)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
     if not cond <= MAX_CONDITION:
         weak = set(np.flatnonzero(norms == 0))
@@ -685,12 +690,6 @@ def estimate(
 # Any serial arm: the rigid-body regressor of a kinematic model.
 # ---------------------------------------------------------------------------------------------
 
-#: Singular values of the column-scaled model regressor below this fraction of the largest are
-#: the structural dependencies of the physical parameters (only base parameters act; they sit at
-#: rounding level, ~1e-15), not data: their directions are left out (minimum-norm solution). The
-#: same gap as :data:`bmc.structure.model.RANK_RTOL`'s.
-MODEL_RCOND = 1e-9
-
 
 @dataclass(frozen=True, eq=False)
 class ModelIdentification:
@@ -735,8 +734,10 @@ def estimate_model(
     The CTM baseline for arms beyond eq. (5): the logs are filtered as for :func:`estimate`, the
     rows kept are stacked on ``structure.torque_regressor`` (rigid bodies with gravity as
     switched, rotor inertia, viscous and Coulomb friction) and solved by least squares through
-    the SVD of the column-scaled regressor, leaving out the structural null space
-    (:data:`MODEL_RCOND`).
+    the SVD of the column-scaled regressor, leaving out the structural null space: singular
+    values below :data:`bmc.structure.model.RANK_RTOL` of the largest (the structural
+    dependencies sit at rounding level, ~1e-15, genuine ones above 1e-4), which is the
+    minimum-norm solution.
 
     Parameters
     ----------
@@ -760,6 +761,7 @@ def estimate_model(
         condition number exceeds :data:`MAX_CONDITION`.
     """
     from bmc.structure import ModelStructure  # Pinocchio only where a model is used
+    from bmc.structure.model import RANK_RTOL
 
     if not isinstance(structure, ModelStructure):
         raise BmcError(f"structure: expected a ModelStructure, got {type(structure).__name__}")
@@ -771,10 +773,8 @@ def estimate_model(
                 f"logs[{i}]: expected {nj} joints (the structure's), got {sig.q.shape[1]}"
             )
     y, tau = _stack(signals, structure.torque_regressor)
-    norms = np.linalg.norm(y, axis=0)
-    scale = np.where(norms > 0, norms, 1.0)
-    u, sv, vt = np.linalg.svd(y / scale, full_matrices=False)
-    rank = int(np.count_nonzero(sv > MODEL_RCOND * sv[0])) if sv.size and sv[0] > 0 else 0
+    scale, u, sv, vt = _scaled_svd(y)
+    rank = int(np.count_nonzero(sv > RANK_RTOL * sv[0])) if sv.size and sv[0] > 0 else 0
     cond = float(sv[0] / sv[rank - 1]) if rank else np.inf
     if not cond <= MAX_CONDITION:
         raise BmcError(
@@ -784,7 +784,7 @@ def estimate_model(
         )
     theta = (vt[:rank].T @ ((u[:, :rank].T @ tau) / sv[:rank])) / scale
     rms = _residual_rms(signals, y, tau, theta)
-    base = _generic_rank(structure)
+    base = structure.n_base_parameters
     message = f"{y.shape[0]} rows from {len(signals)} log(s), rank {rank}, condition {cond:.3g}"
     if rank < base:
         message = (
@@ -794,18 +794,6 @@ def estimate_model(
     return ModelIdentification(
         structure, theta, rms, rank, cond, int(y.shape[0]), rank == base, message
     )
-
-
-def _generic_rank(structure) -> int:
-    """Number of base parameters of ``structure.torque_regressor``: its rank at random states."""
-    from bmc.structure.model import RANK_SAMPLES
-
-    rng = np.random.default_rng(0)  # seeded: the same model gives the same count
-    q, qd, qdd = (rng.uniform(-np.pi, np.pi, (RANK_SAMPLES, structure.n_joints)) for _ in "abc")
-    y = structure.torque_regressor(q, qd, qdd).reshape(-1, len(structure.parameter_names))
-    sv = np.linalg.svd(y / np.where(np.linalg.norm(y, axis=0) > 0, np.linalg.norm(y, axis=0), 1),
-                       compute_uv=False)  # fmt: skip
-    return int(np.count_nonzero(sv > MODEL_RCOND * sv[0]))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -330,6 +330,11 @@ class ModelStructure(Structure):
         if self.coulomb:
             unknowns += [f"rho[{j}]*sgn(eta_dot)" for j in joints]
         object.__setattr__(self, "_unknowns", tuple(unknowns))
+        # The physical regressor's own rank (for identification), at random states likewise.
+        x = rng.uniform(-np.pi, np.pi, (3, RANK_SAMPLES, n))
+        y = self.torque_regressor(*x).reshape(RANK_SAMPLES * n, -1)
+        sv = np.linalg.svd(y / np.maximum(np.linalg.norm(y, axis=0), 1e-300), compute_uv=False)
+        object.__setattr__(self, "_n_base", int(np.count_nonzero(sv > RANK_RTOL * sv[0])))
 
     # -- the Structure interface -----------------------------------------------------------------
 
@@ -472,6 +477,20 @@ class ModelStructure(Structure):
             )
 
     # -- the rigid-body regressor in real time (for identification) -------------------------------
+
+    @property
+    def n_base_parameters(self) -> int:
+        """How many combinations of the physical parameters act: :meth:`torque_regressor`'s rank.
+
+        Sampled at :data:`RANK_SAMPLES` random states with the tolerance :data:`RANK_RTOL`, as the
+        blocks of ``p`` are (a full regressor can have fewer than the blocks' sum: one physical
+        parameter feeds several blocks).
+
+        Returns
+        -------
+        int
+        """
+        return self._n_base
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
