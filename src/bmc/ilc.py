@@ -283,12 +283,7 @@ class ModelInertiaGuess:
     def __post_init__(self) -> None:
         from bmc.structure.model import load_model  # Pinocchio only where a model is used
 
-        try:
-            model = load_model(self.path)
-        except BmcError as exc:  # load_model speaks of structure.model: this is the law's file
-            message = str(exc).removeprefix("structure.model: ")
-            raise BmcError(f"law.guess_model: {message}") from None
-        object.__setattr__(self, "model", model)
+        object.__setattr__(self, "model", load_model(self.path, "law.guess_model"))
 
     @property
     def n_joints(self) -> int:

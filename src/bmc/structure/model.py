@@ -102,7 +102,7 @@ def _pinocchio():
     return pinocchio
 
 
-def load_model(path: str | os.PathLike):
+def load_model(path: str | os.PathLike, field: str = "structure.model"):
     """Build a Pinocchio model from a URDF (``.urdf``) or MJCF (``.xml``) file.
 
     Parameters
@@ -110,6 +110,8 @@ def load_model(path: str | os.PathLike):
     path : path-like
         The model file. Fixed joints are merged into their parent body; every moving joint must
         have one degree of freedom.
+    field : str, optional
+        The file's field, named in every message (``"law.guess_model"`` for an inertia guess).
 
     Returns
     -------
@@ -128,22 +130,22 @@ def load_model(path: str | os.PathLike):
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".urdf", ".xml"):
-        raise BmcError(f"structure.model: expected a .urdf or .xml (MJCF) file, got {path.name!r}")
+        raise BmcError(f"{field}: expected a .urdf or .xml (MJCF) file, got {path.name!r}")
     if not path.is_file():
-        raise BmcError(f"structure.model: file not found: {path}")
+        raise BmcError(f"{field}: file not found: {path}")
     if suffix == ".urdf":
         build = pin.buildModelFromUrdf
     else:
         build = getattr(pin, "buildModelFromMJCF", None)
         if build is None:
             raise BmcError(
-                f"structure.model: {path}: this Pinocchio ({pin.__version__}) cannot read MJCF"
+                f"{field}: {path}: this Pinocchio ({pin.__version__}) cannot read MJCF"
             )
     try:
         return build(str(path))
     except (RuntimeError, ValueError) as exc:
         message = " ".join(str(exc).split())
-        raise BmcError(f"structure.model: {path}: Pinocchio cannot read it ({message})") from None
+        raise BmcError(f"{field}: {path}: Pinocchio cannot read it ({message})") from None
 
 
 def configuration(model, q: np.ndarray) -> np.ndarray:
