@@ -462,8 +462,7 @@ def _arm_section(arm, figs: Path) -> tuple[list, list[Path]]:
     """The report's blocks and figures of the three-joint example (:mod:`bmc.experiments.arm`)."""
     m = arm.metrics
     cases = m["cases"]
-    methods = [k for k in ("BMC_plain", "BMC", "CTM", "ILC", "PD", "oracle") if k in next(
-        iter(cases.values()))]  # fmt: skip
+    methods = list(next(iter(cases.values())))  # in the order the experiment ran them
     written = plot_tracking(
         [(n, run.reference, run.logs["BMC"]) for n, run in arm.cases.items()],
         figs / "arm3_tracking",

@@ -28,11 +28,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
-from bmc.compose import PTable, compose, p_table
+from bmc.compose import PTable, p_table
 from bmc.experiments.demo import DEMO_TRIALS, CaseRun, learn_basis, run_targets
-from bmc.experiments.exact import exact_basis, exact_torque
+from bmc.experiments.exact import exact_composition_error
 from bmc.experiments.paper import PRIMITIVE
 from bmc.identify import ModelIdentification, estimate_model
 from bmc.ilc import IlcSpec, Learner, LearningResult, load_spec
@@ -44,13 +42,10 @@ from bmc.robust import RobustTable, robust_p_table
 from bmc.structure import ModelStructure
 from bmc.timescale import Polynomial
 
-__all__ = ["ARM_METHODS", "ARM_MODEL", "ArmResult", "arm_spec_path", "arm_targets", "run_arm"]
+__all__ = ["ARM_MODEL", "ArmResult", "arm_spec_path", "arm_targets", "run_arm"]
 
 #: The shipped MJCF of the example.
 ARM_MODEL = "planar3.xml"
-
-#: Feedforwards compared on every target of the three-joint arm.
-ARM_METHODS = ("BMC_plain", "BMC", "CTM", "ILC", "PD", "oracle")
 
 
 def arm_spec_path() -> Path:
@@ -90,9 +85,7 @@ class ArmResult:
     Parameters
     ----------
     spec : IlcSpec
-        Basis motions, controller and learner.
-    structure : ModelStructure
-        The structure composition used (from the MJCF's kinematics).
+        Basis motions, structure (from the MJCF's kinematics), controller and learner.
     table : PTable
         The plain p-table (eq. 26) of the learned basis.
     robust : RobustTable
@@ -102,7 +95,7 @@ class ArmResult:
     basis_learning, target_learning : dict of str to LearningResult
         ILC on each basis motion and on each target.
     cases : dict of str to CaseRun
-        Target name to its runs (methods :data:`ARM_METHODS`).
+        Target name to its runs: ``BMC_plain``, ``BMC``, ``CTM``, ``ILC``, ``PD``, ``oracle``.
     exact_error : float
         Largest error, relative to peak, of the targets composed from exact basis torques.
     learn_s : float
@@ -110,7 +103,6 @@ class ArmResult:
     """
 
     spec: IlcSpec
-    structure: ModelStructure
     table: PTable
     robust: RobustTable
     identification: ModelIdentification
@@ -119,6 +111,11 @@ class ArmResult:
     cases: dict[str, CaseRun]
     exact_error: float
     learn_s: float
+
+    @property
+    def structure(self) -> ModelStructure:
+        """The structure composition used: the spec's."""
+        return self.spec.structure
 
     @property
     def metrics(self) -> dict:
@@ -143,18 +140,6 @@ class ArmResult:
             "ctm_residual_rms_Nm": self.identification.residual_rms.tolist(),
             "learn_s": self.learn_s,
         }
-
-
-def _exact_error(structure: ModelStructure, spec: IlcSpec, targets) -> float:
-    """Composition's own error on the arm without frictionloss (the structure holds exactly)."""
-    arm = MujocoPlant(default_model_path(ARM_MODEL), frictionloss=False)
-    table = p_table(exact_basis(arm, spec.motions, spec.rate, structure))
-    worst = 0.0
-    for target in targets:
-        exact = exact_torque(arm, target, spec.rate)[1]
-        err = np.abs(compose(table, target, spec.rate).tau - exact)
-        worst = max(worst, float(err.max() / np.abs(exact).max()))
-    return worst
 
 
 def run_arm(
@@ -189,7 +174,9 @@ def run_arm(
     targets = arm_targets() if targets is None else targets
     structure = spec.structure  # the spec's [structure]: the MJCF's kinematics
     plant = MujocoPlant(default_model_path(ARM_MODEL), conditions=PlantConditions.noise(seed))
-    exact = _exact_error(structure, spec, targets)
+    # Composition's own error, on the arm without frictionloss (the structure holds exactly).
+    rigid = MujocoPlant(default_model_path(ARM_MODEL), frictionloss=False)
+    exact = exact_composition_error(rigid, spec.motions, targets, spec.rate, structure)
     progress(
         f"  [{name}] {structure.n_joints} joints, {structure.n_unknowns} unknowns, "
         f"{len(spec.motions)} basis motions; exact basis torques compose the targets to "
@@ -210,7 +197,6 @@ def run_arm(
     )
     return ArmResult(
         spec,
-        structure,
         table,
         robust,
         identification,

@@ -51,7 +51,7 @@ import numpy as np
 
 from bmc.compose import PATH_TOLERANCE_RAD, BasisMotion, BasisSet, PTable, compose, p_table
 from bmc.errors import BmcError
-from bmc.experiments.exact import exact_basis, exact_torque
+from bmc.experiments.exact import exact_composition_error
 from bmc.experiments.learn import check_joints, make_plant, model_file
 from bmc.experiments.paper import table_ii
 from bmc.identify import THETA_NAMES, Identification, ctm_torque, estimate
@@ -304,17 +304,6 @@ def condition_plant(name: str, seed: int = 0, model: str | os.PathLike | None = 
         raise BmcError(f"demo condition: expected one of {', '.join(ALL_CONDITIONS)}, got {name!r}")
     plant, condition = _CONDITION_PLANTS[name]
     return make_plant(plant, condition, seed, model if plant == "mujoco" else None)
-
-
-def _exact_error(spec: IlcSpec, targets: Sequence) -> float:
-    arm = TwoLinkArm()
-    table = p_table(exact_basis(arm, spec.motions, spec.rate))
-    worst = 0.0
-    for target in targets:
-        exact = exact_torque(arm, target, spec.rate)[1]
-        err = np.abs(compose(table, target, spec.rate).tau - exact)
-        worst = max(worst, float(err.max() / np.abs(exact).max()))
-    return worst
 
 
 def learn_basis(name, motions, plant, spec, learner, progress, label="basis", structure=None):
@@ -576,7 +565,7 @@ def run(
     targets = table_ii()
     designed = load_spec(designed_spec_path()).motions
     rotor = load_spec(designed_rotor_spec_path())
-    exact = _exact_error(spec, targets)
+    exact = exact_composition_error(TwoLinkArm(), spec.motions, targets, spec.rate)
     progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
     results = {}
     for i, name in enumerate(conditions, start=1):

@@ -10,14 +10,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bmc.compose import BasisMotion, BasisSet
+from bmc.compose import BasisMotion, BasisSet, compose, p_table
 from bmc.motion import Motion
 from bmc.plants.two_link import TwoLinkArm
 from bmc.primitives import Primitive
 from bmc.structure import PaperTwoLink, Structure
 from bmc.timescale import Polynomial
 
-__all__ = ["exact_basis", "exact_torque", "random_targets"]
+__all__ = ["exact_basis", "exact_composition_error", "exact_torque", "random_targets"]
 
 
 def exact_torque(arm: TwoLinkArm, motion: Motion, rate: float = 1000.0):
@@ -72,6 +72,43 @@ def exact_basis(
         traj, tau = exact_torque(arm, m, rate)
         records.append(BasisMotion(m, traj.t, tau, traj.q))
     return BasisSet(tuple(records), structure or PaperTwoLink())
+
+
+def exact_composition_error(
+    arm,
+    motions: Sequence[Motion],
+    targets: Sequence[Motion],
+    rate: float = 1000.0,
+    structure: Structure | None = None,
+) -> float:
+    """What composition itself contributes: targets composed from exact basis torques.
+
+    Parameters
+    ----------
+    arm : TwoLinkArm or MujocoPlant
+        Anything with ``inverse_dynamics(q, qd, qdd)``; its structure must be ``structure``.
+    motions : sequence of Motion
+        Basis motions.
+    targets : sequence of Motion
+        Targets.
+    rate : float, optional
+        Sample rate, Hz.
+    structure : Structure, optional
+        Defaults to :class:`~bmc.structure.PaperTwoLink`.
+
+    Returns
+    -------
+    float
+        The largest error of any target's composed torque (eq. 27, plain solve) against its exact
+        torque, relative to that target's peak torque.
+    """
+    table = p_table(exact_basis(arm, motions, rate, structure))
+    worst = 0.0
+    for target in targets:
+        exact = exact_torque(arm, target, rate)[1]
+        err = np.abs(compose(table, target, rate).tau - exact)
+        worst = max(worst, float(err.max() / np.abs(exact).max()))
+    return worst
 
 
 def random_targets(

@@ -138,9 +138,7 @@ def load_model(path: str | os.PathLike, field: str = "structure.model"):
     else:
         build = getattr(pin, "buildModelFromMJCF", None)
         if build is None:
-            raise BmcError(
-                f"{field}: {path}: this Pinocchio ({pin.__version__}) cannot read MJCF"
-            )
+            raise BmcError(f"{field}: {path}: this Pinocchio ({pin.__version__}) cannot read MJCF")
     try:
         return build(str(path))
     except (RuntimeError, ValueError) as exc:
