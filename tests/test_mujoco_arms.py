@@ -174,7 +174,7 @@ def test_three_joint_arm_end_to_end():
 def test_three_joint_session_through_files(tmp_path):
     """`bmc ilc init` / `step` on the three-joint spec: one column per joint, models found."""
     from bmc.cli import main
-    from bmc.io import joint_columns, read_csv, write_csv
+    from bmc.io import joint_array, joint_columns, read_csv, write_csv
 
     state = tmp_path / "state"
     motion = ["--motion", "m1"]
@@ -187,7 +187,7 @@ def test_three_joint_session_through_files(tmp_path):
     feedforward = state / "feedforward_000.csv"
     for trial in range(2):
         cols = read_csv(feedforward, ["t_s", *joint_columns("tau", "Nm", 3)])
-        ff = np.column_stack([cols[c] for c in joint_columns("tau", "Nm", 3)])
+        ff = joint_array(cols, "tau", "Nm", 3)
         log = plant.run_trial(ref, ff, spec.controller, trial)
         write_csv(tmp_path / "log.csv", {"t_s": log.t, "q1_rad": log.q[:, 0],
                                          "q2_rad": log.q[:, 1], "q3_rad": log.q[:, 2]})  # fmt: skip

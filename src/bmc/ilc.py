@@ -52,6 +52,7 @@ from bmc.io import (
     _structure,
     _Table,
     atomic_write,
+    joint_array,
     joint_columns,
     joint_table,
     read_csv,
@@ -1187,7 +1188,7 @@ def _read_torque(path: Path, t: np.ndarray, n_joints: int) -> np.ndarray:
         raise FileFormatError(
             f"{path}: t_s does not match the reference's {t.size} control instants"
         )
-    return np.column_stack([cols[c] for c in names])
+    return joint_array(cols, "tau", "Nm", n_joints)
 
 
 def save_state(
@@ -1835,7 +1836,7 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
             f"{path}: time base does not match the reference: t_s = {t[i]:.9g} s at data row "
             f"{i + 1}, reference {ref.t[i]:.9g} s (expected t_s = k·{dt:g} s from 0)"
         )
-    q = np.column_stack([cols[c] for c in angles])
+    q = joint_array(cols, "q", "rad", nj)
     err = np.abs(q - ref.q)
     if np.max(np.abs(q)) > 2 * np.pi or (
         np.max(err) > max_error and np.max(np.abs(np.deg2rad(q) - ref.q)) < np.max(err) / 10
@@ -1851,7 +1852,7 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
             f"t = {t[row]:.6g} s (limit max_error_rad = {max_error:g}); "
             "is this log from this motion?"
         )
-    qd = np.column_stack([cols[c] for c in speeds]) if vel else None
+    qd = joint_array(cols, "qd", "rad_s", nj) if vel else None
     return q, qd
 
 

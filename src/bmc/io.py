@@ -27,6 +27,7 @@ from bmc.timescale import Linear, Polynomial, TimeScale
 __all__ = [
     "atomic_write",
     "file_reference",
+    "joint_array",
     "joint_columns",
     "joint_table",
     "load_basis",
@@ -102,6 +103,25 @@ def joint_table(stem: str, unit: str, values) -> dict[str, np.ndarray]:
     values = np.asarray(values, dtype=float)
     names = joint_columns(stem, unit, values.shape[1])
     return {name: values[:, j] for j, name in enumerate(names)}
+
+
+def joint_array(columns: dict[str, np.ndarray], stem: str, unit: str, n_joints: int) -> np.ndarray:
+    """The inverse of :func:`joint_table`: per-joint columns of a CSV read back as one array.
+
+    Parameters
+    ----------
+    columns : dict of str to numpy.ndarray, each shape (N,)
+        As :func:`read_csv` returns them.
+    stem, unit : str
+        As :func:`joint_columns`.
+    n_joints : int
+        Number of joints.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, n_joints)
+    """
+    return np.column_stack([columns[c] for c in joint_columns(stem, unit, n_joints)])
 
 
 def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray]) -> None:
@@ -506,8 +526,8 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
                 BasisMotion(
                     motion,
                     cols["t_s"],
-                    np.column_stack([cols[c] for c in joint_columns("tau", "Nm", n)]),
-                    np.column_stack([cols[c] for c in joint_columns("q", "rad", n)]),
+                    joint_array(cols, "tau", "Nm", n),
+                    joint_array(cols, "q", "rad", n),
                     tau_error,
                 )
             )
