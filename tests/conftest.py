@@ -7,7 +7,7 @@ import pytest
 
 from bmc.compose import p_table
 from bmc.experiments.exact import exact_basis
-from bmc.experiments.paper import table_i
+from bmc.motion.paper import table_i
 from bmc.plants.two_link import TwoLinkArm
 
 

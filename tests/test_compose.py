@@ -8,14 +8,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bmc.compose import BasisMotion, BasisSet, compose, compose_many, p_table
+from bmc.basis import BasisMotion, BasisSet
+from bmc.compose import compose, compose_many, p_table
 from bmc.errors import BmcError, DegenerateBasisError, OutsideClassError
 from bmc.experiments.exact import exact_basis, exact_torque, random_targets
-from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
-from bmc.motion import Motion
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE, table_i, table_ii
+from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import TimeScaleOnly
-from bmc.timescale import Linear, Polynomial
 
 from conftest import relative_error
 
@@ -122,7 +123,7 @@ def test_target_outside_class(paper_table):
     three = Motion(PRIMITIVE, (1.0, 1.0, 1.0), (0.0, 0.0, 0.0), Linear(1.0), "three")
     with pytest.raises(OutsideClassError, match="3 joints"):
         compose(paper_table, three)
-    from bmc.primitives import Quintic
+    from bmc.motion.primitive import Quintic
 
     other = Motion(Quintic(1.0, 2.0), (1.0, 1.0), (0.0, 0.0), Linear(1.0), "other")
     with pytest.raises(OutsideClassError, match="primitive"):

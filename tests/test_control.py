@@ -8,7 +8,7 @@ import pytest
 from bmc.control import PAPER_KP, PAPER_KV, HybridController, feedback_law, saturate
 from bmc.errors import BmcError
 from bmc.plants.analytic import AnalyticPlant, PlantConditions
-from bmc.plants.base import quintic_reference
+from bmc.trial import quintic_reference
 
 
 def test_defaults_are_the_papers_gains():

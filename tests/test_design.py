@@ -11,27 +11,25 @@ import numpy as np
 import pytest
 from scipy.integrate import quad_vec
 
+from bmc.cli.design import add_design_parser, main_design
 from bmc.compose import compose, p_table
-from bmc.design import (
-    _objective_data,
+from bmc.design.envelope import paper_basis
+from bmc.design.objective import (
     _population_worst,
-    add_design_parser,
     amplification,
-    design_basis,
-    load_envelope,
-    main_design,
-    paper_basis,
     population_regressors,
     start_dependence,
 )
+from bmc.design.search import _objective_data, design_basis
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
-from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
-from bmc.ilc import default_spec_path, load_spec
-from bmc.motion import Motion
+from bmc.files.envelope import load_envelope
+from bmc.files.spec import default_spec_path, load_spec
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE, table_i, table_ii
+from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import PaperTwoLink
-from bmc.timescale import Linear, Polynomial
 
 from conftest import relative_error
 
@@ -296,7 +294,7 @@ def test_parser():
 def test_shipped_designed_spec_is_what_the_command_writes(tmp_path):
     """The demo's BMC_designed learns src/bmc/data/designed_basis.toml: it must be exactly the
     output of `bmc design` on the shipped envelope (the design is deterministic given its seed)."""
-    from bmc.design import main_design
+    from bmc.cli.design import main_design
 
     data = Path(__file__).resolve().parents[1] / "src" / "bmc" / "data"
     out = tmp_path / "designed_basis.toml"

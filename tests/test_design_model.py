@@ -9,27 +9,27 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bmc.basis import basis_coverage
+from bmc.cli.design import main_design
 from bmc.compose import compose, p_table
-from bmc.design import (
-    Envelope,
-    _objective_data,
+from bmc.design.envelope import Envelope
+from bmc.design.objective import (
     _population_worst,
     amplification,
-    design_basis,
-    load_envelope,
-    main_design,
     population_regressors,
     start_dependence,
 )
+from bmc.design.search import _objective_data, design_basis
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
-from bmc.experiments.paper import PRIMITIVE, table_ii
-from bmc.ilc import load_spec
-from bmc.motion import Motion
+from bmc.files.envelope import load_envelope
+from bmc.files.spec import load_spec
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE, table_ii
+from bmc.motion.time_scale import Linear
 from bmc.plants.mujoco import default_model_path
 from bmc.plants.two_link import TwoLinkArm
-from bmc.structure import ModelStructure, PaperTwoLink, basis_coverage
-from bmc.timescale import Linear
+from bmc.structure import ModelStructure, PaperTwoLink
 from test_design import edited_envelope
 
 from conftest import relative_error

@@ -13,8 +13,10 @@ import pytest
 from bmc.cli import main
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_torque
-from bmc.experiments.paper import table_ii
-from bmc.io import load_basis, read_csv, save_basis, save_target
+from bmc.files.basis import load_basis, save_basis
+from bmc.files.columns import read_csv
+from bmc.files.target import save_target
+from bmc.motion.paper import table_ii
 
 from conftest import relative_error
 
@@ -210,7 +212,8 @@ def _regenerate(manifest: Path):
     import tomllib
 
     from bmc.experiments.exact import exact_basis
-    from bmc.io import _motion, _primitive, _Table
+    from bmc.files.target import _motion, _primitive
+    from bmc.files.toml import _Table
     from bmc.plants.two_link import TwoLinkArm
 
     doc = tomllib.loads(manifest.read_text())

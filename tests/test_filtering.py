@@ -7,7 +7,7 @@ import pytest
 from scipy.signal import butter, sosfiltfilt
 
 from bmc.errors import BmcError
-from bmc.filtering import zero_phase_lowpass
+from bmc.numerics.filtering import zero_phase_lowpass
 
 
 @pytest.mark.parametrize("shape", [(2500,), (2500, 2), (800, 3)])

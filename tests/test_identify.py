@@ -9,25 +9,23 @@ import pytest
 
 from bmc.control import HybridController
 from bmc.errors import BmcError
-from bmc.experiments.paper import KP, KV, PRIMITIVE, table_i, table_ii
-from bmc.identify import (
-    DEFAULT_MIN_SPEED,
+from bmc.identify.ctm import ctm_torque
+from bmc.identify.paper import (
     THETA_NAMES,
-    DifferentiationFilter,
     Identification,
-    ctm_torque,
     estimate,
-    estimate_recursive,
     from_theta,
-    log_signals,
     regressor,
     to_theta,
 )
-from bmc.motion import Motion
+from bmc.identify.recursive import estimate_recursive
+from bmc.identify.signals import DEFAULT_MIN_SPEED, DifferentiationFilter, log_signals
+from bmc.motion.motion import Motion
+from bmc.motion.paper import KP, KV, PRIMITIVE, table_i, table_ii
+from bmc.motion.time_scale import Linear
 from bmc.plants.analytic import demo_plant
-from bmc.plants.base import Reference
 from bmc.plants.two_link import TwoLinkArm
-from bmc.timescale import Linear
+from bmc.trial import Reference
 
 RATE = 1000.0
 

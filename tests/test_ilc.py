@@ -10,25 +10,16 @@ import pytest
 from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.experiments.learn import EVALUATION_TRIALS
-from bmc.experiments.paper import KP, KV
-from bmc.ilc import (
-    ArimotoLaw,
-    InertiaGuess,
-    InverseModelLaw,
-    Learner,
-    LearnerSettings,
-    NaiveLaw,
-    QFilter,
-    TrialErrors,
-    default_spec_path,
-    evaluate,
-    learn,
-    load_spec,
-    load_state,
-)
-from bmc.io import read_csv, write_csv
+from bmc.files.checkpoint import load_state
+from bmc.files.columns import read_csv, write_csv
+from bmc.files.spec import default_spec_path, load_spec
+from bmc.ilc.laws import ArimotoLaw, InertiaGuess, InverseModelLaw, NaiveLaw, QFilter
+from bmc.ilc.learner import Learner, LearnerSettings
+from bmc.ilc.loop import evaluate, learn
+from bmc.ilc.record import TrialErrors
+from bmc.motion.paper import KP, KV
 from bmc.plants.analytic import demo_plant
-from bmc.plants.base import Reference
+from bmc.trial import Reference
 
 
 @pytest.fixture(scope="module")

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from bmc.cli import main
-from bmc.ilc import learn, load_spec
-from bmc.io import read_csv, write_csv
+from bmc.files.columns import read_csv, write_csv
+from bmc.files.spec import load_spec
+from bmc.ilc.loop import learn
 from bmc.plants.analytic import demo_plant
-from bmc.plants.base import Reference
+from bmc.trial import Reference
 from test_learn import reduced_spec
 
 TRIALS = 12

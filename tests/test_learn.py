@@ -13,9 +13,10 @@ from pathlib import Path
 import pytest
 
 from bmc.cli import main
-from bmc.experiments.paper import table_ii
-from bmc.ilc import default_spec_path
-from bmc.io import load_basis, save_target
+from bmc.files.basis import load_basis
+from bmc.files.spec import default_spec_path
+from bmc.files.target import save_target
+from bmc.motion.paper import table_ii
 
 
 def reduced_spec(path: Path, motions=("a", "b"), max_trials=40) -> Path:

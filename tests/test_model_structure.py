@@ -12,16 +12,19 @@ import numpy as np
 import pytest
 from scipy.integrate import cumulative_simpson
 
+from bmc.basis import basis_coverage
 from bmc.cli import main
 from bmc.compose import compose, p_table
 from bmc.errors import BmcError, FileFormatError, OutsideClassError
 from bmc.experiments.exact import exact_basis, exact_torque, random_targets
-from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
-from bmc.io import load_basis, read_csv, save_basis, save_target
-from bmc.motion import Motion
+from bmc.files.basis import load_basis, save_basis
+from bmc.files.columns import read_csv
+from bmc.files.target import save_target
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE, table_i, table_ii
+from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
-from bmc.structure import ModelStructure, PaperTwoLink, basis_coverage
-from bmc.timescale import Linear, Polynomial
+from bmc.structure import ModelStructure, PaperTwoLink
 
 from conftest import relative_error
 
@@ -511,8 +514,8 @@ def test_nonlinear_basis_motion_rejected():
 
 def test_robust_composition_on_three_joints():
     """Item 4 in part: robust composition runs on a model structure and damps noise there too."""
-    from bmc.compose import BasisMotion, BasisSet
-    from bmc.filtering import zero_phase_lowpass
+    from bmc.basis import BasisMotion, BasisSet
+    from bmc.numerics.filtering import zero_phase_lowpass
     from bmc.robust import robust_p_table
 
     model = _three_joint(False)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from bmc.errors import BmcError
-from bmc.experiments.paper import PRIMITIVE, table_ii
-from bmc.motion import Motion, real_time_grid
-from bmc.timescale import Linear
+from bmc.motion.motion import Motion, real_time_grid
+from bmc.motion.paper import PRIMITIVE, table_ii
+from bmc.motion.time_scale import Linear
 
 
 def test_real_time_grid():

@@ -7,10 +7,10 @@ import pytest
 
 from bmc.control import HybridController
 from bmc.errors import BmcError
-from bmc.experiments.paper import table_ii
+from bmc.motion.paper import table_ii
 from bmc.plants.analytic import AnalyticPlant, PlantConditions
-from bmc.plants.base import Plant, Reference
 from bmc.plants.two_link import TwoLinkArm
+from bmc.trial import Plant, Reference
 
 pytest.importorskip("mujoco")
 

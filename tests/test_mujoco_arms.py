@@ -16,13 +16,15 @@ import pytest
 from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets, run_arm
-from bmc.identify import ctm_torque, estimate_model
-from bmc.ilc import ModelInertiaGuess, load_spec
+from bmc.files.spec import load_spec
+from bmc.identify.ctm import ctm_torque
+from bmc.identify.model import estimate_model
+from bmc.ilc.laws import ModelInertiaGuess
 from bmc.plants.analytic import PlantConditions
-from bmc.plants.base import Reference, quintic_reference
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.structure import ModelStructure
 from bmc.structure.model import load_model
+from bmc.trial import Reference, quintic_reference
 
 pin = pytest.importorskip("pinocchio")
 
@@ -174,7 +176,7 @@ def test_three_joint_arm_end_to_end():
 def test_three_joint_session_through_files(tmp_path):
     """`bmc ilc init` / `step` on the three-joint spec: one column per joint, models found."""
     from bmc.cli import main
-    from bmc.io import joint_array, joint_columns, read_csv, write_csv
+    from bmc.files.columns import joint_array, joint_columns, read_csv, write_csv
 
     state = tmp_path / "state"
     motion = ["--motion", "m1"]
@@ -203,7 +205,9 @@ def test_three_joint_session_through_files(tmp_path):
 
 def test_ilc_learns_on_the_six_joint_arm_under_gravity():
     """The inverse-model law with the model file's inertia guess, on six joints with gravity."""
-    from bmc.ilc import InverseModelLaw, Learner, LearnerSettings, QFilter, learn
+    from bmc.ilc.laws import InverseModelLaw, QFilter
+    from bmc.ilc.learner import Learner, LearnerSettings
+    from bmc.ilc.loop import learn
 
     plant = MujocoPlant(ARM6)
     ref = _reference(6)
@@ -269,7 +273,7 @@ def test_sessions_step_every_joint_and_older_sessions_still_step(tmp_path, capsy
     import json
 
     from bmc.cli import main
-    from bmc.io import write_csv
+    from bmc.files.columns import write_csv
 
     state = tmp_path / "state"
     assert main(["ilc", "init", str(arm_spec_path()), "--state", str(state), "--motion", "m2"]) == 0

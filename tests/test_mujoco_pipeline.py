@@ -15,7 +15,9 @@ pytest.importorskip("mujoco")
 from bmc.cli import main
 from bmc.experiments.demo import CONDITIONS, METHODS, MUJOCO_CONDITION, condition_plant
 from bmc.experiments.learn import make_plant
-from bmc.ilc import Learner, default_spec_path, learn, load_spec
+from bmc.files.spec import default_spec_path, load_spec
+from bmc.ilc.learner import Learner
+from bmc.ilc.loop import learn
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 

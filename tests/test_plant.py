@@ -16,8 +16,8 @@ from bmc.plants.analytic import (
     PlantConditions,
     demo_plant,
 )
-from bmc.plants.base import Plant, Reference, TrialLog
 from bmc.plants.two_link import TwoLinkArm
+from bmc.trial import Plant, Reference, TrialLog
 
 
 def quintic(scales=(0.8, 1.2), start_deg=(-30.0, 10.0), duration=2.5, dt=1e-3, phi_deg=80.0):

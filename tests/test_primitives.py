@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from bmc.errors import BmcError
-from bmc.primitives import CallablePrimitive, Quintic
+from bmc.motion.primitive import CallablePrimitive, Quintic
 
 
 def test_quintic_boundary_values():

@@ -5,15 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bmc.compose import BasisMotion, BasisSet, compose, p_table
+from bmc.basis import BasisMotion, BasisSet
+from bmc.compose import compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
-from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
-from bmc.motion import Motion
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE, table_i, table_ii
+from bmc.motion.time_scale import Linear
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustSettings, _unexplained, robust_p_table
 from bmc.structure import TimeScaleOnly
-from bmc.timescale import Linear
 from test_uncertainty import noisy_basis
 
 from conftest import relative_error

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.integrate import cumulative_simpson
 
-from bmc.experiments.paper import PRIMITIVE, table_ii
-from bmc.motion import Motion
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE, table_ii
+from bmc.motion.time_scale import Linear
 from bmc.structure import PaperTwoLink, TimeScaleOnly
-from bmc.timescale import Linear
 
 
 def _true_p(arm, t):

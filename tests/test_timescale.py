@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from bmc.errors import BmcError
-from bmc.timescale import CallableTimeScale, Linear, Polynomial
+from bmc.motion.time_scale import CallableTimeScale, Linear, Polynomial
 
 
 def test_paper_case1_alpha_beta():

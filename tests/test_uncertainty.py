@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bmc.compose import BasisMotion, BasisSet, compose, p_table
+from bmc.basis import BasisMotion, BasisSet
+from bmc.compose import compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
-from bmc.experiments.paper import table_i, table_ii
-from bmc.filtering import zero_phase_lowpass
-from bmc.io import load_basis, save_basis
+from bmc.files.basis import load_basis, save_basis
+from bmc.motion.paper import table_i, table_ii
+from bmc.numerics.filtering import zero_phase_lowpass
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import robust_p_table
 from bmc.uncertainty import amplification, band, scaled_condition
@@ -120,7 +121,7 @@ def test_scaled_condition(paper_basis):
     raw = scaled_condition(paper_basis, t, np.ones(8))
     scaled = scaled_condition(paper_basis, t, robust.scale)
     np.testing.assert_allclose(raw, p_table(paper_basis).condition[::100], rtol=1e-10)
-    from bmc.compose import basis_system
+    from bmc.basis import basis_system
 
     b = basis_system(paper_basis, t)[0]
     direct = [np.linalg.cond(b[k] @ np.diag(robust.scale)) for k in range(t.size)]

@@ -12,12 +12,12 @@ from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets
 from bmc.experiments.exact import exact_basis, random_targets
-from bmc.experiments.paper import PRIMITIVE, table_i, table_ii
-from bmc.ilc import load_spec
+from bmc.files.spec import load_spec
+from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.plants.analytic import AnalyticPlant
-from bmc.plants.base import quintic_reference
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.plants.two_link import TwoLinkArm
+from bmc.trial import quintic_reference
 
 __all__ = ["median_seconds", "run"]
 

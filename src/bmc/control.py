@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bmc._checks import per_joint
+from bmc.validation import per_joint
 
 __all__ = ["PAPER_KP", "PAPER_KV", "HybridController", "feedback_law", "saturate"]
 

@@ -36,19 +36,19 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from bmc._checks import finite_array
-from bmc.compose import (
+from bmc.basis import (
     DEFAULT_GRID_SAMPLES,
     MAX_CONDITION,
     BasisSet,
     ErrorModel,
-    PTable,
     basis_system,
     check_conditioning,
     row_errors,
 )
+from bmc.compose import PTable
 from bmc.errors import BmcError
-from bmc.filtering import zero_phase_lowpass
+from bmc.numerics.filtering import zero_phase_lowpass
+from bmc.validation import finite_array
 
 __all__ = ["RobustSettings", "RobustTable", "robust_p_table"]
 

@@ -31,9 +31,10 @@ import numpy as np
 from scipy.integrate import cumulative_simpson
 from scipy.stats import norm
 
-from bmc._interp import stencil
-from bmc.compose import BasisSet, Composition, PTable, basis_system
+from bmc.basis import BasisSet, basis_system
+from bmc.compose import Composition, PTable
 from bmc.errors import BmcError
+from bmc.numerics.interp import stencil
 
 __all__ = ["amplification", "band", "scaled_condition"]
 

@@ -31,16 +31,18 @@ from pathlib import Path
 from bmc.compose import PTable, p_table
 from bmc.experiments.demo import DEMO_TRIALS, CaseRun, learn_basis, run_targets
 from bmc.experiments.exact import exact_composition_error
-from bmc.experiments.paper import PRIMITIVE
-from bmc.identify import ModelIdentification, estimate_model
-from bmc.ilc import IlcSpec, Learner, LearningResult, load_spec
-from bmc.io import save_basis
-from bmc.motion import Motion
+from bmc.files.basis import save_basis
+from bmc.files.spec import load_spec
+from bmc.identify.model import ModelIdentification, estimate_model
+from bmc.ilc.learner import Learner, LearningResult
+from bmc.ilc.spec import IlcSpec
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE
+from bmc.motion.time_scale import Polynomial
 from bmc.plants.analytic import PlantConditions
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.robust import RobustTable, robust_p_table
 from bmc.structure import ModelStructure
-from bmc.timescale import Polynomial
 
 __all__ = ["ARM_MODEL", "ArmResult", "arm_spec_path", "arm_targets", "run_arm"]
 

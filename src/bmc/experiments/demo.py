@@ -49,26 +49,24 @@ from pathlib import Path
 
 import numpy as np
 
-from bmc.compose import PATH_TOLERANCE_RAD, BasisMotion, BasisSet, PTable, compose, p_table
+from bmc.basis import PATH_TOLERANCE_RAD, BasisMotion, BasisSet
+from bmc.compose import PTable, compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_composition_error
 from bmc.experiments.learn import check_joints, make_plant, model_file
-from bmc.experiments.paper import table_ii
-from bmc.identify import THETA_NAMES, Identification, ctm_torque, estimate
-from bmc.ilc import (
-    IlcSpec,
-    Learner,
-    LearningResult,
-    default_spec_path,
-    learn,
-    load_spec,
-    torque_error,
-)
-from bmc.io import save_basis
-from bmc.plants.base import Plant, Reference, TrialLog
+from bmc.files.basis import save_basis
+from bmc.files.spec import default_spec_path, load_spec
+from bmc.identify.ctm import ctm_torque
+from bmc.identify.paper import THETA_NAMES, Identification, estimate
+from bmc.ilc.laws import torque_error
+from bmc.ilc.learner import Learner, LearningResult
+from bmc.ilc.loop import learn
+from bmc.ilc.spec import IlcSpec
+from bmc.motion.paper import table_ii
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
 from bmc.structure import ModelStructure
+from bmc.trial import Plant, Reference, TrialLog
 from bmc.uncertainty import band
 
 __all__ = [

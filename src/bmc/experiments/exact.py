@@ -10,12 +10,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from bmc.compose import BasisMotion, BasisSet, compose, p_table
-from bmc.motion import Motion
+from bmc.basis import BasisMotion, BasisSet
+from bmc.compose import compose, p_table
+from bmc.motion.motion import Motion
+from bmc.motion.primitive import Primitive
+from bmc.motion.time_scale import Polynomial
 from bmc.plants.two_link import TwoLinkArm
-from bmc.primitives import Primitive
 from bmc.structure import PaperTwoLink, Structure
-from bmc.timescale import Polynomial
 
 __all__ = ["exact_basis", "exact_composition_error", "exact_torque", "random_targets"]
 

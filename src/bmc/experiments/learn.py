@@ -25,23 +25,18 @@ from typing import TextIO
 
 import numpy as np
 
-from bmc.compose import BasisMotion, BasisSet
+from bmc.basis import BasisMotion, BasisSet
 from bmc.errors import BmcError
-from bmc.ilc import (
-    IlcSpec,
-    Learner,
-    LearningResult,
-    ModelInertiaGuess,
-    default_spec_path,
-    evaluate,
-    learn,
-    load_spec,
-    torque_error,
-)
-from bmc.io import atomic_write, save_basis
+from bmc.files.atomic import atomic_write
+from bmc.files.basis import save_basis
+from bmc.files.spec import default_spec_path, load_spec
+from bmc.ilc.laws import ModelInertiaGuess, torque_error
+from bmc.ilc.learner import Learner, LearningResult
+from bmc.ilc.loop import evaluate, learn
+from bmc.ilc.spec import IlcSpec
 from bmc.plants.analytic import DEMO_CONDITIONS, PlantConditions, demo_plant
-from bmc.plants.base import Plant
 from bmc.plants.mujoco import MujocoPlant, default_model_path
+from bmc.trial import Plant
 
 __all__ = [
     "EVALUATION_TRIALS",

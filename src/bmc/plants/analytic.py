@@ -37,18 +37,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from bmc._checks import per_joint
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
-from bmc.plants.base import (
-    OracleFromInverseDynamics,
-    Reference,
-    TrialLog,
-    check_trial,
-    trial_arguments,
-)
+from bmc.plants.base import OracleFromInverseDynamics, trial_arguments
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 from bmc.plants.two_link import TwoLinkArm
+from bmc.trial import Reference, TrialLog, check_trial
+from bmc.validation import per_joint
 
 __all__ = [
     "COULOMB_VELOCITY_SCALE",

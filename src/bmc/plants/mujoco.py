@@ -48,15 +48,9 @@ from numba import njit
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
 from bmc.plants.analytic import PlantConditions
-from bmc.plants.base import (
-    OracleFromInverseDynamics,
-    Reference,
-    TrialLog,
-    _series,
-    check_trial,
-    trial_arguments,
-)
+from bmc.plants.base import OracleFromInverseDynamics, trial_arguments
 from bmc.plants.measure import drift_factors, measure, velocity_noise
+from bmc.trial import Reference, TrialLog, _series, check_trial
 
 __all__ = [
     "DEFAULT_MODEL",

@@ -1,9 +1,4 @@
-"""The PA-10-like two-joint arm in a horizontal plane (DESIGN.md §5), its eq. (1) dynamics.
-
-The values are illustrative: masses and centres of mass follow a public PA-10 model, link inertias
-are those of uniform rods, and the friction values are assumed. No trustworthy public set of the
-PA-10's dynamic parameters exists.
-"""
+"""The two-link arm's exact dynamics (eq. 3-5) from its physical constants."""
 
 from __future__ import annotations
 
@@ -11,62 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmc.errors import BmcError
+from bmc.parameters import PaperParameters, _pair
 
-__all__ = ["PaperParameters", "TwoLinkArm"]
-
-
-def _pair(name: str, value, *, positive: bool = True) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise BmcError(f"{name}: expected 2 finite values, got {value!r}") from None
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise BmcError(f"{name}: expected 2 finite values, got {value!r}")
-    if positive and np.any(arr < 0):
-        raise BmcError(f"{name}: expected values >= 0, got {value!r}")
-    return arr
-
-
-@dataclass(frozen=True)
-class PaperParameters:
-    """The unknown constants of eq. (5): inertia ``a11, a22, a``, friction ``d1, d2, rho1, rho2``.
-
-    Parameters
-    ----------
-    a11, a22, a : float
-        Inertia constants of eq. (4), kg·m².
-    d1, d2 : float
-        Viscous friction, N·m·s/rad.
-    rho1, rho2 : float
-        Coulomb friction, N·m.
-    """
-
-    a11: float
-    a22: float
-    a: float
-    d1: float
-    d2: float
-    rho1: float
-    rho2: float
-
-    def __post_init__(self) -> None:
-        for name in ("a11", "a22", "a", "d1", "d2", "rho1", "rho2"):
-            value = getattr(self, name)
-            if not np.isfinite(value):
-                raise BmcError(f"PaperParameters.{name}: expected a finite number, got {value!r}")
-
-    def as_array(self) -> np.ndarray:
-        """Return ``[a11, a, a22, a, d1, d2, rho1, rho2]``-ordered constants of eq. (22).
-
-        Returns
-        -------
-        numpy.ndarray
-            Shape ``(8,)``: the constant factor of each entry of ``p(t)`` in eq. (22).
-        """
-        return np.array(
-            [self.a11, self.a, self.a22, self.a, self.d1, self.d2, self.rho1, self.rho2]
-        )
+__all__ = ["TwoLinkArm"]
 
 
 @dataclass(frozen=True)

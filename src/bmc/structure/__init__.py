@@ -6,15 +6,13 @@ A structure says how a motion's torque depends on the unknown time series ``p(t)
 """
 
 from bmc.structure.base import Structure
-from bmc.structure.model import Coverage, ModelStructure, basis_coverage
+from bmc.structure.model import ModelStructure
 from bmc.structure.time_scale_only import TimeScaleOnly
 from bmc.structure.two_link import PaperTwoLink
 
 __all__ = [
-    "Coverage",
     "ModelStructure",
     "PaperTwoLink",
     "Structure",
     "TimeScaleOnly",
-    "basis_coverage",
 ]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bmc.motion import Motion
+from bmc.motion.motion import Motion
 
 __all__ = ["Structure"]
 

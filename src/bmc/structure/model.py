@@ -42,7 +42,7 @@ flipping the sign of ``s`` flips ``Y_M`` and the viscous and Coulomb columns but
 ``Y_g``, and the linear time scale separates ``alpha²``, ``alpha`` and ``1``.
 
 A basis set then needs at least ``ceil(n_unknowns / n_joints)`` motions with linear time scales
-(:meth:`ModelStructure.required_motions`); :func:`basis_coverage` says whether given basis
+(:meth:`ModelStructure.required_motions`); :func:`bmc.basis.basis_coverage` says whether given basis
 motions make ``B(t)`` of eq. (25) well conditioned over ``[0, T]``.
 
 Pinocchio is imported lazily, only when a :class:`ModelStructure` is built.
@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,15 +59,13 @@ import numpy as np
 from scipy.linalg import qr
 
 from bmc.errors import BmcError, OutsideClassError
-from bmc.motion import Motion
+from bmc.motion.motion import Motion
 from bmc.structure.base import Structure
 
 __all__ = [
     "RANK_RTOL",
     "RANK_SAMPLES",
-    "Coverage",
     "ModelStructure",
-    "basis_coverage",
     "configuration",
     "load_model",
 ]
@@ -385,7 +382,7 @@ class ModelStructure(Structure):
 
         Each basis motion gives ``n_joints`` equations of eq. (24) per instant. Whether a given
         set of that many (or more) motions makes ``B(t)`` regular over ``[0, T]`` is
-        :func:`basis_coverage`'s question.
+        :func:`bmc.basis.basis_coverage`'s question.
 
         Returns
         -------
@@ -635,111 +632,3 @@ class ModelStructure(Structure):
             gravity,
             source=str(Path(path).resolve()),
         )
-
-
-@dataclass(frozen=True, eq=False)
-class Coverage:
-    """Whether basis motions determine ``p(t)`` over ``[0, T]`` (from :func:`basis_coverage`).
-
-    Parameters
-    ----------
-    n_unknowns : int
-        Entries of ``p(t)``.
-    required_motions : int
-        ``ceil(n_unknowns / n_joints)``.
-    n_motions : int
-        Basis motions given.
-    t : numpy.ndarray, shape (N,)
-        Primitive times checked, s.
-    condition : numpy.ndarray, shape (N,)
-        ``cond B(t)`` (2-norm; ``inf`` where singular or with too few rows).
-    suffices : bool
-        Whether every ``cond B(t)`` is at most the limit and every motion's ``N_x2`` vanishes.
-    message : str
-        One line that says why (or why not).
-    """
-
-    n_unknowns: int
-    required_motions: int
-    n_motions: int
-    t: np.ndarray
-    condition: np.ndarray
-    suffices: bool
-    message: str
-
-
-def basis_coverage(
-    structure: Structure,
-    motions: Sequence[Motion],
-    samples: int = 201,
-    max_condition: float | None = None,
-) -> Coverage:
-    """Whether ``motions`` suffice as a basis set for ``structure`` over ``[0, T]``.
-
-    Only the motions are needed, not their torques: ``B(t)`` of eq. (25) stacks their ``N_x1``.
-    They suffice when there are at least ``ceil(n_unknowns / n_joints)`` of them, each has a
-    linear time scale (``N_x2 = 0``, so that eq. 24 holds instant by instant), and
-    ``cond B(t) <= max_condition`` on a uniform grid of ``samples`` primitive times.
-
-    Parameters
-    ----------
-    structure : Structure
-        Any structure.
-    motions : sequence of Motion
-        Candidate basis motions sharing one primitive.
-    samples : int, optional
-        Grid samples on ``[0, T]``. ``B(t)`` is smooth; 201 (10 ms for ``T = 2 s``) finds its
-        worst condition to within a few per cent.
-    max_condition : float, optional
-        The limit; default :data:`bmc.compose.MAX_CONDITION`.
-
-    Returns
-    -------
-    Coverage
-    """
-    if max_condition is None:
-        from bmc.compose import MAX_CONDITION  # compose imports bmc.structure: import late
-
-        max_condition = MAX_CONDITION
-    motions = list(motions)
-    if not motions:
-        raise BmcError("basis_coverage: motions: expected at least one motion, got none")
-    if not (isinstance(samples, int) and samples >= 2):
-        raise BmcError(f"basis_coverage: samples: expected an integer >= 2, got {samples!r}")
-    nu, nj = structure.n_unknowns, structure.n_joints
-    required = math.ceil(nu / nj)
-    t = np.linspace(0.0, motions[0].primitive.duration, samples)
-    blocks = []
-    nonlinear = []
-    for m in motions:
-        structure.check_motion(m, f"basis motion {m.name!r}")
-        n1, n2 = structure.regressors(m, t)
-        if np.any(n2 != 0.0):
-            nonlinear.append(m.name)
-        blocks.append(n1)
-    b = np.concatenate(blocks, axis=1)
-    if b.shape[1] < nu:
-        cond = np.full(t.size, np.inf)
-    else:
-        sv = np.linalg.svd(b, compute_uv=False)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond = sv[:, 0] / sv[:, -1]
-        cond = np.where(np.isfinite(cond), cond, np.inf)
-    worst = int(np.argmax(cond))
-    if len(motions) < required:
-        ok, msg = False, f"{len(motions)} motions for {nu} unknowns; needs at least {required}"
-    elif nonlinear:
-        ok, msg = False, f"basis motions {nonlinear} have nonlinear time scales (N_x2 != 0)"
-    elif not cond[worst] <= max_condition:
-        ok, msg = (
-            False,
-            f"B(t) degenerates at t = {t[worst]:.4g} s (condition {cond[worst]:.3g} > "
-            f"{max_condition:.3g})",
-        )
-    else:
-        ok = True
-        msg = (
-            f"{len(motions)} motions (at least {required} needed) give cond B(t) at most "
-            f"{cond[worst]:.4g} (t = {t[worst]:.4g} s)"
-        )
-    return Coverage(nu, required, len(motions), t, cond, ok, msg)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bmc.errors import OutsideClassError
-from bmc.motion import Motion
+from bmc.motion.motion import Motion
 from bmc.structure.base import Structure
 
 __all__ = ["TimeScaleOnly"]

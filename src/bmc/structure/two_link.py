@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from bmc.errors import OutsideClassError
-from bmc.motion import Motion
+from bmc.motion.motion import Motion
 from bmc.structure.base import Structure
 
 __all__ = ["PaperTwoLink"]

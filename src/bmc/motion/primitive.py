@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bmc._checks import check_derivatives
 from bmc.errors import BmcError
+from bmc.validation import check_derivatives
 
 __all__ = ["CallablePrimitive", "Primitive", "Quintic"]
 

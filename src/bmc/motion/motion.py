@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmc._checks import finite_array
 from bmc.errors import BmcError
-from bmc.primitives import Primitive
-from bmc.timescale import TimeScale
+from bmc.motion.primitive import Primitive
+from bmc.motion.time_scale import TimeScale
+from bmc.validation import finite_array
 
 __all__ = ["Motion", "Trajectory", "real_time_grid"]
 

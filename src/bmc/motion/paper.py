@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from bmc.motion import Motion
-from bmc.primitives import Quintic
-from bmc.timescale import Linear, Polynomial
+from bmc.motion.motion import Motion
+from bmc.motion.primitive import Quintic
+from bmc.motion.time_scale import Linear, Polynomial
 
 __all__ = ["KP", "KV", "PRIMITIVE", "table_i", "table_ii"]
 

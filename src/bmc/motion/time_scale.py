@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bmc._checks import check_derivatives, finite_array
-from bmc._poly import horner
 from bmc.errors import BmcError
+from bmc.numerics.poly import horner
+from bmc.validation import check_derivatives, finite_array
 
 __all__ = ["CallableTimeScale", "Linear", "Polynomial", "TimeScale"]
 

@@ -14,10 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bmc.compose import MAX_CONDITION, compose, p_table
-from bmc.design import add_design_parser, main_design
+from bmc.basis import MAX_CONDITION
+from bmc.cli.design import add_design_parser, main_design
+from bmc.compose import compose, p_table
 from bmc.errors import BmcError
-from bmc.io import load_basis, load_target, write_torque
+from bmc.files.basis import load_basis
+from bmc.files.columns import write_torque
+from bmc.files.target import load_target
 
 __all__ = ["main"]
 
@@ -292,9 +295,9 @@ def _bench(args) -> int:
 
 
 def _demo(args) -> int:
-    from bmc import report
+    from bmc.report import demo as report
     from bmc.experiments import demo
-    from bmc.io import atomic_write
+    from bmc.files.atomic import atomic_write
 
     start = time.perf_counter()
     _check_model(args)
@@ -329,7 +332,7 @@ def _demo(args) -> int:
 
 
 def _learn(args) -> int:
-    from bmc import report
+    from bmc.report import figures as report
     from bmc.experiments import learn
 
     start = time.perf_counter()
@@ -378,7 +381,7 @@ def _learn(args) -> int:
 
 
 def _ilc(args) -> int:
-    from bmc import ilc
+    from bmc.files import session as ilc
 
     if args.ilc_command == "init":
         first = ilc.init_session(args.spec, args.state, args.motion)

@@ -1,0 +1,150 @@
+"""``bmc design``: choose basis motions for an envelope and write their learning spec."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from bmc.design.objective import (
+    Amplification,
+)
+from bmc.design.search import (
+    design_basis,
+)
+from bmc.errors import BmcError
+from bmc.files.atomic import atomic_write
+from bmc.files.envelope import (
+    _load_spec_text,
+    load_envelope,
+    spec_text,
+)
+from bmc.structure import ModelStructure, PaperTwoLink, Structure
+
+__all__ = ["add_design_parser", "main_design"]
+
+
+# The command
+
+
+def _summary(label: str, amp: Amplification) -> str:
+    name, at = amp.worst_at
+    return (
+        f"{label}: worst-case noise amplification {amp.worst:.4g} (target {name!r} at "
+        f"t = {at:.3g} s); max cond B(t) {amp.max_condition:.4g}"
+    )
+
+
+def _structure_line(structure: Structure) -> list[str]:
+    """A header line naming a structure other than the paper's (none for the paper's)."""
+    if isinstance(structure, PaperTwoLink):
+        return []
+    what = f"kind {structure.kind!r}"
+    if isinstance(structure, ModelStructure):
+        name = Path(structure.source).name if structure.source else "a model built in code"
+        switches = ", ".join(
+            f"{k} {'on' if getattr(structure, k) else 'off'}"
+            for k in ("rotor_inertia", "viscous", "coulomb", "gravity")
+        )
+        what = f"model {name} ({switches})"
+    return [
+        f"Designed for the structure {what}: {structure.n_unknowns} unknowns, "
+        f"{structure.n_joints} joints ([structure] below; `bmc learn` writes it into the basis "
+        "manifest, so that the learned basis composes under it)."
+    ]
+
+
+def main_design(
+    envelope_path: str | os.PathLike,
+    out_path: str | os.PathLike,
+    progress: Callable[[str], object] = print,
+) -> int:
+    """Run ``bmc design ENVELOPE.toml --out SPEC.toml``: design, write the spec, print the figures.
+
+    Parameters
+    ----------
+    envelope_path : path-like
+        The envelope TOML (module docstring).
+    out_path : path-like
+        The learning spec to write, atomically; :func:`bmc.ilc.load_spec` reads it and
+        ``bmc learn`` runs it.
+    progress : callable, optional
+        Receives each line of the summary.
+
+    Returns
+    -------
+    int
+        0 on success (errors raise :class:`~bmc.errors.BmcError`).
+    """
+    envelope = load_envelope(envelope_path)
+    progress(
+        f"designing {envelope.n_motions} basis motions for {len(envelope.targets)} targets "
+        f"(seed {envelope.seed}, {envelope.max_iterations} generations)"
+    )
+    design = design_basis(envelope)
+    lines = [_summary("design", design.amplification)]
+    comparison = envelope.comparison()
+    if comparison is not None:
+        label = comparison[0]
+        lines.append(_summary(label, design.reference))
+        short = "Table I" if label.endswith("Table I basis") else f"the {label}"
+        ratio = design.reference.worst / design.amplification.worst
+        lines.append(f"the design amplifies basis-torque errors {ratio:.3g}x less than {short}")
+    header = [
+        f"Basis motions designed by `bmc design` from {Path(envelope_path).name} "
+        f"(seed {envelope.seed}, {len(envelope.targets)} targets, {envelope.samples} samples).",
+        *_structure_line(envelope.structure),
+        *lines,
+        "Noise amplification: max over targets and primitive time of ||N_x1 B^+ S|| + "
+        "||N_x2 (integral of B^+ S)|| (see bmc.design).",
+        "",
+    ]
+    text = spec_text(envelope, design.motions, header, out_path)
+    # The written file must load (its model files relative to its folder): fail before writing.
+    spec = _load_spec_text(text, Path(out_path).parent)
+    if len(spec.motions) != len(design.motions):  # pragma: no cover - spec_text writes them all
+        raise BmcError("design: the spec lost motions")
+    atomic_write(out_path, text)
+    for line in lines:
+        progress(line)
+    for m in design.motions:
+        progress(
+            f"motion {m.name}: scales {np.round(m.scales, 4).tolist()}, start "
+            f"{np.round(np.rad2deg(m.start), 3).tolist()} deg, rate {m.time_scale.rate:g}"
+        )
+    progress(
+        f"{out_path}: {len(design.motions)} motions; optimiser {design.seconds:.1f} s, "
+        f"{design.evaluations} evaluations; run it with `bmc learn {out_path} --out DIR`"
+    )
+    return 0
+
+
+def add_design_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``design`` command to the ``bmc`` parser's subparsers.
+
+    The parsed arguments are ``envelope`` and ``out`` (both :class:`pathlib.Path`); the handler is
+    ``main_design(args.envelope, args.out)``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``parser.add_subparsers()``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``design`` subparser.
+    """
+    p = subparsers.add_parser(
+        "design",
+        help="choose basis motions that keep noise amplification low; write a learning spec",
+        description="Choose basis motions within ENVELOPE's bounds that minimise the worst-case "
+        "noise amplification of composition for its targets, and write a learning spec that "
+        "`bmc learn` runs. Compares with the paper's Table I basis.",
+    )
+    p.add_argument("envelope", type=Path, help="design envelope (TOML); see bmc.design")
+    p.add_argument("--out", required=True, type=Path, help="learning spec to write (TOML)")
+    return p

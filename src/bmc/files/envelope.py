@@ -1,0 +1,300 @@
+"""Design envelope files (TOML) and the learning spec written for a designed basis."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from bmc.design.envelope import (
+    _LEARNING_TABLES,
+    _POLISH_EVALUATIONS,
+    DEFAULT_SCALE_ABS_MIN,
+    Envelope,
+    TargetRange,
+    _pair_bounds,
+)
+from bmc.design.objective import (
+    DEFAULT_SAMPLES,
+)
+from bmc.errors import BmcError, FileFormatError
+from bmc.files.basis import _structure, _structure_toml, file_reference
+from bmc.files.target import _motion, _primitive, _time_scale
+from bmc.files.toml import _load_toml, _Table
+from bmc.motion.motion import Motion
+from bmc.motion.primitive import Primitive, Quintic
+from bmc.motion.time_scale import Linear
+from bmc.structure import Structure
+
+__all__ = ["load_envelope", "spec_text"]
+
+
+def _numbers(table: _Table, key: str, what: str, n: int, required=True, default=None):
+    value = table.get(key, "numbers", what, default=default, required=required)
+    if value is not None and len(value) != n:
+        raise FileFormatError(f"{table.where}.{key}: expected {n} values ({what}), got {value!r}")
+    return value
+
+
+def _envelope_structure(table: _Table | None, path: Path) -> Structure:
+    """The ``[structure]`` table, parsed as a basis manifest's (:func:`bmc.io.load_basis`)."""
+    if table is not None and table.data.get("kind") == "time_scale_only":
+        raise FileFormatError(
+            f'{path} structure.kind: expected "paper_two_link" or "model", got '
+            "'time_scale_only' (its path is fixed, which leaves nothing to design)"
+        )
+    return _structure(table, [], path)
+
+
+def _motions(tables, primitive: Primitive, default: str) -> list[Motion]:
+    out = []
+    for i, t in enumerate(tables or []):
+        name = t.get("name", "string", default=f"{default}{i + 1}", required=False)
+        out.append(_motion(t, primitive, f"{t.where}", name))
+        t.done()
+    return out
+
+
+def load_envelope(path: str | os.PathLike) -> Envelope:
+    """Read an envelope TOML strictly (the format is in the module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        The envelope. A model file of ``[structure]`` is relative to its folder.
+
+    Returns
+    -------
+    Envelope
+        Its ``controller``, ``law`` and ``learning`` tables are checked by loading a spec with
+        them and the structure (:func:`bmc.ilc.load_spec`, model files relative to the
+        envelope's folder).
+
+    Raises
+    ------
+    FileFormatError
+        On a missing or unknown key or a bad value: one line naming the file and the field.
+    """
+    path = Path(path)
+    doc = _Table(_load_toml(path), str(path))
+    try:
+        primitive = _primitive(doc.get("primitive", "table", "[primitive] as in a manifest"))
+        structure_table = doc.get("structure", "table", required=False)
+        bounds = doc.get("bounds", "table", "[bounds] of the basis motions")
+        design = doc.get("design", "table", "[design] with n_motions")
+        target_tables = doc.get("target", "tables", required=False)
+        reference_tables = doc.get("reference", "tables", required=False)
+        range_table = doc.get("target_range", "table", required=False)
+        learning = {}
+        for name in _LEARNING_TABLES:
+            table = doc.get(name, "table", required=False)
+            if table is not None:
+                learning[name] = dict(table.data)
+        # A law's model file is the envelope's, relative to it: hold it absolute, so that the
+        # spec names it from wherever it is written.
+        law = learning.get("law", {})
+        if isinstance(law.get("guess_model"), str):
+            law["guess_model"] = str((path.parent / law["guess_model"]).resolve())
+        doc.done()
+        structure = _envelope_structure(structure_table, path)
+        n = structure.n_joints
+        rad = np.deg2rad
+        per_joint = "one per joint"
+        degrees = "degrees, one per joint"
+        b = {
+            "start_min": rad(_numbers(bounds, "start_deg_min", degrees, n)),
+            "start_max": rad(_numbers(bounds, "start_deg_max", degrees, n)),
+            "scale_min": _numbers(bounds, "scale_min", per_joint, n),
+            "scale_max": _numbers(bounds, "scale_max", per_joint, n),
+            "scale_abs_min": _numbers(
+                bounds, "scale_abs_min", per_joint, n, required=False,
+                default=[DEFAULT_SCALE_ABS_MIN] * n,
+            ),
+            "joint_min": rad(_numbers(bounds, "joint_min_deg", degrees, n)),
+            "joint_max": rad(_numbers(bounds, "joint_max_deg", degrees, n)),
+            "speed_limit": _numbers(bounds, "speed_limit_rad_s", "rad/s, one per joint", n),
+            "rate_min": bounds.get("rate_min", "number", "linear time-scale rate"),
+            "rate_max": bounds.get("rate_max", "number", "linear time-scale rate"),
+        }  # fmt: skip
+        bounds.done()
+        opts = {
+            "n_motions": design.get("n_motions", "number", "basis motions"),
+            "seed": design.get("seed", "number", default=0, required=False),
+            "max_iterations": design.get("max_iterations", "number", default=100, required=False),
+            "population": design.get("population", "number", default=10, required=False),
+            "polish_evaluations": design.get(
+                "polish_evaluations", "number", default=_POLISH_EVALUATIONS, required=False
+            ),
+            "samples": design.get("samples", "number", default=DEFAULT_SAMPLES, required=False),
+            "basis_error": _numbers(
+                design, "basis_error_Nm", "N·m, one per joint", n, required=False,
+                default=[1.0] * n,
+            ),
+        }  # fmt: skip
+        design.done()
+        targets = _motions(target_tables, primitive, "target")
+        reference = _motions(reference_tables, primitive, "reference")
+        if range_table is not None:
+            # The draws need a sound joint range; the Envelope checks the rest below.
+            _pair_bounds("bounds", "joint_min_deg", "joint_max_deg",
+                         np.rad2deg(b["joint_min"]), np.rad2deg(b["joint_max"]), True)  # fmt: skip
+            r = range_table
+            spec = TargetRange(
+                _numbers(r, "scale_min", per_joint, n),
+                _numbers(r, "scale_max", per_joint, n),
+                rad(_numbers(r, "start_deg_min", degrees, n)),
+                rad(_numbers(r, "start_deg_max", degrees, n)),
+                tuple(_time_scale(x) for x in r.get("time_scales", "tables", "time scales")),
+                r.get("samples", "number", "how many targets"),
+                r.get("seed", "number", default=0, required=False),
+            )
+            r.done()
+            targets += spec.motions(primitive, b["joint_min"], b["joint_max"])
+        envelope = Envelope(
+            primitive, **b, **opts, targets=tuple(targets), learning=learning,
+            structure=structure, reference=tuple(reference),
+        )  # fmt: skip
+    except FileFormatError:
+        raise
+    except BmcError as exc:
+        raise FileFormatError(f"{path}: {exc}") from None
+    try:
+        _validate_learning(envelope, path)
+    except BmcError as exc:
+        raise FileFormatError(f"{path}: [controller]/[law]/[learning]: {exc}") from None
+    return envelope
+
+
+# The spec (TOML) that `bmc learn` runs
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else json.dumps(key, ensure_ascii=False)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        inner = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
+        return "{ " + inner + " }" if inner else "{}"
+    raise BmcError(f"learning settings: cannot write a value of type {type(value).__name__}")
+
+
+def _learning_tables(envelope: Envelope) -> dict:
+    """The envelope's ``controller``, ``law``, ``learning`` tables, the shipped spec's if absent."""
+    from bmc.files.spec import default_spec_path
+
+    default = _load_toml(default_spec_path())
+    return {name: envelope.learning.get(name, default.get(name)) for name in _LEARNING_TABLES}
+
+
+def _floats(values) -> str:
+    return "[" + ", ".join(repr(float(f"{float(v):.12g}")) for v in values) + "]"
+
+
+def spec_text(
+    envelope: Envelope,
+    motions: Sequence[Motion],
+    header: Sequence[str] = (),
+    path: str | os.PathLike = "spec.toml",
+) -> str:
+    """A learning spec in the shipped spec's format, with the envelope's learning settings.
+
+    Parameters
+    ----------
+    envelope : Envelope
+        Gives the primitive, the ``controller``, ``law`` and ``learning`` tables (the shipped
+        default spec's where the envelope has none; a ``guess_model``, relative to the envelope,
+        is named from ``path`` like the structure's model) and the structure, written as the
+        spec's ``[structure]`` table (none for the paper's), which ``bmc learn`` writes into the
+        basis manifest.
+    motions : sequence of Motion
+        The basis motions, linear time scales.
+    header : sequence of str, optional
+        Comment lines for the top of the file (without ``#``).
+    path : path-like, optional
+        Where the spec is to be written: the structure's model file is named relative to its
+        folder when it lies inside it, absolute otherwise (as :func:`bmc.io.save_basis` names it
+        in a manifest). ``spec.toml`` in the current folder by default.
+
+    Returns
+    -------
+    str
+        TOML that :func:`bmc.ilc.load_spec` reads.
+    """
+    prim = envelope.primitive
+    if not isinstance(prim, Quintic):
+        raise BmcError(f"primitive: only the quintic has a file form, got {prim!r}")
+    lines = [f"# {h}" if h else "#" for h in header]
+    lines += [
+        "[primitive]",
+        'kind = "quintic"',
+        f"amplitude_deg = {float(f'{math.degrees(prim.amplitude):.12g}')!r}",
+        f"duration_s = {prim.duration!r}",
+        "",
+    ]
+    for name, table in _learning_tables(envelope).items():
+        if table is None:
+            continue
+        lines.append(f"[{name}]")
+        lines += [
+            f"{_toml_key(k)} = "
+            + (file_reference(v, path) if k == "guess_model" else _toml_value(v))
+            for k, v in table.items()
+        ]
+        lines.append("")
+    lines += _structure_toml(envelope.structure, Path(path))
+    for m in motions:
+        if not isinstance(m.time_scale, Linear):
+            raise BmcError(f"motion {m.name!r}: expected a linear time scale (eq. 23)")
+        lines += [
+            "[[motion]]",
+            f'name = "{m.name}"',
+            f"scales = {_floats(m.scales)}",
+            f"start_deg = {_floats(np.rad2deg(m.start))}",
+            f'time_scale = {{ kind = "linear", rate = {float(f"{m.time_scale.rate:.12g}")!r} }}',
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def _load_spec_text(text: str, folder: Path):
+    """Load spec text as a spec in ``folder`` would load (its model files relative to it)."""
+    from bmc.files.spec import load_spec
+
+    with tempfile.TemporaryDirectory(prefix="bmc-design-") as scratch:
+        path = Path(scratch) / "spec.toml"
+        path.write_text(text, encoding="utf-8")
+        try:
+            return load_spec(path, folder)
+        except BmcError as exc:
+            raise BmcError(str(exc).replace(f"{path}: ", "").replace(str(path), "spec")) from None
+
+
+def _validate_learning(envelope: Envelope, path: Path) -> None:
+    """Load a spec with the envelope's learning settings and structure, as if written at ``path``.
+
+    Its one motion is the first target on a linear time scale: the tables are checked against
+    the structure's joint count (an arm other than two joints needs its own ``[controller]`` and
+    ``[law]``; the shipped spec's are the paper's arm's).
+    """
+    x = envelope.targets[0]
+    probe = Motion(envelope.primitive, x.scales, x.start, Linear(1.0), "probe")
+    _load_spec_text(spec_text(envelope, [probe], path=path), path.parent)

@@ -1,0 +1,260 @@
+"""Learning on a real robot through files: a session folder, one log per trial."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bmc.errors import BmcError, FileFormatError
+from bmc.files.atomic import atomic_write
+from bmc.files.checkpoint import (
+    _ff_name,
+    _write_torque,
+    load_state,
+    save_state,
+)
+from bmc.files.columns import joint_array, joint_columns, joint_table, read_csv, write_csv
+from bmc.files.spec import load_spec
+from bmc.ilc.record import TrialErrors
+from bmc.trial import Reference
+
+__all__ = ["StepReport", "init_session", "step_session"]
+
+
+# A real robot, trial by trial, through files
+
+_SESSION_SPEC = "spec.toml"
+_REFERENCE = "reference.csv"
+_ERRORS = "errors.csv"
+_LEARNED = "learned.csv"
+# Log times are printed to the microsecond; a time base off by more is another time base.
+_LOG_TIME_TOLERANCE_S = 1e-6
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """What one ``bmc ilc step`` did.
+
+    Parameters
+    ----------
+    trial : int
+        The trial whose log was read.
+    errors : TrialErrors
+        Its errors.
+    status : str
+        The learner's status after it (:data:`STATUSES`).
+    message : str
+        Why learning stopped, if it did.
+    next_feedforward : pathlib.Path
+        The feedforward to run next (the learned torque once learning stopped).
+    """
+
+    trial: int
+    errors: TrialErrors
+    status: str
+    message: str
+    next_feedforward: Path
+
+
+def _session_meta(spec_hash: str, motion: str, folder: str) -> dict:
+    # The spec's folder: model files it names are read from there by every step.
+    return {"kind": "ilc-session", "spec_sha256": spec_hash, "motion": motion, "folder": folder}
+
+
+def init_session(
+    spec_path: str | os.PathLike, state_dir: str | os.PathLike, motion: str | None = None
+) -> Path:
+    """Start learning one motion on a real robot: write the reference and the first feedforward.
+
+    Writes into ``state_dir``: ``spec.toml`` (a copy of the spec), ``reference.csv``
+    (``t_s, q1_rad, q2_rad, …, qd1_rad_s, qd2_rad_s, …``, one column per joint),
+    ``feedforward_000.csv`` (``t_s, tau1_Nm, tau2_Nm, …``, zero) and ``state.json``.
+
+    Parameters
+    ----------
+    spec_path : path-like
+        The learning spec (:func:`load_spec`).
+    state_dir : path-like
+        The session folder; must not hold a session already.
+    motion : str, optional
+        Which motion of the spec; needed when it has more than one.
+
+    Returns
+    -------
+    pathlib.Path
+        The first feedforward file.
+    """
+    spec = load_spec(spec_path)
+    m = spec.motion(motion)
+    state_dir = Path(state_dir)
+    if (state_dir / "state.json").exists():
+        raise BmcError(
+            f"{state_dir}: already holds an ILC session (state.json); use another --state"
+        )
+    ref = spec.reference(m)
+    cols = {"t_s": ref.t, **joint_table("q", "rad", ref.q), **joint_table("qd", "rad_s", ref.qd)}
+    write_csv(state_dir / _REFERENCE, cols)
+    atomic_write(state_dir / _SESSION_SPEC, spec.source)
+    state = spec.learner.start(ref.n_samples)
+    folder = str(Path(spec_path).resolve().parent)
+    meta = _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name, folder)
+    save_state(state_dir, state, ref.t, meta, prune=False)
+    return state_dir / _ff_name(0)
+
+
+def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read a measured log strictly against the reference; raise one clear line on any fault."""
+    import csv
+
+    try:
+        with path.open(newline="") as fh:
+            header = [h.strip() for h in next(csv.reader(fh), [])]
+    except FileNotFoundError:
+        raise FileFormatError(f"{path}: file not found") from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{path}: not a text CSV file") from None
+    nj = ref.n_joints
+    angles, speeds = joint_columns("q", "rad", nj), joint_columns("qd", "rad_s", nj)
+    in_rad = ", ".join(angles)
+    vel = [c for c in speeds if c in header]
+    if 0 < len(vel) < nj:
+        missing = ", ".join(c for c in speeds if c not in vel)
+        raise FileFormatError(
+            f"{path}: has {vel[0]} but not {missing}; give every joint's velocity or none"
+        )
+    if any(c in header for c in joint_columns("q", "deg", nj)):
+        raise FileFormatError(f"{path}: angles in degrees (q1_deg); expected {in_rad} in radians")
+    cols = read_csv(path, ["t_s", *angles, *vel])
+    t = cols["t_s"]
+    n, dt = ref.n_samples, ref.dt
+    steps = np.diff(t)
+    if t.size >= 2 and np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0)) + 1
+        raise FileFormatError(
+            f"{path}: t_s must increase strictly; it does not at data row {i + 1} "
+            f"(t = {t[i]:.6g} s)"
+        )
+    if t.size >= 2 and np.any(steps > 1.5 * dt) and abs(np.median(steps) - dt) < 0.01 * dt:
+        i = int(np.argmax(steps > 1.5 * dt))
+        missing = round(steps[i] / dt) - 1
+        raise FileFormatError(
+            f"{path}: missing samples: {missing} control period(s) absent after t = {t[i]:.6g} s "
+            f"(expected one row every {dt:g} s)"
+        )
+    if t.size != n:
+        raise FileFormatError(
+            f"{path}: wrong length: {t.size} rows, expected {n} (t_s = 0 … {ref.duration:.6g} s "
+            f"every {dt:g} s, as reference.csv)"
+        )
+    off = np.abs(t - ref.t)
+    if np.max(off) > _LOG_TIME_TOLERANCE_S:
+        i = int(np.argmax(off))
+        raise FileFormatError(
+            f"{path}: time base does not match the reference: t_s = {t[i]:.9g} s at data row "
+            f"{i + 1}, reference {ref.t[i]:.9g} s (expected t_s = k·{dt:g} s from 0)"
+        )
+    q = joint_array(cols, "q", "rad", nj)
+    err = np.abs(q - ref.q)
+    if np.max(np.abs(q)) > 2 * np.pi or (
+        np.max(err) > max_error and np.max(np.abs(np.deg2rad(q) - ref.q)) < np.max(err) / 10
+    ):
+        raise FileFormatError(
+            f"{path}: angles look like degrees (|q| up to {np.max(np.abs(q)):.4g}, reference "
+            f"within {np.max(np.abs(ref.q)):.4g} rad); expected {in_rad} in radians"
+        )
+    if np.max(err) > max_error:
+        row, j = np.unravel_index(int(np.argmax(err)), err.shape)
+        raise FileFormatError(
+            f"{path}: q{j + 1}_rad is {err[row, j]:.3g} rad from the reference at "
+            f"t = {t[row]:.6g} s (limit max_error_rad = {max_error:g}); "
+            "is this log from this motion?"
+        )
+    qd = joint_array(cols, "qd", "rad_s", nj) if vel else None
+    return q, qd
+
+
+def _errors_csv(path: Path, record: Sequence[TrialErrors]) -> None:
+    cols = {"trial": np.array([r.trial for r in record], dtype=float),
+            "gain": np.array([r.gain for r in record])}  # fmt: skip
+    for name, unit in (
+        ("q_rms", "rad"),
+        ("q_max", "rad"),
+        ("qd_rms", "rad_s"),
+        ("qd_max", "rad_s"),
+    ):
+        stem, kind = name.split("_")
+        cols.update(joint_table(stem, f"{kind}_{unit}", [getattr(r, name) for r in record]))
+    write_csv(path, cols)
+
+
+def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> StepReport:
+    """Take one trial's measured log; write the next feedforward and append to the error record.
+
+    The log is a CSV with ``t_s, q1_rad, q2_rad, …`` and optionally ``qd1_rad_s, qd2_rad_s, …``
+    (one column per joint), one row per control instant of ``reference.csv``. It is checked
+    before anything is written: a missing sample, a wrong length, a non-finite value, a time base
+    other than the reference's, angles that look like degrees or are far from the reference each
+    raise one clear error and leave the state untouched. The law, the limits and the back-off are
+    the simulated learner's: a next feedforward above the torque limit is refused (not written)
+    and the learner backs off.
+
+    Parameters
+    ----------
+    state_dir : path-like
+        A folder made by :func:`init_session`.
+    log_path : path-like
+        The measured log of the trial that ran the current feedforward.
+
+    Returns
+    -------
+    StepReport
+    """
+    state_dir = Path(state_dir)
+    spec_file = state_dir / _SESSION_SPEC
+    if not spec_file.exists():
+        raise BmcError(
+            f"{state_dir}: not an ILC session (no {_SESSION_SPEC}); run `bmc ilc init` first"
+        )
+    saved = _saved_meta(state_dir)
+    # Sessions begun before specs named model files have no folder: the copy's own is as good.
+    folder = saved.get("folder", str(state_dir.resolve()))
+    spec = load_spec(spec_file, folder if isinstance(folder, str) else None)
+    # The reference is rebuilt from the session's copy of the spec exactly as init wrote it.
+    m = spec.motion(saved.get("motion"))
+    ref = spec.reference(m)
+    state, meta = load_state(state_dir, ref.t, ref.n_joints)
+    spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
+    if {**meta, "folder": folder} != _session_meta(spec_hash, m.name, folder):
+        raise BmcError(f"{state_dir}: {_SESSION_SPEC} does not match the session's state")
+    if state.status != "running":
+        raise BmcError(
+            f"{state_dir}: learning has stopped ({state.message}); the learned feedforward is "
+            f"{state_dir / _LEARNED}"
+        )
+    q, qd = _read_log(Path(log_path), ref, spec.learner.settings.max_error_rad)
+    new = spec.learner.advance(state, ref, q, qd)
+    save_state(state_dir, new, ref.t, meta, prune=False)
+    _errors_csv(state_dir / _ERRORS, new.record)
+    nxt = state_dir / _ff_name(new.trial)
+    if new.status != "running":
+        _write_torque(state_dir / _LEARNED, ref.t, new.best_tau)
+        nxt = state_dir / _LEARNED
+    return StepReport(state.trial, new.record[-1], new.status, new.message, nxt)
+
+
+def _saved_meta(folder: Path) -> dict:
+    """The ``meta`` of a saved state, read before the state itself (which needs the time base)."""
+    path = folder / "state.json"
+    try:
+        meta = json.loads(path.read_text()).get("meta")
+    except FileNotFoundError:
+        raise FileFormatError(f"{path}: file not found (no learner state in {folder})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
+        raise FileFormatError(f"{path}: not a bmc learner state ({exc})") from None
+    return meta if isinstance(meta, dict) else {}

@@ -1,0 +1,156 @@
+"""Learning spec files (TOML): the controller, the law and the learner's settings."""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from pathlib import Path
+
+from bmc.control import HybridController
+from bmc.errors import BmcError, FileFormatError
+from bmc.files.basis import _structure
+from bmc.files.target import _motion, _primitive
+from bmc.files.toml import _load_toml, _Table
+from bmc.ilc.laws import (
+    ArimotoLaw,
+    InertiaGuess,
+    InverseModelLaw,
+    ModelInertiaGuess,
+    NaiveLaw,
+    QFilter,
+    _Law,
+)
+from bmc.ilc.learner import Learner, LearnerSettings
+from bmc.ilc.spec import IlcSpec
+
+__all__ = ["default_spec_path", "load_spec"]
+
+
+def default_spec_path() -> Path:
+    """The shipped default spec: the paper's Table I with the paper's gains.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return Path(str(resources.files("bmc") / "data" / "table_i.toml"))
+
+
+def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) -> IlcSpec:
+    """Read a learning spec strictly (the format is in ``bmc/data/table_i.toml``).
+
+    Parameters
+    ----------
+    path : path-like
+        The spec TOML.
+    folder : path-like, optional
+        Model files the spec names (``guess_model``, ``[structure] model``) are relative to it;
+        the spec's own folder by default (a session's copy of a spec reads them from the
+        original's folder).
+
+    Returns
+    -------
+    IlcSpec
+
+    Raises
+    ------
+    FileFormatError
+        On an unknown or missing key or a bad value, naming the file and the key.
+    """
+    path = Path(path)
+    folder = path.parent if folder is None else Path(folder)
+    data = _load_toml(path)
+    doc = _Table(data, str(path))
+    primitive = _primitive(doc.get("primitive", "table"))
+    ctl = doc.get("controller", "table")
+    law_t = doc.get("law", "table")
+    lrn = doc.get("learning", "table", required=False)
+    structure_table = doc.get("structure", "table", required=False)
+    tables = doc.get("motion", "tables")
+    doc.done()
+    try:
+        limit = ctl.get("torque_limit_Nm", "numbers", "N·m, one per joint", required=False)
+        controller = HybridController(
+            ctl.get("kv", "numbers", "K_v, N·m·s/rad"),
+            ctl.get("kp", "numbers", "K_p, N·m/rad"),
+            limit,
+        )
+        rate = ctl.get("rate_Hz", "number", "Hz", default=1000.0, required=False)
+        ctl.done()
+        law = _law(law_t, controller, folder)
+        settings = {}
+        if lrn is not None:
+            for key, kind in _SETTINGS_KEYS:
+                value = lrn.get(key, "number", required=False)
+                if value is not None:
+                    if kind is int and value != int(value):
+                        raise FileFormatError(
+                            f"{lrn.where}.{key}: expected an integer, got {value!r}"
+                        )
+                    settings[key] = kind(value)
+            lrn.done()
+        learner = Learner(law, LearnerSettings(torque_limit=limit, **settings))
+        motions = []
+        for i, t in enumerate(tables):
+            name = t.get("name", "string", "a motion name")
+            motions.append(_motion(t, primitive, f"{path} motion[{i}] {name!r}", name))
+            t.done()
+        structure = _structure(structure_table, motions, path, folder)
+        return IlcSpec(
+            primitive, tuple(motions), controller, rate, learner, path.read_text(), structure
+        )
+    except FileFormatError:
+        raise
+    except BmcError as exc:
+        raise FileFormatError(f"{path}: {exc}") from None
+
+
+_SETTINGS_KEYS = (
+    ("max_trials", int),
+    ("gain", float),
+    ("rel_tol", float),
+    ("patience", int),
+    ("growth", float),
+    ("backoff", float),
+    ("max_backoffs", int),
+    ("min_fold", float),
+    ("max_error_rad", float),
+)
+
+
+def _law(table: _Table, controller: HybridController, folder: Path) -> _Law:
+    kind = table.get("kind", "string", '"inverse_model", "arimoto" or "naive"')
+    cutoff = table.get("cutoff_Hz", "number", "Hz", required=False)
+    order = table.get("filter_order", "number", "Butterworth order", default=4, required=False)
+    q_filter = QFilter(cutoff, int(order))
+    if kind == "inverse_model":
+        g = table.get("guess", "table", "{ a11, a22, a } of eq. (4), kg·m²", required=False)
+        model = table.get("guess_model", "string", "a URDF or MJCF file", required=False)
+        if (g is None) == (model is None):
+            raise FileFormatError(
+                f"{table.where}: expected one of guess (eq. 4's constants, two joints) or "
+                "guess_model (a model file relative to the spec, any arm)"
+            )
+        if g is not None:
+            guess = InertiaGuess(
+                g.get("a11", "number"), g.get("a22", "number"), g.get("a", "number")
+            )
+            g.done()
+        else:
+            guess = ModelInertiaGuess(folder / model)
+        scale = table.get("guess_scale", "number", default=0.5, required=False)
+        law: _Law = InverseModelLaw(guess, scale, controller, q_filter)
+    elif kind == "arimoto":
+        law = ArimotoLaw(
+            table.get("phi", "numbers", "Φ, N·m·s/rad"),
+            table.get("psi", "numbers", "Ψ, N·m/rad", default=0.0, required=False),
+            q_filter,
+        )
+    elif kind == "naive":
+        law = NaiveLaw(controller, q_filter)
+    else:
+        raise FileFormatError(
+            f'{table.where}.kind: expected "inverse_model", "arimoto" or "naive", got {kind!r}'
+        )
+    table.done()
+    return law

@@ -1,0 +1,127 @@
+"""Target motion files (TOML): a motion's scales, start and time scale."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from bmc.errors import BmcError, FileFormatError
+from bmc.files.atomic import atomic_write
+from bmc.files.toml import _floats, _load_toml, _Table
+from bmc.motion.motion import Motion
+from bmc.motion.primitive import Primitive, Quintic
+from bmc.motion.time_scale import Linear, Polynomial, TimeScale
+
+__all__ = ["load_target", "save_target", "time_scale_to_toml"]
+
+
+def time_scale_to_toml(ts: TimeScale) -> str:
+    """The inline TOML table of a linear or polynomial time scale.
+
+    Parameters
+    ----------
+    ts : TimeScale
+        A :class:`~bmc.timescale.Linear` or :class:`~bmc.timescale.Polynomial`.
+
+    Returns
+    -------
+    str
+        E.g. ``{ kind = "linear", rate = 1.2 }``.
+    """
+    if isinstance(ts, Linear):
+        return f'{{ kind = "linear", rate = {ts.rate!r} }}'
+    if isinstance(ts, Polynomial):
+        return f'{{ kind = "polynomial", coefficients = {list(ts.coefficients)!r} }}'
+    raise BmcError(
+        f"time_scale: only linear and polynomial time scales have a file form, got {ts!r}"
+    )
+
+
+def save_target(path: str | os.PathLike, motion: Motion) -> None:
+    """Write a target motion as TOML (``name``, ``scales``, ``start_deg``, ``time_scale``).
+
+    Parameters
+    ----------
+    path : path-like
+        Destination.
+    motion : Motion
+        A motion with a linear or polynomial time scale.
+    """
+    text = "\n".join(
+        [
+            f'name = "{motion.name}"',
+            f"scales = {_floats(motion.scales)}",
+            f"start_deg = {_floats(np.rad2deg(motion.start))}",
+            f"time_scale = {time_scale_to_toml(motion.time_scale)}",
+            "",
+        ]
+    )
+    atomic_write(path, text)
+
+
+def _time_scale(table: _Table) -> TimeScale:
+    kind = table.get("kind", "string", '"linear" or "polynomial"')
+    if kind == "linear":
+        ts: TimeScale = Linear(table.get("rate", "number", "a positive number"))
+    elif kind == "polynomial":
+        ts = Polynomial(tuple(table.get("coefficients", "numbers", "numbers, lowest power first")))
+    else:
+        raise FileFormatError(
+            f'{table.where}.kind: expected "linear" or "polynomial", got {kind!r}'
+        )
+    table.done()
+    return ts
+
+
+def _primitive(table: _Table) -> Primitive:
+    kind = table.get("kind", "string", '"quintic"')
+    if kind != "quintic":
+        raise FileFormatError(f'{table.where}.kind: expected "quintic", got {kind!r}')
+    prim = Quintic(
+        math.radians(table.get("amplitude_deg", "number", "degrees")),
+        table.get("duration_s", "number", "seconds"),
+    )
+    table.done()
+    return prim
+
+
+def _motion(table: _Table, primitive: Primitive, where: str, name: str = "") -> Motion:
+    scales = table.get("scales", "numbers", "one per joint")
+    start = table.get("start_deg", "numbers", "degrees, one per joint")
+    if len(start) != len(scales):
+        raise FileFormatError(
+            f"{where}.start_deg: expected {len(scales)} values (one per joint, as scales), "
+            f"got {len(start)}"
+        )
+    ts = _time_scale(table.get("time_scale", "table"))
+    try:
+        return Motion.from_degrees(primitive, scales, start, ts, name)
+    except BmcError as exc:
+        if isinstance(exc, FileFormatError):
+            raise
+        raise FileFormatError(f"{where}: {exc}") from None
+
+
+def load_target(path: str | os.PathLike, primitive: Primitive) -> Motion:
+    """Read a target motion: ``scales``, ``start_deg``, ``time_scale`` (and an optional ``name``).
+
+    Parameters
+    ----------
+    path : path-like
+        The target TOML.
+    primitive : Primitive
+        The basis set's primitive, which the target shares.
+
+    Returns
+    -------
+    Motion
+    """
+    path = Path(path)
+    doc = _Table(_load_toml(path), str(path))
+    name = doc.get("name", "string", default=path.stem, required=False)
+    motion = _motion(doc, primitive, str(path), name)
+    doc.done()
+    return motion

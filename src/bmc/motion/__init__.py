@@ -1,0 +1,43 @@
+"""The motions of the class: primitives, time scales, motions, and the paper's Tables I and II."""
+
+from bmc.motion.motion import (
+    Motion,
+    Trajectory,
+    real_time_grid,
+)
+from bmc.motion.paper import (
+    KP,
+    KV,
+    PRIMITIVE,
+    table_i,
+    table_ii,
+)
+from bmc.motion.primitive import (
+    CallablePrimitive,
+    Primitive,
+    Quintic,
+)
+from bmc.motion.time_scale import (
+    CallableTimeScale,
+    Linear,
+    Polynomial,
+    TimeScale,
+)
+
+__all__ = [
+    "KP",
+    "KV",
+    "PRIMITIVE",
+    "CallablePrimitive",
+    "CallableTimeScale",
+    "Linear",
+    "Motion",
+    "Polynomial",
+    "Primitive",
+    "Quintic",
+    "TimeScale",
+    "Trajectory",
+    "real_time_grid",
+    "table_i",
+    "table_ii",
+]

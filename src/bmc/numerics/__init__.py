@@ -1,0 +1,1 @@
+"""Numerical helpers below the math core: polynomials, interpolation, zero-phase filters."""

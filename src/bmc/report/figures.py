@@ -1,0 +1,297 @@
+"""The report's figures: learning curves, tracking, torques, error norms, ``cond B(t)``, bands."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from bmc.compose import PTable
+
+__all__ = [
+    "METHOD_STYLE",
+    "plot_bands",
+    "plot_conditioning",
+    "plot_error_norms",
+    "plot_learning_curves",
+    "plot_torque_split",
+    "plot_tracking",
+    "save_figure",
+]
+
+
+def save_figure(fig, path: str | os.PathLike) -> list[Path]:
+    """Save ``fig`` as PNG and SVG beside each other, atomically, and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path : path-like
+        Destination without extension.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    written = []
+    for ext in ("png", "svg"):
+        final = path.with_suffix(f".{ext}")
+        tmp = final.with_name(f".{final.name}.tmp")
+        fig.savefig(tmp, format=ext, dpi=120)
+        os.replace(tmp, final)
+        written.append(final)
+        # The first save laid the figure out; keep that layout for the second instead of
+        # solving it again (a constrained layout costs as much as drawing).
+        fig.set_layout_engine("none")
+    plt.close(fig)
+    return written
+
+
+def plot_learning_curves(
+    records: Mapping[str, Sequence],
+    path: str | os.PathLike,
+    floors: Mapping[str, Sequence[float]] | None = None,
+) -> list[Path]:
+    """RMS velocity error per trial and joint for each learned motion, on a log scale.
+
+    Parameters
+    ----------
+    records : mapping of str to sequence of bmc.ilc.TrialErrors
+        Per motion name, the error record of its trials.
+    path : path-like
+        Destination without extension.
+    floors : mapping of str to sequence of float, optional
+        Per motion name, the oracle's RMS velocity error per joint, rad/s, drawn as dashed lines.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    n = len(records)
+    fig, axes = plt.subplots(
+        1, n, figsize=(3.2 * n, 3.0), sharey=True, constrained_layout=True, squeeze=False
+    )
+    for ax, (name, record) in zip(axes[0], records.items(), strict=True):
+        trials = [r.trial for r in record]
+        for j in range(len(record[0].qd_rms)):
+            ax.semilogy(
+                trials, [r.qd_rms[j] for r in record], "o-", ms=2, lw=1, color=f"C{j}",
+                label=f"joint {j + 1} measured",
+            )  # fmt: skip
+            if record[0].qd_true_rms is not None:
+                ax.semilogy(
+                    trials, [r.qd_true_rms[j] for r in record], lw=1, alpha=0.5, color=f"C{j}",
+                    ls=":", label=f"joint {j + 1} true",
+                )  # fmt: skip
+            if floors and name in floors:
+                ax.axhline(floors[name][j], color=f"C{j}", ls="--", lw=0.8, label="oracle")
+        backoffs = [r.trial for r in record if "back off" in r.event]
+        for k in backoffs:
+            ax.axvline(k, color="0.6", lw=0.6)
+        ax.set_title(f"motion {name}", fontsize=9, loc="left")
+        ax.set_xlabel("trial")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("RMS velocity error [rad/s]")
+    axes[0, 0].legend(fontsize=6)
+    return save_figure(fig, path)
+
+
+# The demo's figures (the paper's Figs. 5-8) and its report.
+
+#: Line style of each method in comparison figures.
+METHOD_STYLE = {
+    "BMC_plain": {"color": "C9", "ls": "--"},
+    "BMC": {"color": "C0"},
+    "BMC_designed": {"color": "C4"},
+    "CTM": {"color": "C3"},
+    "ILC": {"color": "C2"},
+    "PD": {"color": "C7"},
+    "oracle": {"color": "k", "ls": ":"},
+}
+
+
+def _thin(n: int) -> slice:
+    # About 1,000 points a line: the figures' panels are narrower than that in pixels, and drawing
+    # every 1 kHz sample made the report's figures take longer than the experiment.
+    return slice(None, None, max(1, -(-n // 1000)))
+
+
+def plot_tracking(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> list[Path]:
+    """Figs. 5 and 7: joint angles and velocities against the desired ones, a column per case.
+
+    Parameters
+    ----------
+    runs : sequence of (str, Reference, TrialLog)
+        Case name, its reference and the trial to show.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    n = len(runs)
+    fig, axes = plt.subplots(2, n, figsize=(3.4 * n, 5.0), constrained_layout=True, squeeze=False)
+    for col, (case, ref, log) in enumerate(runs):
+        for j in range(ref.q.shape[1]):
+            kw = {"color": f"C{j}"}
+            k = _thin(ref.t.size)
+            axes[0, col].plot(ref.t[k], np.rad2deg(ref.q[k, j]), lw=4, alpha=0.25, **kw)
+            axes[0, col].plot(
+                log.t[k], np.rad2deg(log.q_true[k, j]), lw=1, label=f"joint {j + 1}", **kw
+            )
+            axes[1, col].plot(ref.t[k], ref.qd[k, j], lw=4, alpha=0.25, **kw)
+            axes[1, col].plot(log.t[k], log.qd_true[k, j], lw=1, **kw)
+        axes[0, col].set_title(f"Case {case}", fontsize=9)
+        axes[1, col].set_xlabel("time [s]")
+        for ax in axes[:, col]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("angle [deg]")
+    axes[1, 0].set_ylabel("velocity [rad/s]")
+    axes[0, 0].legend(fontsize=7, title="wide: desired", title_fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_torque_split(log, path: str | os.PathLike, title: str) -> list[Path]:
+    """Fig. 6: the feedforward and feedback parts of the torque of one trial, per joint.
+
+    Parameters
+    ----------
+    log : TrialLog
+        The trial.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    nj = log.feedforward.shape[1]
+    fig, axes = plt.subplots(nj, 1, figsize=(7, 2.3 * nj), constrained_layout=True, sharex=True)
+    for j, ax in enumerate(axes):
+        k = _thin(log.t.size)
+        ax.plot(log.t[k], log.feedforward[k, j], color="C0", label="feedforward")
+        ax.plot(log.t[k], log.feedback[k, j], color="C3", label="feedback")
+        ax.set_ylabel(f"joint {j + 1} [N·m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_error_norms(
+    panels: Sequence[tuple], path: str | os.PathLike, title: str, log_scale: bool = True
+) -> list[Path]:
+    """Fig. 8: the norm of the velocity error over time, a line per method, a panel per condition.
+
+    Parameters
+    ----------
+    panels : sequence of (str, Reference, dict of str to TrialLog)
+        Panel title, the reference, and method name to trial.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+    log_scale : bool, optional
+        Logarithmic error axis.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    n = len(panels)
+    fig, axes = plt.subplots(1, n, figsize=(3.3 * n, 3.0), constrained_layout=True, squeeze=False)
+    for ax, (name, ref, logs) in zip(axes[0], panels, strict=True):
+        for method, log in logs.items():
+            err = np.linalg.norm(log.qd_true - ref.qd, axis=1)
+            k = _thin(err.size)
+            ax.plot(log.t[k], err[k], lw=1, label=method, **METHOD_STYLE.get(method, {}))
+        if log_scale:
+            ax.set_yscale("log")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].set_ylabel("|velocity error| [rad/s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def plot_conditioning(tables: Mapping[str, PTable], path: str | os.PathLike) -> list[Path]:
+    """``cond B(t)`` over primitive time, a line per basis set.
+
+    Parameters
+    ----------
+    tables : mapping of str to PTable
+        Label to p-table.
+    path : path-like
+        Destination without extension.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    fig, ax = plt.subplots(figsize=(6, 3), constrained_layout=True)
+    for label, table in tables.items():
+        ax.semilogy(table.t, table.condition, lw=1, label=label)
+    ax.set_xlabel("primitive time t [s]")
+    ax.set_ylabel("cond B(t)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return save_figure(fig, path)
+
+
+def plot_bands(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> list[Path]:
+    """A composed torque's difference to a reference torque, inside its predicted band.
+
+    Parameters
+    ----------
+    runs : sequence of (str, numpy.ndarray, numpy.ndarray, numpy.ndarray)
+        Case name, time (M,) s, the difference (M, n_joints) N·m and the band's half-width
+        (M, n_joints) N·m.
+    path : path-like
+        Destination without extension.
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    n = len(runs)
+    nj = runs[0][2].shape[1]
+    fig, axes = plt.subplots(
+        nj, n, figsize=(3.3 * n, 2.4 * nj), constrained_layout=True, squeeze=False, sharex="col"
+    )
+    for col, (case, t, diff, half) in enumerate(runs):
+        for j in range(nj):
+            ax = axes[j, col]
+            k = _thin(t.size)
+            ax.fill_between(
+                t[k], -half[k, j], half[k, j], color="C0", alpha=0.25, lw=0, label="band"
+            )
+            ax.plot(t[k], diff[k, j], color="k", lw=0.8, label="difference")
+            ax.grid(alpha=0.3)
+            if col == 0:
+                ax.set_ylabel(f"joint {j + 1} [N·m]")
+        axes[0, col].set_title(f"Case {case}", fontsize=9)
+        axes[-1, col].set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)
