@@ -10,7 +10,7 @@ import pytest
 from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.experiments.learn import EVALUATION_TRIALS
-from bmc.files.checkpoint import load_state
+from bmc.files.checkpoint import StateFolder, load_state
 from bmc.files.columns import read_csv, write_csv
 from bmc.files.spec import default_spec_path, load_spec
 from bmc.ilc.laws import ArimotoLaw, InertiaGuess, InverseModelLaw, NaiveLaw, QFilter
@@ -196,24 +196,25 @@ def test_resume_from_checkpoint_equals_an_uninterrupted_run(spec, tmp_path):
     plant = demo_plant("noise", 3)  # noise on: the per-(seed, trial) keys must line up on resume
     ref = spec.reference(spec.motions[1])
     learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=12))
-    whole = learn(plant, ref, learner, spec.controller, checkpoint=tmp_path / "whole")
 
-    def stop_at_5(state):
-        if state.trial == 5:
-            raise _Interrupt
+    def folder(name, meta=None):
+        return StateFolder(tmp_path / name, ref.t, ref.n_joints, meta or {})
+
+    whole = learn(plant, ref, learner, spec.controller, checkpoint=folder("whole"))
+
+    class StopAfter5(StateFolder):
+        def save(self, state):
+            super().save(state)
+            if state.trial == 5:
+                raise _Interrupt
 
     with pytest.raises(_Interrupt):
         learn(
-            plant,
-            ref,
-            learner,
-            spec.controller,
-            checkpoint=tmp_path / "cut",
-            on_checkpoint=stop_at_5,
+            plant, ref, learner, spec.controller, checkpoint=StopAfter5(tmp_path / "cut", ref.t, 2)
         )
     state, _ = load_state(tmp_path / "cut", ref.t, 2)
     assert state.trial == 5 and state.status == "running"
-    resumed = learn(plant, ref, learner, spec.controller, checkpoint=tmp_path / "cut")
+    resumed = learn(plant, ref, learner, spec.controller, checkpoint=folder("cut"))
     np.testing.assert_array_equal(resumed.tau, whole.tau)
     assert resumed.record == whole.record
     assert (resumed.status, resumed.trials, resumed.best_trial) == (
@@ -225,4 +226,4 @@ def test_resume_from_checkpoint_equals_an_uninterrupted_run(spec, tmp_path):
     assert len(list((tmp_path / "cut").glob("feedforward_*.csv"))) <= 2
     # A checkpoint made with other settings is refused, not silently mixed in.
     with pytest.raises(BmcError, match="other settings"):
-        learn(plant, ref, learner, spec.controller, checkpoint=tmp_path / "cut", meta={"seed": 9})
+        learn(plant, ref, learner, spec.controller, checkpoint=folder("cut", {"seed": 9}))

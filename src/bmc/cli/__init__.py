@@ -295,9 +295,9 @@ def _bench(args) -> int:
 
 
 def _demo(args) -> int:
-    from bmc.report import demo as report
     from bmc.experiments import demo
     from bmc.files.atomic import atomic_write
+    from bmc.report import demo as report
 
     start = time.perf_counter()
     _check_model(args)
@@ -332,8 +332,8 @@ def _demo(args) -> int:
 
 
 def _learn(args) -> int:
-    from bmc.report import figures as report
     from bmc.experiments import learn
+    from bmc.report import figures as report
 
     start = time.perf_counter()
     _check_model(args)

@@ -29,6 +29,7 @@ from bmc.basis import BasisMotion, BasisSet
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
 from bmc.files.basis import save_basis
+from bmc.files.checkpoint import StateFolder
 from bmc.files.spec import default_spec_path, load_spec
 from bmc.ilc.laws import ModelInertiaGuess, torque_error
 from bmc.ilc.learner import Learner, LearningResult
@@ -279,8 +280,9 @@ def run(
             reference,
             learner,
             spec.controller,
-            checkpoint=out / "checkpoints" / motion.name,
-            meta=meta,
+            checkpoint=StateFolder(
+                out / "checkpoints" / motion.name, reference.t, reference.n_joints, meta
+            ),
             progress=progress,
             label=f"motion {motion.name}",
         )

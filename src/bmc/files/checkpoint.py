@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from bmc.files.columns import joint_array, joint_columns, joint_table, read_csv,
 from bmc.ilc.learner import LearnerState
 from bmc.ilc.record import TrialErrors
 
-__all__ = ["load_state", "save_state"]
+__all__ = ["StateFolder", "load_state", "save_state"]
 
 
 _STATE_FORMAT = "bmc-ilc-state"
@@ -167,3 +168,65 @@ def load_state(folder: str | os.PathLike, t, n_joints: int) -> tuple[LearnerStat
     if not isinstance(doc["meta"], dict):
         raise FileFormatError(f"{path}: meta: expected a table")
     return state, doc["meta"]
+
+
+@dataclass(frozen=True, eq=False)
+class StateFolder:
+    """A learning run's checkpoint in a folder (:class:`bmc.ilc.loop.Checkpoint`).
+
+    Parameters
+    ----------
+    folder : path-like
+        The state folder (created on the first save).
+    t : array_like, shape (N,)
+        The reference's control instants, s.
+    n_joints : int
+        Number of joints.
+    meta : dict, optional
+        What the run is made from (plant, seed, spec); a saved state made from other ``meta`` is
+        refused on loading, not silently mixed in.
+    """
+
+    folder: Path
+    t: np.ndarray
+    n_joints: int
+    meta: dict = field(default_factory=dict)
+
+    def load(self) -> LearnerState | None:
+        """The saved state, or ``None`` when the folder holds none.
+
+        Returns
+        -------
+        LearnerState or None
+
+        Raises
+        ------
+        BmcError
+            If the saved state was made from other ``meta``, or its files are malformed.
+        """
+        if not (Path(self.folder) / "state.json").exists():
+            return None
+        state, saved = load_state(self.folder, self.t, self.n_joints)
+        if saved != json.loads(json.dumps(self.meta)):
+            raise BmcError(
+                f"{self.folder}: the checkpoint was made with other settings "
+                f"({_diff(saved, self.meta)}); remove it or use another output folder"
+            )
+        return state
+
+    def save(self, state: LearnerState) -> None:
+        """Write ``state`` (:func:`save_state`, keeping only the files it names).
+
+        Parameters
+        ----------
+        state : LearnerState
+            The state after a finished trial.
+        """
+        save_state(self.folder, state, self.t, self.meta)
+
+
+def _diff(saved: dict, meta: dict) -> str:
+    for k in sorted(set(saved) | set(meta)):
+        if saved.get(k) != meta.get(k):
+            return f"{k}: saved {saved.get(k)!r:.60}, now {meta.get(k)!r:.60}"
+    return "none"  # pragma: no cover

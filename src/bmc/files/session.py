@@ -48,7 +48,7 @@ class StepReport:
     errors : TrialErrors
         Its errors.
     status : str
-        The learner's status after it (:data:`STATUSES`).
+        The learner's status after it (a :class:`bmc.ilc.learner.LearnerStatus`).
     message : str
         Why learning stopped, if it did.
     next_feedforward : pathlib.Path

@@ -11,17 +11,19 @@ from bmc.ilc.laws import (
     torque_error,
 )
 from bmc.ilc.learner import (
-    STATUSES,
     Learner,
     LearnerSettings,
     LearnerState,
+    LearnerStatus,
     LearningResult,
 )
 from bmc.ilc.loop import (
+    Checkpoint,
     evaluate,
     learn,
 )
 from bmc.ilc.record import (
+    BACKOFF,
     TrialErrors,
 )
 from bmc.ilc.spec import (
@@ -29,14 +31,16 @@ from bmc.ilc.spec import (
 )
 
 __all__ = [
-    "STATUSES",
+    "BACKOFF",
     "ArimotoLaw",
+    "Checkpoint",
     "IlcSpec",
     "InertiaGuess",
     "InverseModelLaw",
     "Learner",
     "LearnerSettings",
     "LearnerState",
+    "LearnerStatus",
     "LearningResult",
     "ModelInertiaGuess",
     "NaiveLaw",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from enum import StrEnum
 
 import numpy as np
 
@@ -15,15 +16,20 @@ from bmc.ilc.laws import (
     _number,
     measured_velocity,
 )
-from bmc.ilc.record import TrialErrors
+from bmc.ilc.record import BACKOFF, TrialErrors
 from bmc.trial import Reference
 from bmc.validation import per_joint
 
-__all__ = ["STATUSES", "Learner", "LearnerSettings", "LearnerState", "LearningResult"]
+__all__ = ["Learner", "LearnerSettings", "LearnerState", "LearnerStatus", "LearningResult"]
 
 
-STATUSES = ("running", "converged", "budget", "diverged")
-"""Learner states: still learning; stopped on convergence, on the trial budget, or diverged."""
+class LearnerStatus(StrEnum):
+    """What the learner is doing: still learning, or why it stopped (its value is the file's)."""
+
+    RUNNING = "running"
+    CONVERGED = "converged"
+    BUDGET = "budget"
+    DIVERGED = "diverged"
 
 
 # The learner
@@ -116,7 +122,7 @@ class LearnerState:
     backoffs : int
         Back-offs so far.
     status : str
-        One of :data:`STATUSES`.
+        A :class:`LearnerStatus` (or its value).
     message : str
         Why learning stopped (empty while running).
     best_trial : int or None
@@ -131,7 +137,7 @@ class LearnerState:
     tau: np.ndarray
     gain: float
     backoffs: int = 0
-    status: str = "running"
+    status: LearnerStatus = LearnerStatus.RUNNING
     message: str = ""
     best_trial: int | None = None
     best_tau: np.ndarray | None = None
@@ -149,10 +155,11 @@ class LearnerState:
         object.__setattr__(self, "tau", tau)
         object.__setattr__(self, "gain", _number(s, "gain", self.gain, 0.0, open_low=True))
         object.__setattr__(self, "backoffs", _integer(s, "backoffs", self.backoffs, 0))
-        if self.status not in STATUSES:
-            raise BmcError(
-                f"{s}.status: expected one of {', '.join(STATUSES)}, got {self.status!r}"
-            )
+        try:
+            object.__setattr__(self, "status", LearnerStatus(self.status))
+        except ValueError:
+            names = ", ".join(LearnerStatus)
+            raise BmcError(f"{s}.status: expected one of {names}, got {self.status!r}") from None
         if (self.best_trial is None) != (self.best_tau is None):
             raise BmcError(f"{s}.best_tau: expected it exactly when best_trial is given")
         if self.best_tau is not None:
@@ -189,7 +196,7 @@ class LearningResult:
     success : bool
         ``True`` unless learning diverged (stopped on convergence or on the trial budget).
     status : str
-        One of :data:`STATUSES` other than ``"running"``.
+        Why learning stopped (not :attr:`LearnerStatus.RUNNING`).
     message : str
         Why learning stopped.
     tau : numpy.ndarray, shape (N, n_joints)
@@ -229,10 +236,10 @@ class LearningResult:
         -------
         LearningResult
         """
-        if state.status == "running" or state.best_tau is None:
+        if state.status is LearnerStatus.RUNNING or state.best_tau is None:
             raise BmcError("LearningResult: expected a stopped learner state, got a running one")
         return cls(
-            success=state.status != "diverged",
+            success=state.status is not LearnerStatus.DIVERGED,
             status=state.status,
             message=state.message,
             tau=state.best_tau,
@@ -351,7 +358,7 @@ class Learner:
         BmcError
             If learning has already stopped or a shape does not match the reference.
         """
-        if state.status != "running":
+        if state.status is not LearnerStatus.RUNNING:
             raise BmcError(
                 f"Learner.advance: learning has stopped ({state.status}: {state.message})"
             )
@@ -376,7 +383,7 @@ class Learner:
             best_trial, best_tau = state.trial, state.tau
         best_score = record[best_trial].score
         trial, gain, backoffs = state.trial + 1, state.gain, state.backoffs
-        status, message, event = "running", "", ""
+        status, message, event = LearnerStatus.RUNNING, "", ""
         tau_next = best_tau
         if errors.score > s.growth * best_score:
             event = f"error grew to {errors.score / best_score:.3g}x the best (trial {best_trial})"
@@ -396,13 +403,13 @@ class Learner:
                 # started; otherwise the error is bouncing on its noise floor and the best stands.
                 fold = record[0].score / best_score
                 if fold < s.min_fold:
-                    status = "diverged"
+                    status = LearnerStatus.DIVERGED
                     message = (
                         f"diverged: {event} after {s.max_backoffs} back-offs; the best trial "
                         f"({best_trial}) is only {fold:.3g}x better than the first"
                     )
                 else:
-                    status = "converged"
+                    status = LearnerStatus.CONVERGED
                     message = (
                         f"converged at the noise floor: {event} after {s.max_backoffs} "
                         f"back-offs; best RMS velocity error {best_score:.3g} rad/s (trial "
@@ -411,7 +418,7 @@ class Learner:
                 event = f"stop: {event}"
             else:
                 gain *= s.backoff
-                event = f"back off: {event}; gain {gain:.4g}, restart from trial {best_trial}"
+                event = f"{BACKOFF}: {event}; gain {gain:.4g}, restart from trial {best_trial}"
         elif trial > s.patience:
             bests = np.minimum.accumulate([r.score for r in record])
             old = bests[-1 - s.patience]
@@ -419,7 +426,7 @@ class Learner:
                 fold = record[0].score / best_score
                 if fold < s.min_fold:
                     # Stalled without ever learning: a law that makes things worse, slowly.
-                    status = "diverged"
+                    status = LearnerStatus.DIVERGED
                     message = (
                         f"diverged: after {trial} trials no trial is {s.min_fold:g}x better than "
                         f"the first (best {fold:.3g}x, trial {best_trial}); the last is "
@@ -427,20 +434,20 @@ class Learner:
                     )
                     event = "stop: diverged"
                 else:
-                    status = "converged"
+                    status = LearnerStatus.CONVERGED
                     message = (
                         f"converged: the best RMS velocity error {bests[-1]:.3g} rad/s improved "
                         f"by less than {s.rel_tol:g} of itself over {s.patience} trials"
                     )
                     event = "stop: converged"
-        if status == "running" and trial >= s.max_trials:
-            status = "budget"
+        if status is LearnerStatus.RUNNING and trial >= s.max_trials:
+            status = LearnerStatus.BUDGET
             message = (
                 f"trial budget of {s.max_trials} reached; "
                 f"best RMS velocity error {best_score:.3g} rad/s"
             )
             event = (event + "; " if event else "") + "stop: budget"
-        if status != "running":
+        if status is not LearnerStatus.RUNNING:
             tau_next = best_tau
         record = (*state.record, replace(errors, event=event))
         return LearnerState(

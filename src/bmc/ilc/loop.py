@@ -1,53 +1,44 @@
-"""Learning on a simulated plant, trial by trial, and evaluating a fixed feedforward."""
+"""Learning on a simulated plant, trial by trial, and evaluating a fixed feedforward.
+
+The loop knows nothing of files: a run that must survive being killed passes a
+:class:`Checkpoint` (:class:`bmc.files.checkpoint.StateFolder` keeps one in a folder).
+"""
 
 from __future__ import annotations
 
-import json
-import os
-from collections.abc import Callable, Sequence
-from pathlib import Path
-from typing import TextIO
+import sys
+from collections.abc import Sequence
+from typing import Protocol, TextIO
+
+from tqdm import tqdm
 
 from bmc.control import HybridController
-from bmc.errors import BmcError
-from bmc.files.checkpoint import (
-    load_state,
-    save_state,
-)
-from bmc.ilc.learner import Learner, LearnerState, LearningResult
+from bmc.ilc.learner import Learner, LearnerState, LearnerStatus, LearningResult
 from bmc.ilc.record import TrialErrors
 from bmc.trial import Plant, Reference
 
-__all__ = ["evaluate", "learn"]
+__all__ = ["Checkpoint", "evaluate", "learn"]
 
 
-# Simulated learning
+class Checkpoint(Protocol):
+    """Where a learning run keeps its state after every finished trial."""
 
+    def load(self) -> LearnerState | None:
+        """The saved state to resume from, or ``None`` when there is none.
 
-class _ProgressBar:
-    """A one-line textual progress bar on a stream (stderr): trials done of the budget."""
+        Returns
+        -------
+        LearnerState or None
+        """
 
-    def __init__(self, label: str, total: int, stream: TextIO | None, width: int = 30) -> None:
-        self.label, self.total, self.stream, self.width = label, total, stream, width
+    def save(self, state: LearnerState) -> None:
+        """Keep ``state`` so that a run killed after this call resumes from it.
 
-    def show(self, done: int, score: float, note: str = "") -> None:
-        if self.stream is None:
-            return
-        tty = getattr(self.stream, "isatty", lambda: False)()
-        # A log file gets a line every tenth of the budget instead of a redrawn bar.
-        if not tty and done % max(1, self.total // 10) and not note:
-            return
-        filled = round(self.width * min(done, self.total) / self.total)
-        bar = "#" * filled + "." * (self.width - filled)
-        line = f"{self.label} [{bar}] trial {done}/{self.total} vel err {score:.2e} rad/s {note}"
-        self.stream.write(f"\r{line}" if tty else f"{line}\n")
-        self.stream.flush()
-
-    def close(self, text: str) -> None:
-        if self.stream is not None:
-            tty = getattr(self.stream, "isatty", lambda: False)()
-            self.stream.write(f"{chr(13) if tty else ''}{self.label}: {text}\n")
-            self.stream.flush()
+        Parameters
+        ----------
+        state : LearnerState
+            The state after a finished trial (or the first state).
+        """
 
 
 def learn(
@@ -55,19 +46,18 @@ def learn(
     reference: Reference,
     learner: Learner,
     controller: HybridController,
-    checkpoint: str | os.PathLike | None = None,
-    meta: dict | None = None,
+    *,
+    checkpoint: Checkpoint | None = None,
     progress: TextIO | None = None,
     label: str = "ilc",
-    on_checkpoint: Callable[[LearnerState], None] | None = None,
 ) -> LearningResult:
     """Learn the feedforward of one reference on a simulated plant, trial by trial.
 
     Each trial runs :meth:`Plant.run_trial` with the trial index as the noise key, then
     :meth:`Learner.advance` on the *measured* angles and velocities (the true ones go to the record
-    only). With ``checkpoint`` the state is saved after every trial, and a run started on a folder
-    that holds a state resumes from its last finished trial; since the plant's noise is keyed by
-    (seed, trial) and the saved torques are exact, the result equals an uninterrupted run's.
+    only). With a ``checkpoint`` the state is saved after every trial and a run resumes from the
+    saved state; since the plant's noise is keyed by (seed, trial) and the saved torques are exact,
+    the result equals an uninterrupted run's.
 
     Parameters
     ----------
@@ -79,17 +69,13 @@ def learn(
         Law and settings.
     controller : HybridController
         The controller of eq. (2) the trials run.
-    checkpoint : path-like, optional
-        State folder; resumed from when it holds a state.
-    meta : dict, optional
-        What the run was made from (plant, seed, spec); a checkpoint made from other ``meta`` is
-        refused.
+    checkpoint : Checkpoint, optional
+        Where the state is kept; resumed from when it holds one.
     progress : text stream, optional
-        Where the progress bar goes (``sys.stderr`` from the command line); none by default.
+        Where the progress bar (on a terminal) and the closing line go (``sys.stderr`` from the
+        command line); none by default.
     label : str
         Progress bar label.
-    on_checkpoint : callable, optional
-        Called with each state after it is saved (a hook for tests and schedulers).
 
     Returns
     -------
@@ -98,45 +84,41 @@ def learn(
     Raises
     ------
     BmcError
-        If a checkpoint's ``meta`` differs from ``meta``, or a trial fails.
+        If the checkpoint refuses its saved state, or a trial fails.
     """
-    meta = dict(meta or {})
-    state = None
-    if checkpoint is not None and (Path(checkpoint) / "state.json").exists():
-        state, saved = load_state(checkpoint, reference.t, reference.n_joints)
-        if saved != json.loads(json.dumps(meta)):
-            raise BmcError(
-                f"{checkpoint}: the checkpoint was made with other settings "
-                f"({_diff(saved, meta)}); remove it or use another output folder"
-            )
+    state = checkpoint.load() if checkpoint is not None else None
     if state is None:
         state = learner.start(reference.n_samples)
         if checkpoint is not None:
-            save_state(checkpoint, state, reference.t, meta)
-    bar = _ProgressBar(label, learner.settings.max_trials, progress)
-    while state.status == "running":
-        log = plant.run_trial(reference, state.tau, controller, trial=state.trial)
-        state = learner.advance(state, reference, log.q, log.qd, log.q_true, log.qd_true)
-        if checkpoint is not None:
-            save_state(checkpoint, state, reference.t, meta)
-            if on_checkpoint is not None:
-                on_checkpoint(state)
-        bar.show(
-            state.trial,
-            state.record[-1].score,
-            "(back-off)" if "back off" in state.record[-1].event else "",
-        )
+            checkpoint.save(state)
+    # A bar only on a terminal: a log file gets the closing line alone.
+    tty = progress is not None and getattr(progress, "isatty", lambda: False)()
+    with tqdm(
+        total=learner.settings.max_trials,
+        initial=state.trial,
+        desc=label,
+        unit="trial",
+        file=progress or sys.stderr,
+        disable=not tty,
+        leave=False,
+    ) as bar:
+        while state.status is LearnerStatus.RUNNING:
+            log = plant.run_trial(reference, state.tau, controller, trial=state.trial)
+            state = learner.advance(state, reference, log.q, log.qd, log.q_true, log.qd_true)
+            if checkpoint is not None:
+                checkpoint.save(state)
+            last = state.record[-1]
+            bar.set_postfix_str(
+                f"vel err {last.score:.2e} rad/s" + (" (back-off)" if last.backed_off else "")
+            )
+            bar.update(state.trial - bar.n)
     result = LearningResult.from_state(state)
-    bar.close(f"{result.message} ({result.trials} trials, {result.fold:.3g}-fold)")
+    if progress is not None:
+        progress.write(
+            f"{label}: {result.message} ({result.trials} trials, {result.fold:.3g}-fold)\n"
+        )
+        progress.flush()
     return result
-
-
-def _diff(saved: dict, meta: dict) -> str:
-    keys = sorted(set(saved) | set(meta))
-    for k in keys:
-        if saved.get(k) != meta.get(k):
-            return f"{k}: saved {saved.get(k)!r:.60}, now {meta.get(k)!r:.60}"
-    return "none"  # pragma: no cover
 
 
 def evaluate(

@@ -15,7 +15,10 @@ from bmc.ilc.laws import (
 )
 from bmc.trial import Reference
 
-__all__ = ["TrialErrors"]
+__all__ = ["BACKOFF", "TrialErrors"]
+
+#: How a back-off's event begins (the learner writes it; plots and progress bars read it).
+BACKOFF = "back off"
 
 
 # Error record
@@ -58,6 +61,7 @@ class TrialErrors:
         The same for the true state, where a simulated plant provides it.
     event : str
         What the learner did after this trial when it was not a plain update (a back-off, a stop).
+        A back-off's event begins with :data:`BACKOFF`.
     """
 
     trial: int
@@ -96,6 +100,16 @@ class TrialErrors:
             object.__setattr__(self, name, values)
         if not isinstance(self.event, str):
             raise BmcError(f"TrialErrors.event: expected a string, got {self.event!r}")
+
+    @property
+    def backed_off(self) -> bool:
+        """Whether the learner backed off its gain after this trial.
+
+        Returns
+        -------
+        bool
+        """
+        return self.event.startswith(BACKOFF)
 
     @classmethod
     def measure(
