@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import importlib
 import inspect
 import pkgutil
@@ -46,7 +47,8 @@ def test_public_api_is_found():
     assert len(PUBLIC) > 50
 
 
-def _is_protocol(name: str) -> bool:
+def _has_no_constructor(name: str) -> bool:
+    """Protocols and enums: there is no constructor of theirs to document."""
     parts = name.split(".")
     for cut in range(len(parts) - 1, 0, -1):
         try:
@@ -55,13 +57,15 @@ def _is_protocol(name: str) -> bool:
             continue
         for attr in parts[cut:]:
             obj = getattr(obj, attr)
-        return inspect.isclass(obj) and getattr(obj, "_is_protocol", False)
+        return inspect.isclass(obj) and (
+            getattr(obj, "_is_protocol", False) or issubclass(obj, enum.Enum)
+        )
     return False
 
 
 @pytest.mark.parametrize("name", PUBLIC)
 def test_numpydoc(name):
     result = numpydoc.validate.validate(name)
-    required = REQUIRED - {"PR01"} if _is_protocol(name) else REQUIRED  # no constructor to document
+    required = REQUIRED - {"PR01"} if _has_no_constructor(name) else REQUIRED
     errors = [f"{code}: {msg}" for code, msg in result["errors"] if code in required]
     assert not errors, f"{name}: " + "; ".join(errors)
