@@ -324,7 +324,7 @@ def _log(n=400, **change):
             lambda: estimate([_log()]),
             r"logs: expected at least 7 rows",
         ),  # never faster than 0.05 rad/s
-        (lambda: estimate([_log()], min_speed=-1.0), r"min_speed: expected a speed >= 0"),
+        (lambda: estimate([_log()], min_speed=-1.0), r"min_speed: expected a number >= 0 rad/s"),
         (lambda: estimate([_log()], filter="savgol"), r"filter: expected a DifferentiationFilter"),
         (
             lambda: DifferentiationFilter(window=0.0),

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bmc.validation import per_joint
+from bmc.validation import per_joint, set_fields
 
 __all__ = ["PAPER_KP", "PAPER_KV", "HybridController", "feedback_law", "saturate"]
 
@@ -93,11 +93,11 @@ class HybridController:
 
     def __post_init__(self) -> None:
         kv = per_joint("HybridController.kv", self.kv)
-        object.__setattr__(self, "kv", kv)
-        object.__setattr__(self, "kp", per_joint("HybridController.kp", self.kp, kv.size))
+        set_fields(self, kv=kv)
+        set_fields(self, kp=per_joint("HybridController.kp", self.kp, kv.size))
         if self.torque_limit is not None:
             limit = per_joint("HybridController.torque_limit", self.torque_limit, kv.size)
-            object.__setattr__(self, "torque_limit", limit)
+            set_fields(self, torque_limit=limit)
 
     @property
     def n_joints(self) -> int:

@@ -48,7 +48,7 @@ from bmc.basis import (
 from bmc.compose import PTable
 from bmc.errors import BmcError
 from bmc.numerics.filtering import zero_phase_lowpass
-from bmc.validation import finite_array
+from bmc.validation import finite_array, set_fields
 
 __all__ = ["RobustSettings", "RobustTable", "robust_p_table"]
 
@@ -93,7 +93,7 @@ class RobustSettings:
         w = finite_array("RobustSettings.weights", self.weights, (None,))
         if w.size < 1 or np.any(w <= 0):
             raise BmcError(f"RobustSettings.weights: expected one or more values > 0, got {w}")
-        object.__setattr__(self, "weights", tuple(float(x) for x in w))
+        set_fields(self, weights=tuple(float(x) for x in w))
         if not (0.0 <= self.rest_speed < 1.0):
             raise BmcError(
                 f"RobustSettings.rest_speed: expected a value in [0, 1), got {self.rest_speed!r}"

@@ -9,6 +9,7 @@ import numpy as np
 
 from bmc.control import HybridController
 from bmc.errors import BmcError
+from bmc.validation import integer, number, set_fields
 
 __all__ = ["Plant", "Reference", "TrialLog", "check_trial", "quintic_reference"]
 
@@ -69,7 +70,7 @@ def check_trial(trial) -> int:
     Parameters
     ----------
     trial : int
-        Trial index: an integer >= 0 (a numpy integer too, not a bool).
+        Trial index: an integer >= 0 (:func:`bmc.validation.integer`).
 
     Returns
     -------
@@ -81,15 +82,11 @@ def check_trial(trial) -> int:
     BmcError
         If ``trial`` is not an integer >= 0.
     """
-    if isinstance(trial, bool) or not isinstance(trial, int | np.integer) or trial < 0:
-        raise BmcError(f"trial: expected an integer >= 0, got {trial!r}")
-    return int(trial)
+    return integer("trial", trial, low=0)
 
 
 def _check_dt(dt) -> None:
-    ok = isinstance(dt, int | float | np.integer | np.floating) and not isinstance(dt, bool)
-    if not ok or not np.isfinite(dt) or dt <= 0:
-        raise BmcError(f"Reference.dt: expected a finite control period > 0 s, got {dt!r}")
+    number("Reference.dt", dt, low=0.0, low_open=True, unit="s")
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,15 +122,15 @@ class Reference:
     def __post_init__(self) -> None:
         dt = self.dt
         _check_dt(dt)
-        object.__setattr__(self, "dt", float(dt))
+        set_fields(self, dt=float(dt))
         t = _time("Reference", self.t, self.dt)
-        object.__setattr__(self, "t", t)
+        set_fields(self, t=t)
         q = _series("Reference", "q", self.q, t.size, None)
-        object.__setattr__(self, "q", q)
-        object.__setattr__(self, "qd", _series("Reference", "qd", self.qd, t.size, q.shape[1]))
+        set_fields(self, q=q)
+        set_fields(self, qd=_series("Reference", "qd", self.qd, t.size, q.shape[1]))
         if self.qdd is not None:
             qdd = _series("Reference", "qdd", self.qdd, t.size, q.shape[1])
-            object.__setattr__(self, "qdd", qdd)
+            set_fields(self, qdd=qdd)
 
     @classmethod
     def from_samples(cls, q, qd, dt: float = 1e-3, qdd=None) -> Reference:
@@ -213,7 +210,7 @@ class TrialLog:
 
     def __post_init__(self) -> None:
         t = _time("TrialLog", self.t, None)
-        object.__setattr__(self, "t", t)
+        set_fields(self, t=t)
         nj = None
         for name in ("q", "qd", "q_true", "qd_true", "torque", "feedforward", "feedback"):
             value = _series("TrialLog", name, getattr(self, name), t.size, nj)
@@ -223,7 +220,7 @@ class TrialLog:
             raise BmcError(f"TrialLog.trial: expected an integer >= 0, got {self.trial!r}")
         if self.trial < 0:
             raise BmcError(f"TrialLog.trial: expected an integer >= 0, got {self.trial!r}")
-        object.__setattr__(self, "trial", int(self.trial))
+        set_fields(self, trial=int(self.trial))
 
     @property
     def n_samples(self) -> int:

@@ -1,12 +1,105 @@
-"""Small validation helpers shared by the value types (internal)."""
+"""The one validator of the value types: scalars, integers, per-joint values, finite arrays.
+
+Every message names the field and the value expected: ``Owner.field: expected …, got …``. A number
+is an ``int`` or a ``float`` (NumPy's too), never a bool. An integer is a number with no fractional
+part: ``3`` and ``3.0`` (as a TOML file may write it) are both 3; ``3.5`` and ``True`` are refused.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from bmc.errors import BmcError
+
+__all__ = ["check_derivatives", "finite_array", "integer", "number", "per_joint", "set_fields"]
+
+_REAL = (int, float, np.integer, np.floating)
+
+
+def set_fields(value: object, **fields) -> None:
+    """Set checked fields on a frozen dataclass from its ``__post_init__``.
+
+    Parameters
+    ----------
+    value : object
+        The frozen dataclass instance being constructed.
+    **fields
+        Field names and their checked (normalised) values.
+    """
+    for name, checked in fields.items():
+        object.__setattr__(value, name, checked)
+
+
+def number(
+    name: str,
+    value,
+    *,
+    low: float = -math.inf,
+    high: float = math.inf,
+    low_open: bool = False,
+    unit: str = "",
+) -> float:
+    """Return ``value`` as a finite float in ``[low, high]`` (``(low, high]`` with ``low_open``).
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the message (``"LearnerSettings.growth"``).
+    value : float
+        The value to check.
+    low, high : float, optional
+        Bounds; open at ``low`` with ``low_open``.
+    low_open : bool, optional
+        Exclude ``low`` itself.
+    unit : str, optional
+        The unit, for the message (``"s"``).
+
+    Returns
+    -------
+    float
+    """
+    ok = isinstance(value, _REAL) and not isinstance(value, bool | np.bool_)
+    ok = ok and math.isfinite(value) and (value > low if low_open else value >= low)
+    if not (ok and value <= high):
+        raise BmcError(f"{name}: expected {_span('a number', low, high, low_open, unit)}, "
+                       f"got {value!r}")  # fmt: skip
+    return float(value)
+
+
+def integer(name: str, value, *, low: int = 0, high: int | None = None) -> int:
+    """Return ``value`` as an int in ``[low, high]``.
+
+    Parameters
+    ----------
+    name : str
+        The field's name, for the message.
+    value : int
+        The value to check: a number with no fractional part (``3`` or ``3.0``), not a bool.
+    low : int, optional
+        Smallest value allowed.
+    high : int, optional
+        Largest value allowed; none by default.
+
+    Returns
+    -------
+    int
+    """
+    ok = isinstance(value, _REAL) and not isinstance(value, bool | np.bool_)
+    ok = ok and math.isfinite(value) and value == int(value)
+    if not (ok and value >= low and (high is None or value <= high)):
+        span = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise BmcError(f"{name}: expected an integer {span}, got {value!r}")
+    return int(value)
+
+
+def _span(what: str, low: float, high: float, low_open: bool, unit: str) -> str:
+    unit = f" {unit}" if unit else ""
+    if high == math.inf:
+        return f"{what} {'>' if low_open else '>='} {low:g}{unit}" if low > -math.inf else what
+    return f"{what} in {'(' if low_open else '['}{low:g}, {high:g}]{unit}"
 
 
 def finite_array(name: str, value, shape: tuple[int | None, ...] | None = None) -> np.ndarray:

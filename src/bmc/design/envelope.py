@@ -17,7 +17,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear, TimeScale
 from bmc.structure import PaperTwoLink, Structure, TimeScaleOnly
-from bmc.validation import finite_array
+from bmc.validation import finite_array, integer, set_fields
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -86,20 +86,6 @@ def _pair_bounds(owner: str, low_name: str, high_name: str, low, high, strict: b
         )
 
 
-def _integer(owner: str, name: str, value, low: int, high: int | None = None) -> int:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float | np.integer)
-        or value != int(value)
-        or value < low
-        or (high is not None and value > high)
-    ):
-        span = f">= {low}" if high is None else f"in [{low}, {high}]"
-        shown = f"{value:g}" if isinstance(value, float) else repr(value)
-        raise BmcError(f"{owner}.{name}: expected an integer {span}, got {shown}")
-    return int(value)
-
-
 @dataclass(frozen=True, eq=False)
 class TargetRange:
     """Random targets: scales and starts drawn uniformly, time scales taken in turn.
@@ -142,9 +128,9 @@ class TargetRange:
         ts = tuple(self.time_scales)
         if not ts or not all(isinstance(x, TimeScale) for x in ts):
             raise BmcError(f"{owner}.time_scales: expected one or more time scales, got {ts!r}")
-        object.__setattr__(self, "time_scales", ts)
-        object.__setattr__(self, "samples", _integer(owner, "samples", self.samples, 1, 10000))
-        object.__setattr__(self, "seed", _integer(owner, "seed", self.seed, 0))
+        set_fields(self, time_scales=ts)
+        set_fields(self, samples=integer(f"{owner}.samples", self.samples, low=1, high=10000))
+        set_fields(self, seed=integer(f"{owner}.seed", self.seed, low=0))
 
     def motions(self, primitive: Primitive, joint_min, joint_max) -> list[Motion]:
         """Draw the targets.
@@ -310,29 +296,30 @@ class Envelope:
             object.__setattr__(self, name, float(value))
         _pair_bounds("bounds", "rate_min", "rate_max", self.rate_min, self.rate_max, True)
         least = self.least_motions
-        object.__setattr__(
+        set_fields(
             self,
-            "n_motions",
-            _integer("design", "n_motions", self.n_motions, least, max(_MAX_MOTIONS, 2 * least)),
+            n_motions=integer(
+                "design.n_motions", self.n_motions, low=least, high=max(_MAX_MOTIONS, 2 * least)
+            ),
         )
-        object.__setattr__(self, "seed", _integer("design", "seed", self.seed, 0))
-        object.__setattr__(
+        set_fields(self, seed=integer("design.seed", self.seed, low=0))
+        set_fields(
             self,
-            "max_iterations",
-            _integer("design", "max_iterations", self.max_iterations, 1, 10000),
+            max_iterations=integer("design.max_iterations", self.max_iterations, low=1, high=10000),
         )
-        object.__setattr__(self, "population", _integer("design", "population", self.population, 5))
-        object.__setattr__(self, "samples", _integer("design", "samples", self.samples, 11, 10001))
-        object.__setattr__(
+        set_fields(self, population=integer("design.population", self.population, low=5))
+        set_fields(self, samples=integer("design.samples", self.samples, low=11, high=10001))
+        set_fields(
             self,
-            "polish_evaluations",
-            _integer("design", "polish_evaluations", self.polish_evaluations, 0, 10**6),
+            polish_evaluations=integer(
+                "design.polish_evaluations", self.polish_evaluations, low=0, high=10**6
+            ),
         )
         err = np.ones(n) if self.basis_error is None else self.basis_error
         err = finite_array("design.basis_error_Nm", err, (n,))
         if np.any(err <= 0):
             raise BmcError(f"design.basis_error_Nm: expected values > 0 N·m, got {err.tolist()}")
-        object.__setattr__(self, "basis_error", err)
+        set_fields(self, basis_error=err)
         targets = tuple(self.targets)
         if not targets:
             raise BmcError("target: expected one or more [[target]] tables or a [target_range]")
@@ -342,7 +329,7 @@ class Envelope:
             why = _outside_joint_range(x, self.joint_min, self.joint_max)
             if why:
                 raise BmcError(f"{label}: {why}")
-        object.__setattr__(self, "targets", targets)
+        set_fields(self, targets=targets)
         reference = tuple(self.reference)
         for i, x in enumerate(reference):
             label = f"reference[{i}] {x.name!r}"
@@ -354,7 +341,7 @@ class Envelope:
                 f"reference: {len(reference)} motions for {structure.n_unknowns} unknowns; "
                 f"expected at least {least}"
             )
-        object.__setattr__(self, "reference", reference)
+        set_fields(self, reference=reference)
         unknown = sorted(set(self.learning) - set(_LEARNING_TABLES))
         if unknown:
             raise BmcError(f"learning: unknown table {unknown[0]!r}; expected {_LEARNING_TABLES}")

@@ -16,7 +16,7 @@ from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear
 from bmc.structure import PaperTwoLink, Structure
 from bmc.structure.two_link import _stacked as _paper_stacked
-from bmc.validation import finite_array
+from bmc.validation import finite_array, set_fields
 
 __all__ = [
     "DEFAULT_SAMPLES",
@@ -79,7 +79,7 @@ class Amplification:
     def __post_init__(self) -> None:
         t = finite_array("Amplification.t", self.t, (None,))
         k = len(self.targets)
-        object.__setattr__(self, "t", t)
+        set_fields(self, t=t)
         for name in ("instant", "integral"):
             value = np.array(getattr(self, name), dtype=float)
             if value.shape != (k, t.size):
@@ -90,7 +90,7 @@ class Amplification:
         cond = np.array(self.condition, dtype=float)
         if cond.shape != t.shape:
             raise BmcError(f"Amplification.condition: expected shape ({t.size},), got {cond.shape}")
-        object.__setattr__(self, "condition", cond)
+        set_fields(self, condition=cond)
 
     @property
     def gain(self) -> np.ndarray:

@@ -16,7 +16,7 @@ from bmc.identify.signals import (
     _signals,
 )
 from bmc.parameters import PaperParameters
-from bmc.validation import finite_array
+from bmc.validation import finite_array, set_fields
 
 __all__ = [
     "THETA_NAMES",
@@ -248,7 +248,7 @@ class Identification:
                 f"got {type(self.parameters).__name__}"
             )
         theta = finite_array("Identification.theta", self.theta, (len(THETA_NAMES),))
-        object.__setattr__(self, "theta", theta)
+        set_fields(self, theta=theta)
         rms = np.array(self.residual_rms, dtype=float)
         if rms.shape != (2,) or np.any(rms < 0):
             raise BmcError(
@@ -256,7 +256,7 @@ class Identification:
                 f"got {self.residual_rms!r}"
             )
         rms.setflags(write=False)
-        object.__setattr__(self, "residual_rms", rms)
+        set_fields(self, residual_rms=rms)
         cond = self.condition_number
         if not (isinstance(cond, int | float | np.floating) and cond >= 1.0 - 1e-9):
             raise BmcError(f"Identification.condition_number: expected >= 1, got {cond!r}")

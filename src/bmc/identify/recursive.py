@@ -25,7 +25,7 @@ from bmc.identify.signals import (
     _signals,
 )
 from bmc.parameters import PaperParameters
-from bmc.validation import finite_array
+from bmc.validation import finite_array, set_fields
 
 __all__ = ["RecursiveIdentification", "estimate_recursive"]
 
@@ -106,15 +106,13 @@ class RecursiveIdentification:
                 f"got {type(self.parameters).__name__}"
             )
         n = len(THETA_NAMES)
-        object.__setattr__(
-            self, "theta", finite_array("RecursiveIdentification.theta", self.theta, (n,))
-        )
+        set_fields(self, theta=finite_array("RecursiveIdentification.theta", self.theta, (n,)))
         history = finite_array("RecursiveIdentification.history", self.history, (None, n))
-        object.__setattr__(self, "history", history)
+        set_fields(self, history=history)
         t = finite_array("RecursiveIdentification.t", self.t, (history.shape[0],))
-        object.__setattr__(self, "t", t)
+        set_fields(self, t=t)
         cov = finite_array("RecursiveIdentification.covariance", self.covariance, (n, n))
-        object.__setattr__(self, "covariance", cov)
+        set_fields(self, covariance=cov)
         m = self.n_samples
         if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 0:
             raise BmcError(

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.signal import savgol_coeffs, savgol_filter
 
 from bmc.errors import BmcError
-from bmc.validation import finite_array
+from bmc.validation import finite_array, integer, number, set_fields
 
 __all__ = ["DEFAULT_MIN_SPEED", "DifferentiationFilter", "LogSignals", "log_signals"]
 
@@ -53,21 +53,12 @@ class DifferentiationFilter:
     polyorder: int = 4
 
     def __post_init__(self) -> None:
-        w = self.window
-        if (
-            isinstance(w, bool)
-            or not isinstance(w, int | float | np.integer | np.floating)
-            or not np.isfinite(w)
-            or w <= 0
-        ):
-            raise BmcError(f"DifferentiationFilter.window: expected a time > 0 s, got {w!r}")
-        object.__setattr__(self, "window", float(w))
-        p = self.polyorder
-        if isinstance(p, bool) or not isinstance(p, int | np.integer) or not 2 <= p <= 6:
-            raise BmcError(
-                f"DifferentiationFilter.polyorder: expected an integer in [2, 6], got {p!r}"
-            )
-        object.__setattr__(self, "polyorder", int(p))
+        s = "DifferentiationFilter"
+        set_fields(
+            self,
+            window=number(f"{s}.window", self.window, low=0.0, low_open=True, unit="s"),
+            polyorder=integer(f"{s}.polyorder", self.polyorder, low=2, high=6),
+        )
 
     def window_samples(self, dt: float) -> int:
         """The window as an odd number of samples at sample period ``dt``.
@@ -163,7 +154,7 @@ class LogSignals:
 
     def __post_init__(self) -> None:
         t = finite_array("LogSignals.t", self.t, (None,))
-        object.__setattr__(self, "t", t)
+        set_fields(self, t=t)
         nj = None
         for name in ("q", "qd", "qdd", "torque"):
             value = finite_array(f"LogSignals.{name}", getattr(self, name), (t.size, nj))
@@ -173,7 +164,7 @@ class LogSignals:
         if valid.shape != (t.size, nj):
             raise BmcError(f"LogSignals.valid: expected shape ({t.size}, {nj}), got {valid.shape}")
         valid.setflags(write=False)
-        object.__setattr__(self, "valid", valid)
+        set_fields(self, valid=valid)
 
     @property
     def n_rows(self) -> int:
@@ -211,11 +202,7 @@ def _log_arrays(log, where: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, fl
 
 
 def _check_speed(min_speed) -> float:
-    ok = isinstance(min_speed, int | float | np.integer | np.floating)
-    ok = ok and not isinstance(min_speed, bool) and np.isfinite(min_speed) and min_speed >= 0
-    if not ok:
-        raise BmcError(f"min_speed: expected a speed >= 0 rad/s, got {min_speed!r}")
-    return float(min_speed)
+    return number("min_speed", min_speed, low=0.0, unit="rad/s")
 
 
 def _check_filter(filt) -> DifferentiationFilter:

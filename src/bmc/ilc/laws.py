@@ -4,7 +4,6 @@ and the inertia guess.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field, replace
 
@@ -14,7 +13,7 @@ from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.numerics.filtering import zero_phase_lowpass
 from bmc.trial import Reference
-from bmc.validation import per_joint
+from bmc.validation import integer, number, per_joint, set_fields
 
 __all__ = [
     "ArimotoLaw",
@@ -26,23 +25,6 @@ __all__ = [
     "measured_velocity",
     "torque_error",
 ]
-
-
-def _number(owner: str, name: str, value, low: float, high: float = math.inf, *, open_low=False):
-    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-    ok = ok and math.isfinite(value) and (value > low if open_low else value >= low)
-    if not ok or value > high:
-        bracket = "(" if open_low else "["
-        raise BmcError(
-            f"{owner}.{name}: expected a number in {bracket}{low:g}, {high:g}], got {value!r}"
-        )
-    return float(value)
-
-
-def _integer(owner: str, name: str, value, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-        raise BmcError(f"{owner}.{name}: expected an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 # Signals and filters
@@ -77,12 +59,10 @@ class QFilter:
 
     def __post_init__(self) -> None:
         if self.cutoff_hz is not None:
-            object.__setattr__(
-                self,
-                "cutoff_hz",
-                _number("QFilter", "cutoff_hz", self.cutoff_hz, 0.0, open_low=True),
+            set_fields(
+                self, cutoff_hz=number("QFilter.cutoff_hz", self.cutoff_hz, low=0.0, low_open=True)
             )
-        object.__setattr__(self, "order", _integer("QFilter", "order", self.order, 1))
+        set_fields(self, order=integer("QFilter.order", self.order, low=1))
 
     def apply(self, x, dt: float) -> np.ndarray:
         """Filter the time series ``x`` along time, without phase lag.
@@ -153,7 +133,7 @@ class InertiaGuess:
 
     def __post_init__(self) -> None:
         for name, low, open_low in (("a11", 0.0, True), ("a22", 0.0, True), ("a", 0.0, False)):
-            value = _number("InertiaGuess", name, getattr(self, name), low, open_low=open_low)
+            value = number(f"InertiaGuess.{name}", getattr(self, name), low=low, low_open=open_low)
             object.__setattr__(self, name, value)
         # det H = a11 a22 - a22² - a² c2² is smallest at c2 = ±1.
         if self.a11 * self.a22 - self.a22**2 - self.a**2 <= 0:
@@ -214,7 +194,7 @@ class ModelInertiaGuess:
     def __post_init__(self) -> None:
         from bmc.structure.model import load_model
 
-        object.__setattr__(self, "model", load_model(self.path, "law.guess_model"))
+        set_fields(self, model=load_model(self.path, "law.guess_model"))
 
     @property
     def n_joints(self) -> int:
@@ -365,9 +345,9 @@ class ArimotoLaw(_Law):
 
     def __post_init__(self) -> None:
         phi = per_joint("ArimotoLaw.phi", self.phi, allow_zero=True)
-        object.__setattr__(self, "phi", phi)
+        set_fields(self, phi=phi)
         psi = per_joint("ArimotoLaw.psi", self.psi, phi.size, allow_zero=True)
-        object.__setattr__(self, "psi", psi)
+        set_fields(self, psi=psi)
         _check_type("ArimotoLaw", "q_filter", self.q_filter, QFilter)
 
     @property
@@ -424,8 +404,10 @@ class InverseModelLaw(_Law):
 
     def __post_init__(self) -> None:
         _check_type("InverseModelLaw", "guess", self.guess, InertiaGuess | ModelInertiaGuess)
-        scale = _number("InverseModelLaw", "guess_scale", self.guess_scale, 0.0, 1.0, open_low=True)
-        object.__setattr__(self, "guess_scale", scale)
+        scale = number(
+            "InverseModelLaw.guess_scale", self.guess_scale, low=0.0, high=1.0, low_open=True
+        )
+        set_fields(self, guess_scale=scale)
         _check_type("InverseModelLaw", "controller", self.controller, HybridController)
         if self.guess.n_joints != self.controller.n_joints:
             raise BmcError(

@@ -11,14 +11,12 @@ import numpy as np
 from bmc.errors import BmcError
 from bmc.ilc.laws import (
     _check_type,
-    _integer,
     _Law,
-    _number,
     measured_velocity,
 )
 from bmc.ilc.record import BACKOFF, TrialErrors
 from bmc.trial import Reference
-from bmc.validation import per_joint
+from bmc.validation import integer, number, per_joint, set_fields
 
 __all__ = ["Learner", "LearnerSettings", "LearnerState", "LearnerStatus", "LearningResult"]
 
@@ -85,25 +83,24 @@ class LearnerSettings:
 
     def __post_init__(self) -> None:
         s = "LearnerSettings"
-        object.__setattr__(self, "max_trials", _integer(s, "max_trials", self.max_trials, 1))
-        object.__setattr__(self, "gain", _number(s, "gain", self.gain, 0.0, open_low=True))
-        object.__setattr__(self, "rel_tol", _number(s, "rel_tol", self.rel_tol, 0.0))
-        object.__setattr__(self, "patience", _integer(s, "patience", self.patience, 1))
-        object.__setattr__(self, "growth", _number(s, "growth", self.growth, 1.0, open_low=True))
-        object.__setattr__(
-            self, "backoff", _number(s, "backoff", self.backoff, 0.0, 1.0, open_low=True)
+        set_fields(self, max_trials=integer(f"{s}.max_trials", self.max_trials, low=1))
+        set_fields(self, gain=number(f"{s}.gain", self.gain, low=0.0, low_open=True))
+        set_fields(self, rel_tol=number(f"{s}.rel_tol", self.rel_tol, low=0.0))
+        set_fields(self, patience=integer(f"{s}.patience", self.patience, low=1))
+        set_fields(self, growth=number(f"{s}.growth", self.growth, low=1.0, low_open=True))
+        set_fields(
+            self, backoff=number(f"{s}.backoff", self.backoff, low=0.0, high=1.0, low_open=True)
         )
         if self.backoff == 1.0:
             raise BmcError(f"{s}.backoff: expected a number in (0, 1), got 1.0")
-        object.__setattr__(self, "max_backoffs", _integer(s, "max_backoffs", self.max_backoffs, 0))
-        object.__setattr__(self, "min_fold", _number(s, "min_fold", self.min_fold, 1.0))
+        set_fields(self, max_backoffs=integer(f"{s}.max_backoffs", self.max_backoffs, low=0))
+        set_fields(self, min_fold=number(f"{s}.min_fold", self.min_fold, low=1.0))
         if self.torque_limit is not None:
             limit = per_joint(f"{s}.torque_limit", self.torque_limit)
-            object.__setattr__(self, "torque_limit", limit)
-        object.__setattr__(
+            set_fields(self, torque_limit=limit)
+        set_fields(
             self,
-            "max_error_rad",
-            _number(s, "max_error_rad", self.max_error_rad, 0.0, open_low=True),
+            max_error_rad=number(f"{s}.max_error_rad", self.max_error_rad, low=0.0, low_open=True),
         )
 
 
@@ -145,34 +142,34 @@ class LearnerState:
 
     def __post_init__(self) -> None:
         s = "LearnerState"
-        object.__setattr__(self, "trial", _integer(s, "trial", self.trial, 0))
+        set_fields(self, trial=integer(f"{s}.trial", self.trial, low=0))
         tau = np.array(self.tau, dtype=float)
         if tau.ndim != 2 or tau.shape[1] < 1 or not np.all(np.isfinite(tau)):
             raise BmcError(
                 f"{s}.tau: expected finite values of shape (N, n_joints), got {tau.shape}"
             )
         tau.setflags(write=False)
-        object.__setattr__(self, "tau", tau)
-        object.__setattr__(self, "gain", _number(s, "gain", self.gain, 0.0, open_low=True))
-        object.__setattr__(self, "backoffs", _integer(s, "backoffs", self.backoffs, 0))
+        set_fields(self, tau=tau)
+        set_fields(self, gain=number(f"{s}.gain", self.gain, low=0.0, low_open=True))
+        set_fields(self, backoffs=integer(f"{s}.backoffs", self.backoffs, low=0))
         try:
-            object.__setattr__(self, "status", LearnerStatus(self.status))
+            set_fields(self, status=LearnerStatus(self.status))
         except ValueError:
             names = ", ".join(LearnerStatus)
             raise BmcError(f"{s}.status: expected one of {names}, got {self.status!r}") from None
         if (self.best_trial is None) != (self.best_tau is None):
             raise BmcError(f"{s}.best_tau: expected it exactly when best_trial is given")
         if self.best_tau is not None:
-            object.__setattr__(self, "best_trial", _integer(s, "best_trial", self.best_trial, 0))
+            set_fields(self, best_trial=integer(f"{s}.best_trial", self.best_trial, low=0))
             best = np.array(self.best_tau, dtype=float)
             if best.shape != tau.shape or not np.all(np.isfinite(best)):
                 raise BmcError(f"{s}.best_tau: expected finite values of shape {tau.shape}")
             best.setflags(write=False)
-            object.__setattr__(self, "best_tau", best)
+            set_fields(self, best_tau=best)
         record = tuple(self.record)
         if any(not isinstance(r, TrialErrors) for r in record) or len(record) != self.trial:
             raise BmcError(f"{s}.record: expected {self.trial} TrialErrors, one per trial run")
-        object.__setattr__(self, "record", record)
+        set_fields(self, record=record)
 
     @property
     def best_score(self) -> float:
@@ -305,7 +302,7 @@ class Learner:
         -------
         LearnerState
         """
-        n = _integer("Learner.start", "n_samples", n_samples, 2)
+        n = integer("Learner.start.n_samples", n_samples, low=2)
         nj = self.n_joints
         tau = np.zeros((n, nj)) if tau0 is None else np.array(tau0, dtype=float)
         if tau.shape != (n, nj):

@@ -9,11 +9,8 @@ import numba
 import numpy as np
 
 from bmc.errors import BmcError, FileFormatError
-from bmc.ilc.laws import (
-    _integer,
-    _number,
-)
 from bmc.trial import Reference
+from bmc.validation import integer, number, set_fields
 
 __all__ = ["BACKOFF", "TrialErrors"]
 
@@ -80,10 +77,8 @@ class TrialErrors:
     _TRUE = ("q_true_rms", "q_true_max", "qd_true_rms", "qd_true_max")
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "trial", _integer("TrialErrors", "trial", self.trial, 0))
-        object.__setattr__(
-            self, "gain", _number("TrialErrors", "gain", self.gain, 0.0, open_low=True)
-        )
+        set_fields(self, trial=integer("TrialErrors.trial", self.trial, low=0))
+        set_fields(self, gain=number("TrialErrors.gain", self.gain, low=0.0, low_open=True))
         for name in self._ARRAYS + self._TRUE:
             value = getattr(self, name)
             if value is None and name in self._TRUE:

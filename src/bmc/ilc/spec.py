@@ -8,13 +8,13 @@ from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.ilc.laws import (
     _check_type,
-    _number,
 )
 from bmc.ilc.learner import Learner
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.structure import PaperTwoLink, Structure
 from bmc.trial import Reference
+from bmc.validation import number
 
 __all__ = ["IlcSpec"]
 
@@ -71,7 +71,7 @@ class IlcSpec:
                 f"IlcSpec.learner: its law learns {self.learner.n_joints} joints; expected {nj}, "
                 "the controller's"
             )
-        _number("IlcSpec", "rate", self.rate, 0.0, open_low=True)
+        number("IlcSpec.rate", self.rate, low=0.0, low_open=True)
         _check_type("IlcSpec", "structure", self.structure, Structure)
         for m in self.motions:
             self.structure.check_motion(m, f"IlcSpec motion {m.name!r}")

@@ -14,7 +14,7 @@ import numpy as np
 from bmc.errors import BmcError
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import TimeScale
-from bmc.validation import finite_array
+from bmc.validation import finite_array, set_fields
 
 __all__ = ["Motion", "Trajectory", "real_time_grid"]
 
@@ -74,14 +74,13 @@ class Trajectory:
 
     def __post_init__(self) -> None:
         t = finite_array("trajectory.t", self.t, (None,))
-        object.__setattr__(self, "t", t)
-        object.__setattr__(
+        set_fields(self, t=t)
+        set_fields(
             self,
-            "primitive_time",
-            finite_array("trajectory.primitive_time", self.primitive_time, t.shape),
+            primitive_time=finite_array("trajectory.primitive_time", self.primitive_time, t.shape),
         )
         q = finite_array("trajectory.q", self.q, (t.size, None))
-        object.__setattr__(self, "q", q)
+        set_fields(self, q=q)
         for name in ("qd", "qdd"):
             object.__setattr__(
                 self, name, finite_array(f"trajectory.{name}", getattr(self, name), q.shape)
@@ -125,8 +124,8 @@ class Motion:
         scales = finite_array(f"{label}.scales", self.scales, (None,))
         if scales.size < 1:
             raise BmcError(f"{label}.scales: expected one scale per joint, got none")
-        object.__setattr__(self, "scales", scales)
-        object.__setattr__(self, "start", finite_array(f"{label}.start", self.start, scales.shape))
+        set_fields(self, scales=scales)
+        set_fields(self, start=finite_array(f"{label}.start", self.start, scales.shape))
         self.time_scale.validate(self.primitive.duration, f"{label}.time_scale")
 
     def __eq__(self, other: object) -> bool:

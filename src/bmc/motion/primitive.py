@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bmc.errors import BmcError
-from bmc.validation import check_derivatives
+from bmc.validation import check_derivatives, set_fields
 
 __all__ = ["CallablePrimitive", "Primitive", "Quintic"]
 
@@ -68,8 +68,8 @@ class Quintic(Primitive):
                 f"primitive.amplitude: expected a positive number, got {self.amplitude!r}"
             )
         _check_duration(self.duration)
-        object.__setattr__(self, "amplitude", float(self.amplitude))
-        object.__setattr__(self, "duration", float(self.duration))
+        set_fields(self, amplitude=float(self.amplitude))
+        set_fields(self, duration=float(self.duration))
 
     def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``eta``, ``d eta/dt`` and ``d² eta/dt²`` of eq. (6) at primitive times ``t``.

@@ -14,7 +14,7 @@ import numpy as np
 
 from bmc.errors import BmcError
 from bmc.numerics.poly import horner
-from bmc.validation import check_derivatives, finite_array
+from bmc.validation import check_derivatives, finite_array, set_fields
 
 __all__ = ["CallableTimeScale", "Linear", "Polynomial", "TimeScale"]
 
@@ -191,7 +191,7 @@ class Linear(TimeScale):
     def __post_init__(self) -> None:
         if not (np.isfinite(self.rate) and self.rate > 0):
             raise BmcError(f"time_scale.rate: expected a positive number, got {self.rate!r}")
-        object.__setattr__(self, "rate", float(self.rate))
+        set_fields(self, rate=float(self.rate))
 
     @property
     def is_linear(self) -> bool:
@@ -259,7 +259,7 @@ class Polynomial(TimeScale):
                 "time_scale.coefficients: expected at least 2 coefficients [c0, c1, ...], "
                 f"got {list(c)}"
             )
-        object.__setattr__(self, "coefficients", tuple(float(x) for x in c))
+        set_fields(self, coefficients=tuple(float(x) for x in c))
 
     @property
     def is_linear(self) -> bool:

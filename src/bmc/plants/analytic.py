@@ -43,7 +43,7 @@ from bmc.plants.base import OracleFromInverseDynamics, trial_arguments
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 from bmc.plants.two_link import TwoLinkArm
 from bmc.trial import Reference, TrialLog, check_trial
-from bmc.validation import per_joint
+from bmc.validation import number, per_joint, set_fields
 
 __all__ = [
     "COULOMB_VELOCITY_SCALE",
@@ -220,18 +220,6 @@ def _check_bool(name: str, value) -> None:
         raise BmcError(f"PlantConditions.{name}: expected True or False, got {value!r}")
 
 
-def _check_real(name: str, value, low: float, high: float = np.inf, *, low_open=False) -> float:
-    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-    ok = ok and np.isfinite(value) and (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        bracket = "(" if low_open else "["
-        raise BmcError(
-            f"PlantConditions.{name}: expected a number in {bracket}{low:g}, {high:g}], "
-            f"got {value!r}"
-        )
-    return float(value)
-
-
 @dataclass(frozen=True, eq=False)
 class PlantConditions:
     """Departures of the simulated arm from the paper's structure (eq. 5); all off by default.
@@ -307,10 +295,10 @@ class PlantConditions:
     def __post_init__(self) -> None:
         for name in ("stribeck", "drift", "quantisation", "velocity_noise", "saturation"):
             _check_bool(name, getattr(self, name))
-        _check_real("static_ratio", self.static_ratio, 1.0)
-        _check_real("stribeck_velocity", self.stribeck_velocity, 0.0, low_open=True)
-        _check_real("drift_std", self.drift_std, 0.0, 0.5)
-        _check_real("velocity_noise_std", self.velocity_noise_std, 0.0)
+        number("PlantConditions.static_ratio", self.static_ratio, low=1.0)
+        number("PlantConditions.stribeck_velocity", self.stribeck_velocity, low=0.0, low_open=True)
+        number("PlantConditions.drift_std", self.drift_std, low=0.0, high=0.5)
+        number("PlantConditions.velocity_noise_std", self.velocity_noise_std, low=0.0)
         for name, low in (("encoder_counts", 4), ("seed", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
@@ -319,7 +307,7 @@ class PlantConditions:
                 )
             object.__setattr__(self, name, int(value))
         limit = per_joint("PlantConditions.torque_limit", self.torque_limit)
-        object.__setattr__(self, "torque_limit", limit)
+        set_fields(self, torque_limit=limit)
 
     def actuator_limit(self, n_joints: int) -> np.ndarray:
         """The actuators' symmetric torque limit for a plant of ``n_joints`` joints.
@@ -461,8 +449,8 @@ class AnalyticPlant(OracleFromInverseDynamics):
         s = self.substeps
         if isinstance(s, bool) or not isinstance(s, int | np.integer) or s < 1:
             raise BmcError(f"AnalyticPlant.substeps: expected an integer >= 1, got {s!r}")
-        object.__setattr__(self, "substeps", int(s))
-        object.__setattr__(self, "_stiffness", self._friction_stiffness())
+        set_fields(self, substeps=int(s))
+        set_fields(self, _stiffness=self._friction_stiffness())
 
     # -- parameters --------------------------------------------------------------------------
 

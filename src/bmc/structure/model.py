@@ -61,6 +61,7 @@ from scipy.linalg import qr
 from bmc.errors import BmcError, OutsideClassError
 from bmc.motion.motion import Motion
 from bmc.structure.base import Structure
+from bmc.validation import set_fields
 
 __all__ = [
     "RANK_RTOL",
@@ -264,9 +265,9 @@ class ModelStructure(Structure):
         heavy = None
         if self.gravity and np.linalg.norm(model.gravity.linear) > 0.0:
             heavy = pin.Model(model)
-        object.__setattr__(self, "_pin", pin)
-        object.__setattr__(self, "_free", (free, free.createData()))
-        object.__setattr__(self, "_heavy", None if heavy is None else (heavy, heavy.createData()))
+        set_fields(self, _pin=pin)
+        set_fields(self, _free=(free, free.createData()))
+        set_fields(self, _heavy=None if heavy is None else (heavy, heavy.createData()))
         self._derive()
 
     # -- derivation ---------------------------------------------------------------------------
@@ -315,7 +316,7 @@ class ModelStructure(Structure):
         top = max((np.linalg.norm(w, 2) for w in stacked if w.size), default=0.0)
         floor = RANK_RTOL * top
         reduced = tuple(_reduce(w, floor) for w in stacked)
-        object.__setattr__(self, "_blocks", reduced)
+        set_fields(self, _blocks=reduced)
         joints = [self.model.names[k] for k in range(1, self.model.njoints)]
         theta = [f"{p}[{j}]" for j in joints for p in _PARAMETERS]
         names_m = theta + ([f"Ir[{j}]" for j in joints] if self.rotor_inertia else [])
@@ -326,12 +327,12 @@ class ModelStructure(Structure):
             unknowns += [f"d[{j}]*eta_dot" for j in joints]
         if self.coulomb:
             unknowns += [f"rho[{j}]*sgn(eta_dot)" for j in joints]
-        object.__setattr__(self, "_unknowns", tuple(unknowns))
+        set_fields(self, _unknowns=tuple(unknowns))
         # The physical regressor's own rank (for identification), at random states likewise.
         x = rng.uniform(-np.pi, np.pi, (3, RANK_SAMPLES, n))
         y = self.torque_regressor(*x).reshape(RANK_SAMPLES * n, -1)
         sv = np.linalg.svd(y / np.maximum(np.linalg.norm(y, axis=0), 1e-300), compute_uv=False)
-        object.__setattr__(self, "_n_base", int(np.count_nonzero(sv > RANK_RTOL * sv[0])))
+        set_fields(self, _n_base=int(np.count_nonzero(sv > RANK_RTOL * sv[0])))
 
     # -- the Structure interface -----------------------------------------------------------------
 
