@@ -328,7 +328,7 @@ def _log(n=400, **change):
         (lambda: estimate([_log()], filter="savgol"), r"filter: expected a DifferentiationFilter"),
         (
             lambda: DifferentiationFilter(window=0.0),
-            r"DifferentiationFilter\.window: expected a time > 0",
+            r"DifferentiationFilter\.window: expected a number > 0 s",
         ),
         (
             lambda: DifferentiationFilter(polyorder=1),
