@@ -131,7 +131,7 @@ def test_model_kernel_agrees_with_amplification():
         b = population_regressors(env.structure, env.primitive, params, data.t)
         sigma = np.tile(env.basis_error, len(basis))  # the reference has six motions
         kernel = _population_worst(b, data.n1, data.n2, sigma, data.dt)[0]
-        expected = amplification(basis, env.targets, env.samples, structure=env.structure)
+        expected = amplification(basis, env.targets, samples=env.samples, structure=env.structure)
         # Cholesky of B^T B against the SVD: cond(B)^2 eps, below 1e-10 for cond B < 300
         # (measured 5e-14).
         assert kernel == pytest.approx(expected.worst, rel=1e-7)

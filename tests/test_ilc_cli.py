@@ -41,7 +41,9 @@ def _feedforward(path: Path) -> np.ndarray:
 
 def _robot_trial(plant, ref, ff, trial, path: Path, velocities=True) -> None:
     """The 'robot': run one trial and log it as a user would (the measured signals only)."""
-    log = plant.run_trial(ref, ff, load_spec(path.parent / "state" / "spec.toml").controller, trial)
+    log = plant.run_trial(
+        ref, ff, load_spec(path.parent / "state" / "spec.toml").controller, trial=trial
+    )
     cols = {"t_s": log.t, "q1_rad": log.q[:, 0], "q2_rad": log.q[:, 1]}
     if velocities:
         cols.update(qd1_rad_s=log.qd[:, 0], qd2_rad_s=log.qd[:, 1])
@@ -98,7 +100,7 @@ def test_step_loop_converges_like_the_in_memory_learner(session, tmp_path, veloc
         learner = spec.learner
         state_ = learner.start(mem_ref.n_samples)
         while state_.status == "running":
-            log = plant.run_trial(mem_ref, state_.tau, spec.controller, state_.trial)
+            log = plant.run_trial(mem_ref, state_.tau, spec.controller, trial=state_.trial)
             state_ = learner.advance(state_, mem_ref, log.q)
         mem_qd = np.array([r.qd_rms for r in state_.record])
     file_qd = np.column_stack((errors["qd1_rms_rad_s"], errors["qd2_rms_rad_s"]))

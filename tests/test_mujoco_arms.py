@@ -136,8 +136,12 @@ def test_model_identification_recovers_base_parameters():
     assert ident.success, ident.message
     model = load_model(PLANAR3)
     theta = np.concatenate([model.inertias[k].toDynamicParameters() for k in range(1, 4)])
-    truth = structure.constants(theta, plant.model.dof_armature, plant.model.dof_damping)
-    estimate = structure.constants(ident.theta[:30], ident.theta[30:33], ident.theta[33:36])
+    truth = structure.constants(
+        theta, rotor=plant.model.dof_armature, viscous=plant.model.dof_damping
+    )
+    estimate = structure.constants(
+        ident.theta[:30], rotor=ident.theta[30:33], viscous=ident.theta[33:36]
+    )
     # The Savitzky-Golay derivatives of the logged angles err by ~1e-4 relative (identify.py's
     # notes); the base parameters come back to that order (measured 3e-5 of the largest).
     np.testing.assert_allclose(estimate, truth, rtol=0, atol=1e-3 * np.abs(truth).max())
@@ -190,7 +194,7 @@ def test_three_joint_session_through_files(tmp_path):
     for trial in range(2):
         cols = read_csv(feedforward, ["t_s", *joint_columns("tau", "Nm", 3)])
         ff = joint_array(cols, "tau", "Nm", 3)
-        log = plant.run_trial(ref, ff, spec.controller, trial)
+        log = plant.run_trial(ref, ff, spec.controller, trial=trial)
         write_csv(tmp_path / "log.csv", {"t_s": log.t, "q1_rad": log.q[:, 0],
                                          "q2_rad": log.q[:, 1], "q3_rad": log.q[:, 2]})  # fmt: skip
         # The session's copy of the spec names planar3.xml relative to the original's folder.

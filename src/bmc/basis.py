@@ -327,6 +327,7 @@ class Coverage:
 def basis_coverage(
     structure: Structure,
     motions: Sequence[Motion],
+    *,
     samples: int = 201,
     max_condition: float | None = None,
 ) -> Coverage:

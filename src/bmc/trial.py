@@ -133,7 +133,7 @@ class Reference:
             set_fields(self, qdd=qdd)
 
     @classmethod
-    def from_samples(cls, q, qd, dt: float = 1e-3, qdd=None) -> Reference:
+    def from_samples(cls, q, qd, *, dt: float = 1e-3, qdd=None) -> Reference:
         """Build a reference from samples at ``t_k = k dt``, making the time base.
 
         Parameters
@@ -234,7 +234,7 @@ class TrialLog:
 
 
 def quintic_reference(
-    scales=(0.8, 1.2), start_deg=(-30.0, 10.0), rate=1.25, phi_deg=80.0, period=2.0, dt=1e-3
+    *, scales=(0.8, 1.2), start_deg=(-30.0, 10.0), rate=1.25, phi_deg=80.0, period=2.0, dt=1e-3
 ) -> Reference:
     """A quintic motion (eqs. 6, 14) on a linear time scale ``r(t) = rate t``: the test motion.
 
@@ -287,6 +287,7 @@ class Plant(Protocol):
         reference: Reference,
         feedforward: np.ndarray,
         controller: HybridController,
+        *,
         trial: int = 0,
     ) -> TrialLog:
         """Run one trial from the reference's initial state (the ILC reset axiom).

@@ -179,6 +179,7 @@ def check_derivatives(
     df: Callable[[np.ndarray], np.ndarray],
     ddf: Callable[[np.ndarray], np.ndarray],
     duration: float,
+    *,
     n: int = 4001,
 ) -> None:
     """Check that a user callable is C² on ``[0, duration]`` and that its derivatives agree.

@@ -137,6 +137,7 @@ class Amplification:
 def amplification(
     basis: Sequence[Motion],
     targets: Sequence[Motion],
+    *,
     samples: int = DEFAULT_SAMPLES,
     basis_error=None,
     structure: Structure | None = None,

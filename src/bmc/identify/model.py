@@ -63,7 +63,7 @@ class ModelIdentification:
 
 
 def estimate_model(
-    logs, structure, filter: DifferentiationFilter | None = None, min_speed=DEFAULT_MIN_SPEED
+    logs, structure, *, filter: DifferentiationFilter | None = None, min_speed=DEFAULT_MIN_SPEED
 ) -> ModelIdentification:
     """Estimate a model's inertial, rotor and friction parameters from trial logs (any arm).
 

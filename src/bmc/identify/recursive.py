@@ -124,6 +124,7 @@ class RecursiveIdentification:
 
 def estimate_recursive(
     logs,
+    *,
     forgetting: float = 1.0,
     initial: PaperParameters | None = None,
     initial_covariance: float = 1e6,

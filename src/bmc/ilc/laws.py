@@ -256,7 +256,7 @@ class _Law:
         """Number of joints the law learns for (its gains' length)."""
         return self.controller.n_joints
 
-    def update(self, tau, reference: Reference, q, qd, gain: float = 1.0) -> np.ndarray:
+    def update(self, tau, reference: Reference, q, qd, *, gain: float = 1.0) -> np.ndarray:
         """The next feedforward from this trial's feedforward and measurements.
 
         Parameters

@@ -327,7 +327,7 @@ class Learner:
         return ""
 
     def advance(
-        self, state: LearnerState, reference: Reference, q, qd=None, q_true=None, qd_true=None
+        self, state: LearnerState, reference: Reference, q, qd=None, *, q_true=None, qd_true=None
     ) -> LearnerState:
         """Take one finished trial's measurements; decide the next feedforward or stop.
 
@@ -373,7 +373,9 @@ class Learner:
                 f"Learner.advance: expected q, qd of shape ({n}, {nj}), got {q.shape}, {qd.shape}"
             )
         s = self.settings
-        errors = TrialErrors.measure(state.trial, state.gain, reference, q, qd, q_true, qd_true)
+        errors = TrialErrors.measure(
+            state.trial, state.gain, reference, q, qd, q_true=q_true, qd_true=qd_true
+        )
         record = (*state.record, errors)
         best_trial, best_tau = state.best_trial, state.best_tau
         if errors.score < state.best_score:
@@ -385,7 +387,7 @@ class Learner:
         if errors.score > s.growth * best_score:
             event = f"error grew to {errors.score / best_score:.3g}x the best (trial {best_trial})"
         else:
-            tau_next = self.law.update(state.tau, reference, q, qd, gain)
+            tau_next = self.law.update(state.tau, reference, q, qd, gain=gain)
             if not np.all(np.isfinite(tau_next)):
                 event = "the next feedforward is not finite"
             else:

@@ -104,7 +104,9 @@ def learn(
     ) as bar:
         while state.status is LearnerStatus.RUNNING:
             log = plant.run_trial(reference, state.tau, controller, trial=state.trial)
-            state = learner.advance(state, reference, log.q, log.qd, log.q_true, log.qd_true)
+            state = learner.advance(
+                state, reference, log.q, log.qd, q_true=log.q_true, qd_true=log.qd_true
+            )
             if checkpoint is not None:
                 checkpoint.save(state)
             last = state.record[-1]
@@ -152,6 +154,8 @@ def evaluate(
     for k in trials:
         log = plant.run_trial(reference, tau, controller, trial=int(k))
         out.append(
-            TrialErrors.measure(int(k), 1.0, reference, log.q, log.qd, log.q_true, log.qd_true)
+            TrialErrors.measure(
+                int(k), 1.0, reference, log.q, log.qd, q_true=log.q_true, qd_true=log.qd_true
+            )
         )
     return out

@@ -108,7 +108,7 @@ class TrialErrors:
 
     @classmethod
     def measure(
-        cls, trial: int, gain: float, reference: Reference, q, qd, q_true=None, qd_true=None
+        cls, trial: int, gain: float, reference: Reference, q, qd, *, q_true=None, qd_true=None
     ) -> TrialErrors:
         """The errors of one trial against the reference.
 

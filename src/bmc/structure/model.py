@@ -548,7 +548,7 @@ class ModelStructure(Structure):
 
     # -- the arm's own constants -------------------------------------------------------------------
 
-    def constants(self, theta=None, rotor=None, viscous=None, coulomb=None) -> np.ndarray:
+    def constants(self, theta=None, *, rotor=None, viscous=None, coulomb=None) -> np.ndarray:
         """The base parameters of an arm: the constant factor of each entry of ``p`` (eq. 22).
 
         ``p(t) = constants * shapes(t)``, so with exact data eq. (26) recovers it.
@@ -606,6 +606,7 @@ class ModelStructure(Structure):
     def from_file(
         cls,
         path: str | os.PathLike,
+        *,
         rotor_inertia: bool = True,
         viscous: bool = True,
         coulomb: bool = True,
