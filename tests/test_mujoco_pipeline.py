@@ -115,7 +115,7 @@ def test_demo_mujoco_report(demo_out):
     assert f"**{MUJOCO_CONDITION}**: BMC beats CTM in" in md
     assert f"**{MUJOCO_CONDITION}** runs the same pipeline on MuJoCo" in md
     assert md.count(f"### {MUJOCO_CONDITION}\n") == 2  # velocity and angle tables
-    assert f"| {MUJOCO_CONDITION} |" in md  # CTM's identified constants
+    assert f"\n| {MUJOCO_CONDITION} " in md  # a row of CTM's constants (columns padded)
     html = (demo_out / "report.html").read_text()
     assert f"<h3>{MUJOCO_CONDITION}</h3>" in html
 

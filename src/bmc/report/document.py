@@ -1,114 +1,197 @@
-"""A report document: Markdown and a self-contained HTML page with its figures."""
+"""A report document: Markdown, and the same Markdown as one self-contained HTML page.
+
+The Markdown is the document; the HTML is Python-Markdown's rendering of it (with its ``tables``
+extension), each figure the Markdown links embedded as a ``data:`` URI so that the page stands
+alone. Raw HTML in the Markdown is shown as text, not passed through: the report's text carries
+names from files (conditions, cases, motions), and a name with ``<`` or ``&`` must read as
+itself.
+"""
 
 from __future__ import annotations
 
+import base64
+import html
+import mimetypes
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from xml.etree import ElementTree
 
-import matplotlib
+import markdown
+from markdown.preprocessors import Preprocessor
+from markdown.treeprocessors import Treeprocessor
+from markdown.util import AMP_SUBSTITUTE
 
-matplotlib.use("Agg")
+from bmc.errors import BmcError
+from bmc.files.atomic import atomic_write
 
-__all__ = ["markdown_table", "write_document"]
+__all__ = ["markdown_figure", "markdown_table", "markdown_text", "render_html", "write_document"]
+
+# Characters Python-Markdown reads as inline markup, or as a cell border inside a table.
+_MARKUP = frozenset("\\`*_[]|")
+
+_STYLE = (
+    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
+    "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
+    "text-align:right}th{background:#eee}img{max-width:100%}code{background:#f3f3f3;padding:0 3px}"
+)
 
 
-def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """A Markdown table.
+def markdown_text(text: str) -> str:
+    """``text`` as Markdown that renders as ``text`` itself: its markup characters escaped.
 
     Parameters
     ----------
-    header : sequence of str
-        Column titles.
-    rows : sequence of sequence of str
-        Cells.
+    text : str
+        A name to show literally (a condition, a case, a motion).
 
     Returns
     -------
     str
     """
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
+    return "".join(f"\\{ch}" if ch in _MARKUP else ch for ch in text)
 
 
-def _inline_html(text: str) -> str:
-    import html
-    import re
+def markdown_figure(path: str, caption: str) -> str:
+    """A figure in Markdown: the image, and its caption below it in italics.
 
-    out = html.escape(text)
-    out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
-    return re.sub(r"`(.+?)`", r"<code>\1</code>", out)
+    Parameters
+    ----------
+    path : str
+        The image, relative to the document (``/``-separated).
+    caption : str
+        Caption (Markdown); also the image's alternative text.
+
+    Returns
+    -------
+    str
+    """
+    return f"![{caption}]({path})\n\n*{caption}*"
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A Markdown table, its columns padded to a common width so that the source reads too.
+
+    Parameters
+    ----------
+    header : sequence of str
+        Column titles (Markdown).
+    rows : sequence of sequence of str
+        Cells (Markdown), as many per row as ``header``.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    BmcError
+        If a row has another number of cells than ``header``.
+    """
+    for i, row in enumerate(rows):
+        if len(row) != len(header):
+            raise BmcError(
+                f"markdown_table rows[{i}]: expected {len(header)} cells, got {len(row)}"
+            )
+    rule = ["---"] * len(header)
+    lines = [list(header), rule, *(list(row) for row in rows)]
+    widths = [max(len(line[k]) for line in lines) for k in range(len(header))]
+    return "\n".join(
+        "| " + " | ".join(cell.ljust(w) for cell, w in zip(line, widths, strict=True)) + " |"
+        for line in lines
+    )
+
+
+def render_html(text: str, title: str, folder: str | os.PathLike) -> str:
+    """A Markdown document as one HTML page, its images embedded.
+
+    Parameters
+    ----------
+    text : str
+        The document (Markdown, with tables).
+    title : str
+        The page's title (plain text).
+    folder : path-like
+        The folder the document's image paths are relative to.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    BmcError
+        If an image the document shows is not a file in ``folder``.
+    """
+    md = markdown.Markdown(extensions=["tables"], output_format="html")
+    # Raw HTML and autolinks (everything that starts with "<"), and entities ("&..;"), as text.
+    md.preprocessors.deregister("html_block")
+    for pattern in ("html", "autolink", "automail", "entity"):
+        md.inlinePatterns.deregister(pattern)
+    md.preprocessors.register(_LiteralAmpersands(md), "literal_ampersands", 25)
+    md.treeprocessors.register(_EmbedImages(md, Path(folder)), "embed_images", 5)
+    body = md.convert(text)
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>\n"
+        f"{body}\n</body></html>\n"
+    )
 
 
 def write_document(
-    folder: str | os.PathLike, name: str, title: str, blocks: Sequence[tuple[str, object]]
+    folder: str | os.PathLike, name: str, title: str, sections: Sequence[str]
 ) -> list[Path]:
     """Write a report as Markdown and as one self-contained HTML page (figures embedded).
 
     Parameters
     ----------
     folder : path-like
-        Output folder; figures are referred to relative to it.
+        Output folder; the sections' figures are linked relative to it.
     name : str
         File stem: ``<name>.md`` and ``<name>.html``.
     title : str
-        Title.
-    blocks : sequence of (str, object)
-        ``("h2", text)``, ``("p", text)``, ``("table", (header, rows))`` or ``("figure", (path,
-        caption))`` with ``path`` a PNG inside ``folder``. Text may use ``**bold**`` and
-        ```code```.
+        Title (plain text).
+    sections : sequence of str
+        The document's sections in order (Markdown, blocks separated by blank lines); empty ones
+        are left out.
 
     Returns
     -------
     list of pathlib.Path
-        The two files.
+        The two files, each written atomically.
+
+    Raises
+    ------
+    BmcError
+        If a figure the sections show is not a file in ``folder``; nothing is written then.
     """
-    import base64
-
-    from bmc.files.atomic import atomic_write
-
     folder = Path(folder)
-    md = [f"# {title}", ""]
-    body = [f"<h1>{_inline_html(title)}</h1>"]
-    for kind, value in blocks:
-        if kind in ("h2", "h3"):
-            md += [("## " if kind == "h2" else "### ") + value, ""]
-            body.append(f"<{kind}>{_inline_html(value)}</{kind}>")
-        elif kind == "p":
-            md += [value, ""]
-            body.append(f"<p>{_inline_html(value)}</p>")
-        elif kind == "table":
-            header, rows = value
-            md += [markdown_table(header, rows), ""]
-            cells = "".join(f"<th>{_inline_html(h)}</th>" for h in header)
-            trs = "".join(
-                "<tr>" + "".join(f"<td>{_inline_html(c)}</td>" for c in row) + "</tr>"
-                for row in rows
-            )
-            body.append(f"<table><thead><tr>{cells}</tr></thead><tbody>{trs}</tbody></table>")
-        elif kind == "figure":
-            path, caption = value
-            rel = Path(path).relative_to(folder).as_posix()
-            md += [f"![{caption}]({rel})", "", f"*{caption}*", ""]
-            data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
-            body.append(
-                f'<figure><img alt="{_inline_html(caption)}" src="data:image/png;base64,{data}">'
-                f"<figcaption>{_inline_html(caption)}</figcaption></figure>"
-            )
-        else:
-            raise ValueError(f"write_document: unknown block kind {kind!r}")
-    style = (
-        "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
-        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
-        "text-align:right}th{background:#eee}img{max-width:100%}figcaption{font-size:90%;color:#555}"
-        "code{background:#f3f3f3;padding:0 3px}"
-    )
-    page = (
-        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{_inline_html(title)}'
-        f"</title><style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
-    )
+    text = "\n\n".join([f"# {markdown_text(title)}", *(s for s in sections if s)]) + "\n"
+    page = render_html(text, title, folder)
     md_path, html_path = folder / f"{name}.md", folder / f"{name}.html"
-    atomic_write(md_path, "\n".join(md))
+    atomic_write(md_path, text)
     atomic_write(html_path, page)
     return [md_path, html_path]
+
+
+class _LiteralAmpersands(Preprocessor):
+    # Every "&" of the source stands for itself: the placeholder is what Python-Markdown's own
+    # last step turns into "&", so text, code and attributes all come out as "&amp;" once.
+    def run(self, lines: list[str]) -> list[str]:
+        return [line.replace("&", AMP_SUBSTITUTE + "amp;") for line in lines]
+
+
+class _EmbedImages(Treeprocessor):
+    def __init__(self, md: markdown.Markdown, folder: Path) -> None:
+        super().__init__(md)
+        self.folder = folder
+
+    def run(self, root: ElementTree.Element) -> None:
+        for img in root.iter("img"):
+            src = img.get("src", "")
+            path = self.folder / src
+            if not path.is_file():
+                raise BmcError(f"report figure {src!r}: expected a file in {self.folder}")
+            mime = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+            data = base64.b64encode(path.read_bytes()).decode("ascii")
+            img.set("src", f"data:{mime};base64,{data}")
