@@ -1,4 +1,8 @@
-"""``bmc design``: choose basis motions for an envelope and write their learning spec."""
+"""``bmc design``: choose basis motions for an envelope and write their learning spec.
+
+The command's flags are in :func:`bmc.cli.parser.add_design_parser` (importable from here too),
+so that the parser loads none of the design code.
+"""
 
 from __future__ import annotations
 
@@ -9,12 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bmc.design.objective import (
-    Amplification,
-)
-from bmc.design.search import (
-    design_basis,
-)
+from bmc.cli.parser import add_design_parser
+from bmc.design.objective import Amplification
+from bmc.design.search import design_basis
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
 from bmc.files.envelope import (
@@ -24,7 +25,7 @@ from bmc.files.envelope import (
 )
 from bmc.structure import ModelStructure, PaperTwoLink, Structure
 
-__all__ = ["add_design_parser", "main_design"]
+__all__ = ["add_design_parser", "main_design", "run"]
 
 
 # The command
@@ -122,29 +123,17 @@ def main_design(
     return 0
 
 
-def add_design_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``design`` command to the ``bmc`` parser's subparsers.
-
-    The parsed arguments are ``envelope`` and ``out`` (both :class:`pathlib.Path`); the handler is
-    ``main_design(args.envelope, args.out)``.
+def run(args: argparse.Namespace) -> int:
+    """Run ``bmc design ENVELOPE --out SPEC`` (:func:`main_design`).
 
     Parameters
     ----------
-    subparsers : argparse._SubParsersAction
-        From ``parser.add_subparsers()``.
+    args : argparse.Namespace
+        Parsed by :func:`bmc.cli.parser.build_parser`: ``envelope`` and ``out``.
 
     Returns
     -------
-    argparse.ArgumentParser
-        The ``design`` subparser.
+    int
+        0 (errors raise :class:`~bmc.errors.BmcError`).
     """
-    p = subparsers.add_parser(
-        "design",
-        help="choose basis motions that keep noise amplification low; write a learning spec",
-        description="Choose basis motions within ENVELOPE's bounds that minimise the worst-case "
-        "noise amplification of composition for its targets, and write a learning spec that "
-        "`bmc learn` runs. Compares with the paper's Table I basis.",
-    )
-    p.add_argument("envelope", type=Path, help="design envelope (TOML); see bmc.design")
-    p.add_argument("--out", required=True, type=Path, help="learning spec to write (TOML)")
-    return p
+    return main_design(args.envelope, args.out)

@@ -63,6 +63,8 @@ from bmc.ilc.learner import Learner, LearningResult
 from bmc.ilc.loop import learn
 from bmc.ilc.spec import IlcSpec
 from bmc.motion.paper import table_ii
+from bmc.plants.conditions import ALL_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION
+from bmc.plants.conditions import DEMO_CONDITIONS as CONDITIONS
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
 from bmc.structure import ModelStructure
@@ -90,16 +92,6 @@ __all__ = [
     "tracking_metrics",
 ]
 
-#: Plant conditions of the robustness matrix on the analytic arm (see
-#: :func:`bmc.plants.analytic.demo_plant`): the default ``bmc demo``.
-CONDITIONS = ("paper", "noise", "stribeck", "rotor", "realistic")
-
-#: The MuJoCo condition: the MJCF with frictionloss and armature on, no noise (``--plant mujoco``).
-MUJOCO_CONDITION = "mujoco"
-
-#: Every condition :func:`run` accepts.
-ALL_CONDITIONS = (*CONDITIONS, MUJOCO_CONDITION)
-
 # Each demo condition as the (plant, plant condition) of bmc.experiments.learn.make_plant, which
 # `bmc learn --plant ... --plant-condition ...` uses too.
 _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
@@ -113,11 +105,6 @@ METHODS = (
 
 #: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
 BAND_Z = 1.6448536269514722
-
-#: Trial budget of every learning run in the demo (basis motions and targets alike). The shipped
-#: spec's 40 leave the slow ending of Case 1 (dr/dt = 2.5 at t = T) at ~6x the oracle's velocity
-#: error; at 100 every run reaches its floor or stops on convergence first.
-DEMO_TRIALS = 100
 
 #: The trial index every method is evaluated on: no learning run reaches it, and the plant keys
 #: noise and drift by trial, so every method meets the same disturbance.

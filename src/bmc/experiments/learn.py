@@ -35,7 +35,8 @@ from bmc.ilc.laws import ModelInertiaGuess, torque_error
 from bmc.ilc.learner import Learner, LearningResult
 from bmc.ilc.loop import evaluate, learn
 from bmc.ilc.spec import IlcSpec
-from bmc.plants.analytic import DEMO_CONDITIONS, PlantConditions, demo_plant
+from bmc.plants.analytic import PlantConditions, demo_plant
+from bmc.plants.conditions import DEMO_CONDITIONS, PLANTS
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.trial import Plant
 
@@ -48,9 +49,6 @@ __all__ = [
     "model_file",
     "run",
 ]
-
-#: The simulated plants: bmc's analytic arm, or a MuJoCo model (``--plant``).
-PLANTS = ("analytic", "mujoco")
 
 #: The plant conditions a MuJoCo model runs under, and the measurement model of each (the analytic
 #: plant's own, :mod:`bmc.plants.measure`). Only the measurement applies: a MuJoCo model's dynamics

@@ -40,6 +40,7 @@ from numba import njit
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
 from bmc.plants.base import OracleFromInverseDynamics, trial_arguments
+from bmc.plants.conditions import DEMO_CONDITIONS
 from bmc.plants.measure import drift_factors, measure, velocity_noise
 from bmc.plants.two_link import TwoLinkArm
 from bmc.trial import Reference, TrialLog, check_trial
@@ -55,9 +56,6 @@ __all__ = [
 
 COULOMB_VELOCITY_SCALE = 2e-3
 """``ε`` of the ``tanh(v/ε)`` regularisation of ``sgn(v)``, rad/s (see the module notes)."""
-
-DEMO_CONDITIONS = ("paper", "noise", "stribeck", "rotor", "realistic")
-"""The named plant conditions of the demonstrations, see :func:`demo_plant`."""
 
 # RK4's stability interval on the negative real axis ends at -2.785; keep a margin so a trial near
 # rest (where friction is stiffest) is damped correctly, not merely stable.

@@ -1,0 +1,49 @@
+"""``bmc compose``: a target's feedforward torque from a basis set, eq. (27), written as CSV."""
+
+from __future__ import annotations
+
+import argparse
+
+from bmc.cli.solver import solver_table
+from bmc.compose import compose
+from bmc.errors import BmcError
+from bmc.files.basis import load_basis
+from bmc.files.columns import write_torque
+from bmc.files.target import load_target
+
+__all__ = ["run"]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``bmc compose --basis B --target T --out CSV [--rate HZ] [--solver S] [--band]``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed by :func:`bmc.cli.parser.build_parser`.
+
+    Returns
+    -------
+    int
+        0 (errors raise :class:`~bmc.errors.BmcError`).
+    """
+    if args.out.is_dir():
+        raise BmcError(f"--out: expected a CSV file path, got the folder {args.out}")
+
+    basis = load_basis(args.basis)
+    target = load_target(args.target, basis.primitive)
+    table, robust = solver_table(basis, args.solver)
+    comp = compose(table, target, args.rate)
+    extra = {}
+    if args.band:
+        from bmc.uncertainty import band  # scipy.stats: only when the band is asked for
+
+        half = band(table, comp)
+        extra = {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
+    write_torque(args.out, comp, extra)
+    solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
+    print(
+        f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz; "
+        f"{solver}; max cond B {comp.condition.max():.3g}"
+    )
+    return 0

@@ -1,0 +1,61 @@
+"""``bmc demo``: the paper's experiment on the simulated arm, its report and ``metrics.json``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from bmc.cli.parser import check_model
+from bmc.errors import BmcError
+from bmc.experiments import demo
+from bmc.files.atomic import atomic_write
+from bmc.plants.conditions import ALL_CONDITIONS, DEMO_CONDITIONS, MUJOCO_CONDITION
+from bmc.report import demo as report
+
+__all__ = ["run"]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``bmc demo``: learn, compose and compare under each condition; write the report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed by :func:`bmc.cli.parser.build_parser`.
+
+    Returns
+    -------
+    int
+        0 (errors raise :class:`~bmc.errors.BmcError`).
+    """
+    start = time.perf_counter()
+    check_model(args)
+    mujoco = args.plant == "mujoco"
+    if args.conditions is None:
+        conditions = list(ALL_CONDITIONS if mujoco else DEMO_CONDITIONS)
+    else:
+        conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    if MUJOCO_CONDITION in conditions and not mujoco:
+        raise BmcError(
+            f"--conditions: expected {MUJOCO_CONDITION!r} only with --plant mujoco "
+            "(MuJoCo trials cost ~50 times an analytic trial)"
+        )
+    result = demo.run(
+        args.out, conditions=conditions, seed=args.seed, trials=args.trials, model=args.model
+    )
+    arm = None
+    if mujoco:
+        from bmc.experiments.arm import run_arm  # MuJoCo's three-joint arm: only with --plant
+
+        print("[arm] three joints under gravity on MuJoCo: learn, compose, identify, run")
+        arm = run_arm(seed=args.seed, trials=args.trials, out=args.out)
+    print("[report] figures and report")
+    files = report.write_demo_report(result, args.out, arm)
+    metrics = dict(result.metrics, timing={"total_s": time.perf_counter() - start})
+    if arm is not None:
+        metrics["arm3"] = arm.metrics
+    atomic_write(args.out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
+    print(f"report: {args.out / 'report.html'} ({len(files)} files)")
+    print(f"done in {metrics['timing']['total_s']:.1f} s; outputs in {args.out}")
+    return 0

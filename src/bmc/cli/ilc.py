@@ -1,0 +1,44 @@
+"""``bmc ilc init`` / ``bmc ilc step``: learning on a real robot, one trial at a time, via files."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from bmc.files import session
+
+__all__ = ["run"]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``bmc ilc init SPEC --state DIR`` or ``bmc ilc step --state DIR --log CSV``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed by :func:`bmc.cli.parser.build_parser`; ``ilc_command`` is ``init`` or ``step``.
+
+    Returns
+    -------
+    int
+        0 (errors raise :class:`~bmc.errors.BmcError`).
+    """
+    if args.ilc_command == "init":
+        first = session.init_session(args.spec, args.state, args.motion)
+        print(f"{args.state / 'reference.csv'}: reference; run trial 0 with {first}")
+        return 0
+    report = session.step_session(args.state, args.log)
+    e = report.errors
+    print(
+        f"trial {report.trial}: RMS velocity error {_per_joint(e.qd_rms)} rad/s; "
+        f"RMS angle error {_per_joint(e.q_rms)} rad" + (f"; {e.event}" if e.event else "")
+    )
+    if report.status == "running":
+        print(f"next: run trial {report.trial + 1} with {report.next_feedforward}")
+    else:
+        print(f"{report.message}; learned feedforward: {report.next_feedforward}")
+    return 0
+
+
+def _per_joint(values: Sequence[float]) -> str:
+    return ", ".join(f"{v:.3g}" for v in values)

@@ -1,0 +1,229 @@
+"""The ``bmc`` command's argument parser: every subcommand, flag and help text.
+
+It imports nothing numerical (no numpy, no bmc math): ``bmc --help`` and a mistyped flag answer
+in about the time the interpreter takes to start. The names it offers come from
+:mod:`bmc.plants.conditions`; each subcommand's work is in its own module, ``bmc.cli.<command>``,
+imported only when that command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from bmc.errors import BmcError
+from bmc.plants.conditions import DEMO_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION, PLANTS
+
+__all__ = ["COMMANDS", "add_design_parser", "build_parser", "check_model"]
+
+#: The subcommands; ``bmc.cli.<name>.run(args)`` runs each.
+COMMANDS = ("compose", "check", "design", "bench", "demo", "learn", "ilc")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the ``bmc`` parser with every subcommand.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Its ``parse_args`` sets ``command`` (one of :data:`COMMANDS`) and the command's options;
+        bad arguments print one line ``bmc: error: …`` and exit with status 2.
+    """
+    parser = _Parser(
+        prog="bmc", description="Feedforward torques by basis-motion torque composition."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_compose(sub)
+    _add_check(sub)
+    add_design_parser(sub)
+    _add_bench(sub)
+    _add_demo(sub)
+    _add_learn(sub)
+    _add_ilc(sub)
+    return parser
+
+
+def add_design_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``design`` command to the ``bmc`` parser's subparsers.
+
+    The parsed arguments are ``envelope`` and ``out`` (both :class:`pathlib.Path`); the handler is
+    ``bmc.cli.design.main_design(args.envelope, args.out)``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        From ``parser.add_subparsers()``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``design`` subparser.
+    """
+    p = subparsers.add_parser(
+        "design",
+        help="choose basis motions that keep noise amplification low; write a learning spec",
+        description="Choose basis motions within ENVELOPE's bounds that minimise the worst-case "
+        "noise amplification of composition for its targets, and write a learning spec that "
+        "`bmc learn` runs. Compares with the paper's Table I basis.",
+    )
+    p.add_argument("envelope", type=Path, help="design envelope (TOML); see bmc.design")
+    p.add_argument("--out", required=True, type=Path, help="learning spec to write (TOML)")
+    return p
+
+
+def check_model(args: argparse.Namespace) -> None:
+    """Refuse ``--model`` without ``--plant mujoco`` (``bmc demo`` and ``bmc learn``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments with ``model`` and ``plant``.
+
+    Raises
+    ------
+    BmcError
+        If an MJCF is given for the analytic plant.
+    """
+    # One line before any work: an MJCF on the analytic plant is a mistake, not a no-op.
+    if args.model is not None and args.plant != "mujoco":
+        raise BmcError(f"--model: expected --plant mujoco with an MJCF, got --plant {args.plant}")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the package's one-line errors (exit status 2) for bad arguments too."""
+
+    def error(self, message: str):
+        print(f"bmc: error: {self.prog}: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def _add_compose(sub) -> None:
+    p = sub.add_parser("compose", help="compose a target's feedforward torque from a basis set")
+    p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
+    p.add_argument("--target", required=True, type=Path, help="target motion (TOML)")
+    p.add_argument("--out", required=True, type=Path, help="output torque CSV")
+    p.add_argument("--rate", type=_positive_rate, default=1000.0, help="output rate, Hz (1000)")
+    _solver_argument(p)
+    p.add_argument(
+        "--band",
+        action="store_true",
+        help="add the predicted 90 %% error band as columns band1_Nm, band2_Nm, ... (half-width)",
+    )
+
+
+def _add_check(sub) -> None:
+    p = sub.add_parser("check", help="conditioning of B(t) and whether a target is composable")
+    p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
+    p.add_argument("--target", type=Path, help="target motion (TOML)")
+    _solver_argument(p)
+
+
+def _add_bench(sub) -> None:
+    p = sub.add_parser("bench", help="benchmarks (medians on this machine)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quick", action="store_true", help="few repeats: a smoke test, not figures")
+
+
+def _add_demo(sub) -> None:
+    p = sub.add_parser("demo", help="the paper's experiment on the embedded default arm")
+    p.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder")
+    p.add_argument(
+        "--conditions",
+        help=f"comma-separated plant conditions (default: all of {','.join(DEMO_CONDITIONS)}, "
+        f"and {MUJOCO_CONDITION} with --plant mujoco)",
+    )
+    p.add_argument("--seed", type=_non_negative, default=0, help="seed of noise and drift (0)")
+    p.add_argument(
+        "--trials", type=_positive_int, default=DEMO_TRIALS,
+        help=f"trial budget of every learning run ({DEMO_TRIALS}); fewer is a smoke test",
+    )  # fmt: skip
+    _plant_arguments(
+        p,
+        f"run the {MUJOCO_CONDITION} condition and the three-joint arm under gravity too "
+        "(~30-50 ms a trial)",
+    )
+
+
+def _add_learn(sub) -> None:
+    p = sub.add_parser(
+        "learn",
+        help="learn the basis torques of a spec by ILC on the simulated arm",
+        description="Learn every motion of SPEC by ILC on the simulated arm; write the basis set, "
+        "learning.json and the learning-curve figure to --out. Rerun on the same --out to resume.",
+    )
+    p.add_argument(
+        "spec", nargs="?", type=Path, default=None,
+        help="learning spec (TOML); the shipped Table I spec when omitted",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, type=Path, help="output folder")
+    p.add_argument(
+        "--plant-condition", choices=DEMO_CONDITIONS, default="paper",
+        help="simulated plant condition (paper); with --plant mujoco only paper (no noise) or "
+        "noise",
+    )  # fmt: skip
+    p.add_argument("--seed", type=_non_negative, default=0, help="noise and drift seed (0)")
+    p.add_argument("--trials", type=_positive_int, help="trial budget per motion (the spec's)")
+    _plant_arguments(p, "learn on MuJoCo")
+
+
+def _add_ilc(sub) -> None:
+    p = sub.add_parser("ilc", help="learn on a real robot, one trial at a time, through files")
+    ilc = p.add_subparsers(dest="ilc_command", required=True)
+    q = ilc.add_parser("init", help="write the reference and the first feedforward")
+    q.add_argument("spec", type=Path, help="learning spec (TOML) with the motion")
+    q.add_argument("--state", required=True, type=Path, help="session folder")
+    q.add_argument("--motion", help="which motion of the spec (when it has several)")
+    q = ilc.add_parser("step", help="read a trial's log, write the next feedforward")
+    q.add_argument("--state", required=True, type=Path, help="session folder")
+    q.add_argument("--log", required=True, type=Path, help="measured log CSV of the trial")
+
+
+def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
+    p.add_argument(
+        "--plant", choices=PLANTS, default="analytic",
+        help=f"simulated plant (analytic); mujoco: {mujoco}",
+    )  # fmt: skip
+    p.add_argument(
+        "--model", type=Path, metavar="FILE.xml",
+        help="with --plant mujoco, a user MJCF of hinge joints, as many as the spec's (demo: "
+        "two) (default: the shipped two-joint arm)",
+    )  # fmt: skip
+
+
+def _solver_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--solver",
+        choices=("auto", "robust", "plain"),
+        default="auto",
+        help="robust composition (bmc.robust) or the plain solve of eq. (26); auto: robust where "
+        "the structure allows it (default)",
+    )
+
+
+def _positive_rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of Hz, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number of Hz, got {text!r}")
+    return value
+
+
+def _non_negative(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = _non_negative(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value

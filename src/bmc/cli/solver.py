@@ -1,0 +1,45 @@
+"""The ``--solver`` choice of ``bmc compose`` and ``bmc check``: which p-table to compose with."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bmc.compose import PTable, p_table
+
+if TYPE_CHECKING:
+    from bmc.basis import BasisSet
+    from bmc.robust import RobustTable
+
+__all__ = ["solver_table"]
+
+
+def solver_table(basis: BasisSet, solver: str) -> tuple[PTable, RobustTable | None]:
+    """The p-table ``--solver`` asks for, and the robust table when robust composition made it.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The learned basis set.
+    solver : {"auto", "robust", "plain"}
+        ``robust``: :func:`bmc.robust.robust_p_table`; ``plain``: eq. (26)'s
+        :func:`bmc.compose.p_table`; ``auto``: robust where the structure has a fitted form of
+        p (eq. 22) and the basis more than one motion to cross-validate, plain otherwise.
+
+    Returns
+    -------
+    table : PTable
+        The table to compose with.
+    robust : RobustTable or None
+        The robust composition's table and weight, or None for the plain solve.
+    """
+    # The robust solver's module (and its filters) loads only when it is chosen: a plain
+    # `bmc compose` does without it.
+    from bmc.robust import robust_p_table
+
+    has_form = basis.structure.shapes(basis.primitive, np.zeros(1)) is not None
+    if solver == "robust" or (solver == "auto" and has_form and len(basis.motions) > 1):
+        robust = robust_p_table(basis)
+        return robust.table, robust
+    return p_table(basis), None
