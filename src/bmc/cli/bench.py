@@ -16,7 +16,7 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed by :func:`bmc.cli.parser.build_parser`.
+        The parsed ``json`` and ``quick`` (flags).
 
     Returns
     -------

@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed by :func:`bmc.cli.parser.build_parser`.
+        The parsed ``basis``, ``target`` (a path or None) and ``solver``.
 
     Returns
     -------

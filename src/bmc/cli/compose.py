@@ -20,7 +20,7 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed by :func:`bmc.cli.parser.build_parser`.
+        The parsed ``basis``, ``target``, ``out`` (paths), ``rate`` (Hz), ``solver`` and ``band``.
 
     Returns
     -------

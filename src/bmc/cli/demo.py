@@ -22,12 +22,14 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed by :func:`bmc.cli.parser.build_parser`.
+        The parsed ``out``, ``conditions`` (comma-separated or None), ``seed``, ``trials``,
+        ``plant`` and ``model``.
 
     Returns
     -------
     int
-        0 (errors raise :class:`~bmc.errors.BmcError`).
+        0; the report and ``metrics.json`` are in ``args.out`` (errors raise
+        :class:`~bmc.errors.BmcError`).
     """
     start = time.perf_counter()
     check_model(args)

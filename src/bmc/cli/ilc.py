@@ -16,12 +16,13 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed by :func:`bmc.cli.parser.build_parser`; ``ilc_command`` is ``init`` or ``step``.
+        The parsed ``ilc_command`` (``init`` or ``step``); for ``init`` ``spec``, ``state`` and
+        ``motion``, for ``step`` ``state`` and ``log``.
 
     Returns
     -------
     int
-        0 (errors raise :class:`~bmc.errors.BmcError`).
+        0: the session's files are written (errors raise :class:`~bmc.errors.BmcError`).
     """
     if args.ilc_command == "init":
         first = session.init_session(args.spec, args.state, args.motion)

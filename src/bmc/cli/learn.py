@@ -21,7 +21,8 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed by :func:`bmc.cli.parser.build_parser`.
+        The parsed ``spec`` (or None: the shipped one), ``out``, ``plant_condition``, ``seed``,
+        ``trials``, ``plant`` and ``model``.
 
     Returns
     -------
