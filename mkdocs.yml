@@ -47,6 +47,7 @@ nav:
   - Model structures: structures.md
   - Designing a basis: design.md
   - Results: results.md
+  - Simulated plants and benchmarks: plants.md
   - Conventions: conventions.md
   - Equations: equations.md
   - API reference:
