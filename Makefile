@@ -15,8 +15,8 @@ demo: $(STAMP)
 	$(VENV)/bin/bmc demo --out results/demo
 
 test: $(STAMP)
-	$(VENV)/bin/ruff check src tests
-	$(VENV)/bin/ruff format --check src tests
+	$(VENV)/bin/ruff check src tests docs/hooks
+	$(VENV)/bin/ruff format --check src tests docs/hooks
 	$(VENV)/bin/lint-imports
 	$(VENV)/bin/pytest -q
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet -d site

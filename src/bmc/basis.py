@@ -117,7 +117,7 @@ class BasisMotion:
 
         Cubic interpolation of interior samples; the first and last samples are the torque at rest,
         where Coulomb friction steps, and are used only at ``t = 0`` and ``t = T`` (see
-        :mod:`bmc._interp`).
+        :mod:`bmc.numerics.interp`).
 
         Parameters
         ----------

@@ -70,7 +70,7 @@ def main_design(
     envelope_path : path-like
         The envelope TOML (module docstring).
     out_path : path-like
-        The learning spec to write, atomically; :func:`bmc.ilc.load_spec` reads it and
+        The learning spec to write, atomically; :func:`bmc.files.spec.load_spec` reads it and
         ``bmc learn`` runs it.
     progress : callable, optional
         Receives each line of the summary.

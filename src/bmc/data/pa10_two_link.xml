@@ -1,5 +1,5 @@
 <!--
-  The PA-10-like two-joint arm of bmc (DESIGN.md §5), laid in a horizontal plane.
+  The PA-10-like two-joint arm of bmc (docs/plants.md), laid in a horizontal plane.
 
   Illustrative values: masses and centres of mass follow a public PA-10 model, link inertias are
   those of uniform rods, friction values are assumed; they equal bmc.plants.two_link.TwoLinkArm's

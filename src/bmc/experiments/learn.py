@@ -1,14 +1,14 @@
 """The ``bmc learn`` pipeline: learn every basis motion of a spec on the simulated arm.
 
-For each motion of the spec (:func:`bmc.ilc.load_spec`) the learner runs on the simulated plant
+For each motion of the spec (:func:`bmc.files.spec.load_spec`) the learner runs on the simulated plant
 (:func:`make_plant`: the analytic arm under one of its conditions, or a MuJoCo model),
 checkpointing after every trial under ``OUT/checkpoints/<name>/``;
 started again on the same ``OUT`` it resumes each motion from its last finished trial. Then the
 learned torque and the plant's ``oracle`` are each run on the same fresh trials (same seed, trial
 keys ``EVALUATION_TRIALS``) to compare the learned torque with the floor the plant's own inverse
-dynamics leave (DESIGN.md §6). Outputs:
+dynamics leave. Outputs:
 
-- ``OUT/basis.toml`` and ``OUT/<name>.csv``: the plain-text basis set of DESIGN.md §4
+- ``OUT/basis.toml`` and ``OUT/<name>.csv``: the plain-text basis set (docs/formats.md)
   (``t_s, q1_rad, q2_rad, tau1_Nm, tau2_Nm``; ``q`` the reference), which ``bmc compose`` reads;
 - ``OUT/learning.json``: per motion, the status, the per-trial error record and the evaluation;
 - the learning-curve figure (``bmc.report.plot_learning_curves``), written by the command line.
@@ -212,7 +212,7 @@ def run(
     out : path-like
         Output folder (see the module notes); holds the checkpoints a rerun resumes from.
     spec_path : path-like, optional
-        The learning spec; the shipped Table I spec (:func:`bmc.ilc.default_spec_path`) when
+        The learning spec; the shipped Table I spec (:func:`bmc.files.spec.default_spec_path`) when
         ``None``.
     condition : str
         Plant condition (see :func:`make_plant`).

@@ -129,7 +129,7 @@ def _structure_toml(structure: Structure, manifest: Path) -> list[str]:
 
 
 def load_basis(path: str | os.PathLike) -> BasisSet:
-    """Read a basis set: a TOML manifest and the CSV of each ``[[motion]]`` (DESIGN.md §4).
+    """Read a basis set: a TOML manifest and the CSV of each ``[[motion]]`` (docs/formats.md).
 
     Parameters
     ----------

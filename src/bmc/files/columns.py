@@ -95,7 +95,7 @@ def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray]) -> None:
 def write_torque(
     path: str | os.PathLike, composition: Composition, extra: dict | None = None
 ) -> None:
-    """Write a composed torque as ``t_s, tau1_Nm, tau2_Nm, …`` (DESIGN.md §4).
+    """Write a composed torque as ``t_s, tau1_Nm, tau2_Nm, …`` (docs/formats.md).
 
     Parameters
     ----------

@@ -24,7 +24,7 @@ def time_scale_to_toml(ts: TimeScale) -> str:
     Parameters
     ----------
     ts : TimeScale
-        A :class:`~bmc.timescale.Linear` or :class:`~bmc.timescale.Polynomial`.
+        A :class:`~bmc.motion.time_scale.Linear` or :class:`~bmc.motion.time_scale.Polynomial`.
 
     Returns
     -------

@@ -24,7 +24,7 @@ def ctm_torque(parameters, target, rate: float = 1000.0) -> np.ndarray:
         a kinematic model (:func:`estimate_model`), for any arm.
     target : Motion or Trajectory or Reference
         The target. A :class:`~bmc.motion.Motion` is sampled on its real-time control grid
-        ``k / rate``; a :class:`~bmc.motion.Trajectory` or :class:`~bmc.plants.base.Reference`
+        ``k / rate``; a :class:`~bmc.motion.Trajectory` or :class:`~bmc.trial.Reference`
         (with ``qdd``) must already lie on that grid.
     rate : float
         Control rate, Hz, > 0.

@@ -286,7 +286,7 @@ class NaiveLaw(_Law):
     """``τ_{k+1} = τ_k + γ u_fb,k``: add the feedback torque of eq. (2) to the feedforward.
 
     With the paper's low gains the closed loop is lightly damped and this law diverges
-    (DESIGN.md §6); it is here to show that, and that the learner stops it.
+   ; it is here to show that, and that the learner stops it.
 
     Parameters
     ----------
@@ -326,7 +326,7 @@ class NaiveLaw(_Law):
 class ArimotoLaw(_Law):
     """Arimoto's PD-type law ``τ_{k+1} = Q[τ_k - γ (Φ Δq̇_k + Ψ Δq_k)]`` with diagonal gains.
 
-    Converges for ``Φ < 2 K_v`` on the paper's arm, slowly (DESIGN.md §6).
+    Converges for ``Φ < 2 K_v`` on the paper's arm, slowly.
 
     Parameters
     ----------
@@ -389,7 +389,7 @@ class InverseModelLaw(_Law):
     guess_scale : float
         Factor on the guess, in (0, 1]. Default 0.5: an under-estimated inertia converges, an
         over-estimated one diverges, so halving a guess that may be 50 % too high is safe; on the
-        default arm this cut the velocity error 1,600–3,400-fold in 40 trials (DESIGN.md §6).
+        default arm this cut the velocity error 1,600–3,400-fold in 40 trials.
     controller : HybridController
         Supplies ``K_v, K_p`` through eq. (2): ``K_v Δq̇ + K_p Δq = -u_fb``.
     q_filter : QFilter

@@ -406,7 +406,7 @@ class PlantConditions:
 class AnalyticPlant(OracleFromInverseDynamics):
     """The two-joint arm of eq. (1) under the hybrid controller of eq. (2), one trial at a time.
 
-    Implements :class:`bmc.plants.base.Plant`.
+    Implements :class:`bmc.trial.Plant`.
 
     Parameters
     ----------

@@ -22,7 +22,7 @@ class OracleFromInverseDynamics:
         """The ``oracle`` feedforward: the plant's own nominal inverse dynamics along the reference.
 
         Sampled at the control instants, without drift (no feedforward can know it, eq. 1) and
-        without regard to the torque being held over each period (DESIGN.md §6).
+        without regard to the torque being held over each period.
 
         Parameters
         ----------

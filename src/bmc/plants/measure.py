@@ -34,7 +34,7 @@ def drift_factors(seed: int, trial: int, std: float, n_joints: int) -> np.ndarra
     seed : int
         Plant seed, >= 0.
     trial : int
-        Trial index, >= 0 (see :func:`bmc.plants.base.check_trial`).
+        Trial index, >= 0 (see :func:`bmc.trial.check_trial`).
     std : float
         ``σ``, >= 0; 0 when drift is off.
     n_joints : int
@@ -60,7 +60,7 @@ def velocity_noise(seed: int, trial: int, n: int, std: float, n_joints: int) -> 
     seed : int
         Plant seed, >= 0.
     trial : int
-        Trial index, >= 0 (see :func:`bmc.plants.base.check_trial`).
+        Trial index, >= 0 (see :func:`bmc.trial.check_trial`).
     n : int
         Number of control instants.
     std : float

@@ -1,6 +1,6 @@
 """MuJoCo as the physics plant: the same protocol as the analytic arm, dynamics bmc did not write.
 
-The shipped model ``bmc/data/pa10_two_link.xml`` is the PA-10-like arm of DESIGN.md §5 with the
+The shipped model ``bmc/data/pa10_two_link.xml`` is the PA-10-like default arm (docs/plants.md) with the
 parameters of :class:`~bmc.plants.two_link.TwoLinkArm`: joint ``damping`` for the viscous friction
 ``d``, ``frictionloss`` for the Coulomb friction ``ρ``, ``armature`` for the reflected rotor
 inertias (on *both* joints), no gravity, RK4 with one 1 ms physics step per 1 kHz control period.
@@ -225,7 +225,7 @@ def _check_bool(name: str, value) -> None:
 class MujocoPlant(OracleFromInverseDynamics):
     """A MuJoCo model of hinge joints under the hybrid controller of eq. (2), one trial at a time.
 
-    Implements :class:`bmc.plants.base.Plant`. The plant owns its ``MjModel`` and changes its
+    Implements :class:`bmc.trial.Plant`. The plant owns its ``MjModel`` and changes its
     friction fields for each trial's drift, so one plant must not run trials in two threads at once.
 
     Parameters

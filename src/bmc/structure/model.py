@@ -222,7 +222,7 @@ class ModelStructure(Structure):
         ``z``). Off: the arm is taken to move without gravity. A horizontal arm keeps no gravity
         entries either way.
     source : str, optional
-        The file the model was read from, for :func:`bmc.io.save_basis`.
+        The file the model was read from, for :func:`bmc.files.basis.save_basis`.
 
     Notes
     -----
