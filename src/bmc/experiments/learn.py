@@ -1,7 +1,7 @@
 """The ``bmc learn`` pipeline: learn every basis motion of a spec on the simulated arm.
 
-For each motion of the spec (:func:`bmc.files.spec.load_spec`) the learner runs on the simulated plant
-(:func:`make_plant`: the analytic arm under one of its conditions, or a MuJoCo model),
+For each motion of the spec (:func:`bmc.files.spec.load_spec`) the learner runs on the simulated
+plant (:func:`make_plant`: the analytic arm under one of its conditions, or a MuJoCo model),
 checkpointing after every trial under ``OUT/checkpoints/<name>/``;
 started again on the same ``OUT`` it resumes each motion from its last finished trial. Then the
 learned torque and the plant's ``oracle`` are each run on the same fresh trials (same seed, trial

@@ -43,7 +43,7 @@ def _numbers(table: _Table, key: str, what: str, n: int, required=True, default=
 
 
 def _envelope_structure(table: _Table | None, path: Path) -> Structure:
-    """The ``[structure]`` table, parsed as a basis manifest's (:func:`bmc.files.basis.load_basis`)."""
+    """The ``[structure]`` table, parsed as a manifest's (:func:`bmc.files.basis.load_basis`)."""
     if table is not None and table.data.get("kind") == "time_scale_only":
         raise FileFormatError(
             f'{path} structure.kind: expected "paper_two_link" or "model", got '
@@ -231,8 +231,8 @@ def spec_text(
         Comment lines for the top of the file (without ``#``).
     path : path-like, optional
         Where the spec is to be written: the structure's model file is named relative to its
-        folder when it lies inside it, absolute otherwise (as :func:`bmc.files.basis.save_basis` names it
-        in a manifest). ``spec.toml`` in the current folder by default.
+        folder when it lies inside it, absolute otherwise (as
+        :func:`bmc.files.basis.save_basis` names it in a manifest). ``spec.toml`` in the current folder by default.
 
     Returns
     -------

@@ -285,15 +285,15 @@ class _Law:
 class NaiveLaw(_Law):
     """``τ_{k+1} = τ_k + γ u_fb,k``: add the feedback torque of eq. (2) to the feedforward.
 
-    With the paper's low gains the closed loop is lightly damped and this law diverges
-   ; it is here to show that, and that the learner stops it.
+     With the paper's low gains the closed loop is lightly damped and this law diverges
+    ; it is here to show that, and that the learner stops it.
 
-    Parameters
-    ----------
-    controller : HybridController
-        The gains of eq. (2) whose feedback ``u_fb = -K_v Δq̇ - K_p Δq`` is added.
-    q_filter : QFilter
-        ``Q``; none by default (the law as written).
+     Parameters
+     ----------
+     controller : HybridController
+         The gains of eq. (2) whose feedback ``u_fb = -K_v Δq̇ - K_p Δq`` is added.
+     q_filter : QFilter
+         ``Q``; none by default (the law as written).
     """
 
     controller: HybridController = field(default_factory=HybridController)
