@@ -232,7 +232,8 @@ def spec_text(
     path : path-like, optional
         Where the spec is to be written: the structure's model file is named relative to its
         folder when it lies inside it, absolute otherwise (as
-        :func:`bmc.files.basis.save_basis` names it in a manifest). ``spec.toml`` in the current folder by default.
+        :func:`bmc.files.basis.save_basis` names it in a manifest). ``spec.toml`` in the current
+        folder by default.
 
     Returns
     -------

@@ -1,8 +1,8 @@
 """MuJoCo as the physics plant: the same protocol as the analytic arm, dynamics bmc did not write.
 
 The shipped model ``bmc/data/pa10_two_link.xml`` is the PA-10-like default arm (docs/plants.md) with
-the parameters of :class:`~bmc.plants.two_link.TwoLinkArm`: joint ``damping`` for the viscous friction
-``d``, ``frictionloss`` for the Coulomb friction ``ρ``, ``armature`` for the reflected rotor
+the parameters of :class:`~bmc.plants.two_link.TwoLinkArm`: joint ``damping`` for the viscous
+friction ``d``, ``frictionloss`` for the Coulomb friction ``ρ``, ``armature`` for the reflected rotor
 inertias (on *both* joints), no gravity, RK4 with one 1 ms physics step per 1 kHz control period.
 
 How it relates to the analytic plant:
