@@ -3,7 +3,8 @@
 The shipped model ``bmc/data/pa10_two_link.xml`` is the PA-10-like default arm (docs/plants.md) with
 the parameters of :class:`~bmc.plants.two_link.TwoLinkArm`: joint ``damping`` for the viscous
 friction ``d``, ``frictionloss`` for the Coulomb friction ``ρ``, ``armature`` for the reflected
-rotor inertias (on *both* joints), no gravity, RK4 with one 1 ms physics step per 1 kHz control period.
+rotor inertias (on *both* joints), no gravity, RK4 with one 1 ms physics step per 1 kHz control
+period.
 
 How it relates to the analytic plant:
 
