@@ -8,7 +8,7 @@ import numpy as np
 
 from bmc.errors import BmcError
 from bmc.identify.paper import (
-    MAX_CONDITION,
+    MAX_REGRESSOR_CONDITION,
     _residual_rms,
     _scaled_svd,
     _stack,
@@ -94,7 +94,7 @@ def estimate_model(
     ------
     BmcError
         On a bad log, a log whose joints do not match the structure's, or a kept regressor whose
-        condition number exceeds :data:`MAX_CONDITION`.
+        condition number exceeds :data:`MAX_REGRESSOR_CONDITION`.
     """
     from bmc.structure import ModelStructure
     from bmc.structure.model import RANK_RTOL
@@ -112,11 +112,11 @@ def estimate_model(
     scale, u, sv, vt = _scaled_svd(y)
     rank = int(np.count_nonzero(sv > RANK_RTOL * sv[0])) if sv.size and sv[0] > 0 else 0
     cond = float(sv[0] / sv[rank - 1]) if rank else np.inf
-    if not cond <= MAX_CONDITION:
+    if not cond <= MAX_REGRESSOR_CONDITION:
         raise BmcError(
             f"logs: the model regressor is ill-conditioned (condition number {cond:.3g} > "
-            f"{MAX_CONDITION:.0e}); expected logs in which every joint moves through varied "
-            "postures"
+            f"{MAX_REGRESSOR_CONDITION:.0e}); expected logs in which every joint moves through "
+            "varied postures"
         )
     theta = (vt[:rank].T @ ((u[:, :rank].T @ tau) / sv[:rank])) / scale
     rms = _residual_rms(signals, y, tau, theta)

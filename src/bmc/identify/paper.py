@@ -125,7 +125,7 @@ def _regressor(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
     return y
 
 
-MAX_CONDITION = 1e8
+MAX_REGRESSOR_CONDITION = 1e8
 """Largest condition number of the column-scaled regressor accepted; above it the data do not
 determine every constant (a joint that never moves, a posture that never changes), and the
 estimate would be noise."""
@@ -171,7 +171,7 @@ def _checked_svd(y: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarr
     """Column scales, condition number and SVD of the column-scaled stacked regressor.
 
     Raises when there are fewer rows than constants or the condition number exceeds
-    :data:`MAX_CONDITION`, naming the constants the data leave undetermined.
+    :data:`MAX_REGRESSOR_CONDITION`, naming the constants the data leave undetermined.
     """
     if y.shape[0] < len(THETA_NAMES):
         raise BmcError(
@@ -181,15 +181,15 @@ def _checked_svd(y: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarr
     scale, u, s, vt = _scaled_svd(y)
     norms = np.linalg.norm(y, axis=0)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
-    if not cond <= MAX_CONDITION:
+    if not cond <= MAX_REGRESSOR_CONDITION:
         weak = set(np.flatnonzero(norms == 0))
-        for v in vt[s < s[0] / MAX_CONDITION]:
+        for v in vt[s < s[0] / MAX_REGRESSOR_CONDITION]:
             weak |= set(np.flatnonzero(np.abs(v) >= _NULL_SHARE))
         names = ", ".join(THETA_NAMES[i] for i in sorted(weak)) or "some constants"
         raise BmcError(
             f"logs: the regressor is rank-deficient (condition number {cond:.3g} > "
-            f"{MAX_CONDITION:.0e}): the data do not determine {names}; expected logs in which "
-            "every joint moves and the elbow angle q2 varies"
+            f"{MAX_REGRESSOR_CONDITION:.0e}): the data do not determine {names}; expected logs in "
+            "which every joint moves and the elbow angle q2 varies"
         )
     return scale, cond, u, s, vt
 
@@ -311,7 +311,8 @@ def estimate(
     ------
     BmcError
         On a bad log (named by its index), too few rows kept, or a regressor whose condition
-        number exceeds :data:`MAX_CONDITION` (the message names the undetermined constants).
+        number exceeds :data:`MAX_REGRESSOR_CONDITION` (the message names the undetermined
+        constants).
     """
     filt = _check_filter(filter)
     speed = _check_speed(min_speed)
