@@ -19,7 +19,10 @@ from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.trial import quintic_reference
 
-__all__ = ["median_seconds", "run"]
+__all__ = ["einsum_eq27_operands", "median_seconds", "run"]
+
+# Targets per timed batch of the composition benchmark and of its einsum reference.
+_BATCH = 200
 
 
 def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
@@ -48,6 +51,65 @@ def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> f
         fn()
         times.append(time.perf_counter() - start)
     return float(np.median(times))
+
+
+def einsum_eq27_operands(
+    samples: int, n_joints: int, n_columns: int, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Random operands of eq. (27)'s product at one target's size, for the einsum reference.
+
+    Parameters
+    ----------
+    samples : int
+        Samples of the target's real-time grid.
+    n_joints : int
+        Joints.
+    n_columns : int
+        Columns of ``[N_x1 | N_x2]`` (twice the unknowns of ``p``).
+    seed : int, optional
+        Random seed.
+
+    Returns
+    -------
+    regressors : numpy.ndarray, shape (samples, n_joints, n_columns)
+        Stand-in for ``[N_x1 | N_x2]``.
+    series : numpy.ndarray, shape (samples, n_columns)
+        Stand-in for ``[p; ∫p]`` at the samples.
+    """
+    rng = np.random.default_rng(seed)
+    return (
+        rng.standard_normal((samples, n_joints, n_columns)),
+        rng.standard_normal((samples, n_columns)),
+    )
+
+
+def _mean_samples(batch) -> int:
+    """Mean samples per target of the batch on its 1 kHz real-time grid."""
+    return int(np.mean([round(m.duration * 1000) + 1 for m in batch]))
+
+
+def _compose_rates(table, batch, repeats: int) -> tuple[float, float]:
+    """Targets per second of :func:`compose_many` and of plain numpy's eq. (27) product.
+
+    The reference evaluates ``einsum("kjc,kc->kj")`` on precomputed operands of the batch's
+    mean size, as many times as the batch has targets. The two batches alternate, so that both
+    medians see the same state of a shared machine.
+    """
+    samples = _mean_samples(batch)
+    shape = (table.structure.n_joints, table.series.shape[1])
+    regressors, series = einsum_eq27_operands(samples, *shape)
+
+    def reference():
+        for _ in range(len(batch)):
+            np.einsum("kjc,kc->kj", regressors, series)
+
+    compose_many(table, batch)  # warm-up: numba's caches, first-touch of the arrays
+    reference()
+    compose_s, reference_s = [], []
+    for _ in range(repeats):
+        compose_s.append(median_seconds(lambda: compose_many(table, batch), 1, warmup=0))
+        reference_s.append(median_seconds(reference, 1, warmup=0))
+    return len(batch) / float(np.median(compose_s)), len(batch) / float(np.median(reference_s))
 
 
 def _model_regressors_s(repeats: int) -> float:
@@ -91,6 +153,12 @@ def run(quick: bool = False) -> dict:
         ``compose_ms``: one Table II Case 1 target from a ready p-table (2001-sample primitive
         grid, 1 kHz output), median. ``compose_per_s``: targets per second, a batch of 200 random
         targets of the class composed from one p-table at 1 kHz, median over batches.
+        ``compose_samples_per_target``: the batch's mean output samples per target.
+        ``einsum_eq27_per_s``: the reference, eq. (27)'s product alone by plain numpy,
+        ``einsum("kjc,kc->kj")`` over precomputed ``(samples, n_joints, 2 n_unknowns)`` and
+        ``(samples, 2 n_unknowns)`` arrays of that mean size ((2797, 2, 16) and (2797, 16) for the
+        paper's structure), evaluations per second, median over batches of 200 that alternate with
+        the composition's. ``compose_vs_einsum``: ``compose_per_s / einsum_eq27_per_s``.
         ``model_regressors_ms``: ``[N_x1 | N_x2]`` of a six-joint motion (Pinocchio's sample
         manipulator, :class:`~bmc.structure.ModelStructure`) on the 2001-sample grid, median.
         ``trial_ms``: one 2.5 s trial (Table II Case 2, oracle feedforward) of the analytic plant
@@ -103,13 +171,15 @@ def run(quick: bool = False) -> dict:
     table = p_table(exact_basis(TwoLinkArm(), table_i()))
     case2, paper = quintic_reference(), HybridController()  # Table II Case 2, the paper's gains
     target = table_ii()[0]
-    batch = random_targets(np.random.default_rng(0), PRIMITIVE, 200)
+    batch = random_targets(np.random.default_rng(0), PRIMITIVE, _BATCH)
     compose_s = median_seconds(lambda: compose(table, target), 20 if quick else 300)
-    batch_s = median_seconds(lambda: compose_many(table, batch), 1 if quick else 7, warmup=1)
+    compose_per_s, einsum_per_s = _compose_rates(table, batch, 1 if quick else 7)
     return {
         "compose_ms": compose_s * 1e3,
-        "compose_per_s": len(batch) / batch_s,
-        "compose_samples_per_target": int(np.mean([round(m.duration * 1000) + 1 for m in batch])),
+        "compose_per_s": compose_per_s,
+        "compose_samples_per_target": _mean_samples(batch),
+        "einsum_eq27_per_s": einsum_per_s,
+        "compose_vs_einsum": compose_per_s / einsum_per_s,
         "model_regressors_ms": _model_regressors_s(3 if quick else 20) * 1e3,
         "trial_ms": _trial_s(AnalyticPlant(), case2, paper, 10 if quick else 200) * 1e3,
         "mujoco_trial_ms": _trial_s(MujocoPlant(), case2, paper, 2 if quick else 20) * 1e3,
