@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy.integrate import cumulative_simpson
 
 from bmc.basis import (
     DEFAULT_GRID_SAMPLES,
@@ -101,6 +100,9 @@ class PTable:
         -------
         PTable
         """
+        # scipy.integrate costs ~0.3 s to import: composing from a read table does not pay it.
+        from scipy.integrate import cumulative_simpson
+
         integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
         return cls(structure, primitive, t, np.hstack((p, integral)), condition, errors)
 
@@ -162,10 +164,14 @@ def _solve(b: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 @numba.njit(cache=True, fastmath=True)
-def _eq27(index, weight, series, stacked):  # pragma: no cover - compiled
-    """Eq. (27) at each sample: ``[N1 | N2] [p; ∫p]``, the series interpolated by a stencil."""
+def _eq27(index, weight, series, condition, stacked):  # pragma: no cover - compiled
+    """Eq. (27) at each sample: ``[N1 | N2] [p; ∫p]``, the series interpolated by a stencil.
+
+    The condition number is interpolated by the same stencil in the same pass.
+    """
     size, nj, nc = stacked.shape
     tau = np.empty((size, nj))
+    cond = np.empty(size)
     row = np.empty(nc)
     for s in range(size):
         w0, w1, w2, w3 = weight[s, 0], weight[s, 1], weight[s, 2], weight[s, 3]
@@ -180,7 +186,8 @@ def _eq27(index, weight, series, stacked):  # pragma: no cover - compiled
             for c in range(nc):
                 acc += stacked[s, j, c] * row[c]
             tau[s, j] = acc
-    return tau
+        cond[s] = w0 * condition[r0] + w1 * condition[r1] + w2 * condition[r2] + w3 * condition[r3]
+    return tau, cond
 
 
 def p_table(
@@ -264,8 +271,9 @@ def compose(table: PTable, target: Motion, rate: float = 1000.0) -> Composition:
     real = real_time_grid(target.duration, rate)
     prim = target.primitive_time(real)
     at = stencil(table.t, prim)
-    tau = _eq27(at.index, at.weight, table.series, table.structure.stacked_regressors(target, prim))
-    return Composition(target, real, prim, tau, at(table.condition))
+    stacked = table.structure.stacked_regressors(target, prim)
+    tau, condition = _eq27(at.index, at.weight, table.series, table.condition, stacked)
+    return Composition(target, real, prim, tau, condition)
 
 
 def compose_many(

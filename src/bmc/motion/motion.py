@@ -7,6 +7,7 @@ rate; derivatives are always with respect to real time (eq. 15):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,7 +41,8 @@ def real_time_grid(duration: float, rate: float) -> np.ndarray:
     numpy.ndarray, shape (M,)
         Real times, s. The last is ``duration`` when it is a whole number of periods.
     """
-    if not (np.isfinite(rate) and rate > 0):
+    # math on the scalars: numpy's scalar calls cost microseconds on every composition.
+    if not (math.isfinite(rate) and rate > 0):
         raise BmcError(f"rate: expected a positive number of Hz, got {rate!r}")
     samples = duration * rate
     if not samples <= _MAX_SAMPLES:
@@ -48,7 +50,7 @@ def real_time_grid(duration: float, rate: float) -> np.ndarray:
             f"rate: {rate:g} Hz over {duration:g} s is {samples:.3g} samples, more than "
             f"{_MAX_SAMPLES:.0e}; expected a control rate of a real controller"
         )
-    n = int(np.floor(samples + _GRID_SLACK_S * rate))
+    n = math.floor(samples + _GRID_SLACK_S * rate)
     return np.arange(n + 1) / rate
 
 

@@ -9,12 +9,30 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from bmc.errors import BmcError
 from bmc.validation import check_derivatives
 
 __all__ = ["CallablePrimitive", "Primitive", "Quintic"]
+
+
+@numba.njit(cache=True)
+def _quintic(phi, big_t, t):  # pragma: no cover - compiled
+    """Eq. (6) and its two derivatives in one pass (numpy would make a dozen temporaries)."""
+    eta = np.empty_like(t)
+    eta_dot = np.empty_like(t)
+    eta_ddot = np.empty_like(t)
+    speed, accel = phi / big_t, phi / big_t**2
+    for i in range(t.size):
+        s = t[i] / big_t
+        # Factored forms: exactly 0 speed and acceleration at s = 0 and s = 1 (the motion is at
+        # rest there, and sgn(eta_dot) must be 0), which Horner's rule would miss by rounding.
+        eta[i] = phi * (s * s * s) * (10.0 + s * (-15.0 + 6.0 * s))
+        eta_dot[i] = speed * (s * s) * (30.0 + s * (-60.0 + 30.0 * s))
+        eta_ddot[i] = accel * s * (60.0 + s * (-180.0 + 120.0 * s))
+    return eta, eta_dot, eta_ddot
 
 
 def _check_duration(duration) -> None:
@@ -84,14 +102,11 @@ class Quintic(Primitive):
         eta, eta_dot, eta_ddot : numpy.ndarray, shape (N,)
             rad, rad/s, rad/s².
         """
-        s = np.asarray(t, dtype=float) / self.duration
-        phi, big_t = self.amplitude, self.duration
-        # Factored forms: exactly 0 speed and acceleration at s = 0 and s = 1 (the motion is at
-        # rest there, and sgn(eta_dot) must be 0), which Horner's rule would miss by rounding.
-        eta = phi * s**3 * (10.0 + s * (-15.0 + 6.0 * s))
-        eta_dot = phi / big_t * s**2 * (30.0 + s * (-60.0 + 30.0 * s))
-        eta_ddot = phi / big_t**2 * s * (60.0 + s * (-180.0 + 120.0 * s))
-        return eta, eta_dot, eta_ddot
+        t = np.asarray(t, dtype=float)
+        eta, eta_dot, eta_ddot = _quintic(self.amplitude, self.duration, t.ravel())
+        # [()] gives scalars for a scalar t, as numpy's arithmetic did, and the arrays otherwise.
+        shape = t.shape
+        return eta.reshape(shape)[()], eta_dot.reshape(shape)[()], eta_ddot.reshape(shape)[()]
 
 
 @dataclass(frozen=True)

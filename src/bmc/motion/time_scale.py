@@ -13,13 +13,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bmc.errors import BmcError
-from bmc.numerics.poly import horner
+from bmc.numerics.interp import linear
+from bmc.numerics.poly import NEWTON_ERROR, horner, newton_inverse
 from bmc.validation import check_derivatives, finite_array
 
 __all__ = ["CallableTimeScale", "Linear", "Polynomial", "TimeScale"]
 
 # Condition (9)(i) holds when |r(0)| is below this, s: rounding of coefficients, not a shift.
 _ORIGIN_TOLERANCE_S = 1e-12
+
+# Newton steps at most when inverting r(t); a C² time scale converges in a handful.
+_NEWTON_STEPS = 50
 
 
 class TimeScale:
@@ -136,20 +140,23 @@ class TimeScale:
         table = self.derivatives(grid)[0]
         _check_range(real, table[-1])
         # Linear interpolation of the inverse table starts Newton within ~1e-5 s of the root.
-        t = np.interp(real, table, grid)
-        for _ in range(50):
-            r, dr, ddr = self.derivatives(t)
-            step = (r - real) / dr
-            t = np.clip(t - step, 0.0, duration)
-            # Newton's next error is about |ddr / (2 dr)| step²; stop once that is below 1e-14 s.
-            if np.max(np.abs(ddr / dr) * step**2, initial=0.0) < 2e-14:
-                break
-        else:
+        t = linear(table, grid, real)
+        if not self._newton(real, t, duration):
             raise BmcError("time_scale: the inverse of r(t) did not converge; is r(t) smooth?")
         # Real times at the ends (to rounding) are the ends: there the motion is at rest.
         snap = 1e-12 * max(table[-1], 1.0)
         t = np.where(real >= table[-1] - snap, duration, t)
         return np.clip(np.where(real <= snap, 0.0, t), 0.0, duration)
+
+    def _newton(self, real: np.ndarray, t: np.ndarray, duration: float) -> bool:
+        """Refine ``t`` in place toward ``r(t) = real``; whether it converged in 50 steps."""
+        for _ in range(_NEWTON_STEPS):
+            r, dr, ddr = self.derivatives(t)
+            step = (r - real) / dr
+            t[:] = np.clip(t - step, 0.0, duration)
+            if np.max(np.abs(ddr / dr) * step**2, initial=0.0) < NEWTON_ERROR:
+                return True
+        return False
 
     def end_time(self, duration: float) -> float:
         """The real duration ``r(T)``, s.
@@ -284,6 +291,12 @@ class Polynomial(TimeScale):
         r, dr, ddr : numpy.ndarray, shape (N,)
         """
         return horner(np.asarray(self.coefficients), np.ascontiguousarray(t, dtype=float))
+
+    def _newton(self, real: np.ndarray, t: np.ndarray, duration: float) -> bool:
+        # The same iteration as the base class's, compiled: one pass per step, no temporaries.
+        return newton_inverse(
+            np.asarray(self.coefficients), real, t, float(duration), _NEWTON_STEPS
+        )
 
     def _rate_extremes(self, duration: float) -> tuple[np.ndarray, np.ndarray]:
         # The minimum of a polynomial rate on [0, T] is at an end or where d²r/dt² = 0.

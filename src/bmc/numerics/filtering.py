@@ -6,7 +6,6 @@ import functools
 
 import numba
 import numpy as np
-from scipy.signal import butter, sosfilt_zi
 
 from bmc.errors import BmcError
 
@@ -15,6 +14,9 @@ __all__ = ["zero_phase_lowpass"]
 
 @functools.lru_cache(maxsize=16)
 def _butter(order: int, cutoff_hz: float, fs: float) -> tuple[np.ndarray, np.ndarray, int]:
+    # scipy.signal costs ~0.4 s to import: only a run that filters pays it.
+    from scipy.signal import butter, sosfilt_zi
+
     # The same filter serves many calls (every ILC trial): design it, its state and padding once.
     sos = butter(order, cutoff_hz, fs=fs, output="sos")
     pad = 3 * (2 * len(sos) + 1 - min(int(np.sum(sos[:, 2] == 0)), int(np.sum(sos[:, 5] == 0))))

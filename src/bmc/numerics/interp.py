@@ -13,16 +13,61 @@ import numpy as np
 
 from bmc.errors import BmcError
 
-__all__ = ["Stencil", "stencil"]
+__all__ = ["Stencil", "linear", "stencil"]
 
 
 @numba.njit(cache=True)
+def _intervals(x, xq):  # pragma: no cover - compiled
+    """For each query ``x[0] < q < x[-1]``, the ``j`` with ``x[j] <= q < x[j + 1]``.
+
+    Queries outside (or NaN) get an interval inside the samples; callers treat them apart.
+    """
+    k = x.size
+    m = xq.size
+    ordered = True
+    for i in range(1, m):
+        if xq[i] < xq[i - 1]:
+            ordered = False
+            break
+    if not ordered:
+        out = np.searchsorted(x, xq, side="right") - 1
+        for i in range(m):
+            out[i] = min(max(out[i], 0), k - 2)
+        return out
+    # Queries in order (the usual case, a time grid): one forward walk over the samples.
+    out = np.empty(m, dtype=np.int64)
+    j = 0
+    for i in range(m):
+        q = xq[i]
+        while j < k - 2 and x[j + 1] <= q:
+            j += 1
+        out[i] = j
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _locate(x, xq):  # pragma: no cover - compiled
     k = x.size
     m = xq.size
     index = np.empty((m, 4), dtype=np.int64)
     weight = np.empty((m, 4))
-    j = 0
+    first = _intervals(x, xq)
+    for i in range(m):
+        # The stencil j-1 … j+2 around interval j stays within the interior samples 1 … K-2.
+        first[i] = min(max(first[i], 2), k - 4) - 1
+    # Lagrange weights, one division each: a branch-free pass over the queries that vectorises.
+    for i in range(m):
+        c = first[i]
+        q = xq[i]
+        x0, x1, x2, x3 = x[c], x[c + 1], x[c + 2], x[c + 3]
+        d0, d1, d2, d3 = q - x0, q - x1, q - x2, q - x3
+        weight[i, 0] = d1 * d2 * d3 / ((x0 - x1) * (x0 - x2) * (x0 - x3))
+        weight[i, 1] = d0 * d2 * d3 / ((x1 - x0) * (x1 - x2) * (x1 - x3))
+        weight[i, 2] = d0 * d1 * d3 / ((x2 - x0) * (x2 - x1) * (x2 - x3))
+        weight[i, 3] = d0 * d1 * d2 / ((x3 - x0) * (x3 - x1) * (x3 - x2))
+        for a in range(4):
+            index[i, a] = c + a
+    # A query at (or beyond) an end sample takes that sample: the value at rest.
     for i in range(m):
         q = xq[i]
         if q <= x[0] or q >= x[k - 1]:
@@ -30,30 +75,25 @@ def _locate(x, xq):  # pragma: no cover - compiled
             for a in range(4):
                 index[i, a] = node
                 weight[i, a] = 0.25
-            continue
-        # Queries usually come in order: walk a few samples from the last interval, else bisect.
-        for _ in range(4):
-            if x[j] > q:
-                j -= 1
-            elif x[j + 1] <= q:
-                j += 1
-            else:
-                break
-        if not (x[j] <= q < x[j + 1]):
-            j = np.searchsorted(x, q, side="right") - 1
-        # The stencil j-1 … j+2 around interval j stays within the interior samples 1 … K-2.
-        c = min(max(j, 2), k - 4)
-        for a in range(4):
-            index[i, a] = c - 1 + a
-        for a in range(4):
-            xa = x[c - 1 + a]
-            w = 1.0
-            for b in range(4):
-                if a != b:
-                    xb = x[c - 1 + b]
-                    w *= (q - xb) / (xa - xb)
-            weight[i, a] = w
     return index, weight
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _linear(xp, fp, xq):  # pragma: no cover - compiled
+    out = np.empty_like(xq)
+    k = xp.size
+    interval = _intervals(xp, xq)
+    for i in range(xq.size):
+        q = xq[i]
+        if q <= xp[0]:
+            out[i] = fp[0]
+        elif q >= xp[k - 1]:
+            out[i] = fp[k - 1]
+        else:
+            j = interval[i]
+            slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+            out[i] = slope * (q - xp[j]) + fp[j]
+    return out
 
 
 @numba.njit(cache=True)
@@ -122,3 +162,26 @@ def stencil(x: np.ndarray, xq: np.ndarray) -> Stencil:
     if x.size < 6:
         raise BmcError(f"interpolation: expected at least 6 samples, got {x.size}")
     return Stencil(*_locate(x, np.ascontiguousarray(xq, dtype=float)))
+
+
+def linear(xp: np.ndarray, fp: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """Piecewise-linear interpolation, ``numpy.interp``'s formula, fast for queries in order.
+
+    Parameters
+    ----------
+    xp : numpy.ndarray, shape (K,)
+        Sample positions, strictly increasing, ``K >= 2``.
+    fp : numpy.ndarray, shape (K,)
+        Sample values.
+    xq : numpy.ndarray, shape (M,)
+        Query positions; those outside ``[xp[0], xp[-1]]`` take the end values.
+
+    Returns
+    -------
+    numpy.ndarray, shape (M,)
+    """
+    return _linear(
+        np.ascontiguousarray(xp, dtype=float),
+        np.ascontiguousarray(fp, dtype=float),
+        np.ascontiguousarray(xq, dtype=float),
+    )

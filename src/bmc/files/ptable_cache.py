@@ -1,0 +1,245 @@
+"""A p-table cache beside a basis manifest: robust composition's cross-validation done once.
+
+Robust composition (:func:`bmc.robust.robust_p_table`) cross-validates its weight over
+leave-one-motion-out fits: most of a ``bmc compose`` run, and the same for every target of a
+basis. The cache keeps the finished table in one ``.npz`` file beside the manifest
+(``basis.toml`` → ``basis.robust.npz``, ``basis.plain.npz``), so that composing the next target
+reads it instead.
+
+Design:
+
+- **Key.** A SHA-256 over the package version, the solver and its settings (their ``repr``), the
+  structure and primitive (``repr``) and, per basis motion, its parameters and the bytes of its
+  loaded arrays (``t``, ``tau``, ``q``, ``tau_error``). The key is of the *loaded* basis, not of
+  the files' text, so that a manifest edited to the same values still hits, and any change of
+  the data, the solver settings or the code's version misses. The file stores its key; a file
+  whose key differs is stale.
+- **Reading.** ``numpy.load`` with ``allow_pickle=False``: the file holds numeric arrays and one
+  string array only. A file that cannot be read, lacks a field or has a field of the wrong shape
+  is treated as absent (the table is recomputed and the file rewritten), never as an error: a
+  cache must not stop a composition.
+- **Writing.** Whole or not at all: a temporary file in the same folder, then a rename. A folder
+  that cannot be written (a read-only basis) leaves the composition uncached.
+- **Scope.** Bases whose reprs are exact: the quintic primitive, linear and polynomial time
+  scales, the ``paper_two_link`` and ``time_scale_only`` structures. Others (user callables,
+  kinematic models) are computed every time.
+
+The cached table is the computed one, array for array: composing from it gives the same torque.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from bmc import __version__
+from bmc.basis import BasisSet, ErrorModel
+from bmc.compose import PTable, p_table
+from bmc.errors import BmcError
+from bmc.motion.primitive import Quintic
+from bmc.motion.time_scale import Linear, Polynomial
+from bmc.robust import RobustSettings, RobustTable, robust_p_table
+from bmc.structure import PaperTwoLink, TimeScaleOnly
+
+__all__ = ["cache_path", "cached_p_table", "cached_robust_p_table", "table_key"]
+
+# Bumped when the file's fields change, so that older files read as stale.
+_FORMAT = "bmc-ptable-1"
+
+_ERROR_FIELDS = (
+    "sensitivity",
+    "row_error",
+    "prior_sensitivity",
+    "coefficient_covariance",
+    "model_t",
+    "model_error",
+    "form_misfit",
+)
+_ROBUST_FIELDS = ("weights", "cv_error", "coefficients", "scale")
+
+
+def cache_path(manifest: str | os.PathLike, solver: str) -> Path:
+    """The cache file of a manifest for a solver: beside it, ``<stem>.<solver>.npz``.
+
+    Parameters
+    ----------
+    manifest : path-like
+        The basis manifest (``basis.toml``).
+    solver : str
+        ``"plain"`` or ``"robust"``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    manifest = Path(manifest)
+    return manifest.with_name(f"{manifest.stem}.{solver}.npz")
+
+
+def table_key(basis: BasisSet, solver: str, settings: object = None) -> str | None:
+    """The cache key of a basis under a solver, or ``None`` when the basis cannot be keyed.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The loaded basis.
+    solver : str
+        ``"plain"`` or ``"robust"``.
+    settings : object, optional
+        The solver's settings; their ``repr`` enters the key.
+
+    Returns
+    -------
+    str or None
+        Hex SHA-256; ``None`` for a basis outside the cache's scope (see the module note).
+    """
+    if not _keyable(basis):
+        return None
+    digest = hashlib.sha256()
+    for part in (_FORMAT, __version__, solver, repr(settings), repr(basis.structure)):
+        digest.update(part.encode() + b"\0")
+    digest.update(repr(basis.primitive).encode() + b"\0")
+    for b in basis.motions:
+        m = b.motion
+        digest.update(f"{m.name!r} {m.time_scale!r}".encode() + b"\0")
+        for array in (m.scales, m.start, b.t, b.tau, b.q, b.tau_error):
+            digest.update(b"-" if array is None else _bytes(array))
+    return digest.hexdigest()
+
+
+def cached_p_table(basis: BasisSet, manifest: str | os.PathLike) -> PTable:
+    """:func:`bmc.compose.p_table` of ``basis``, read from its cache when fresh, else computed.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The basis loaded from ``manifest``.
+    manifest : path-like
+        Its manifest; the cache lives beside it (:func:`cache_path`).
+
+    Returns
+    -------
+    PTable
+    """
+    key = table_key(basis, "plain")
+    found = _read(cache_path(manifest, "plain"), key, basis)
+    if found is not None:
+        return found[0]
+    table = p_table(basis)
+    _write(cache_path(manifest, "plain"), key, table, {})
+    return table
+
+
+def cached_robust_p_table(
+    basis: BasisSet, manifest: str | os.PathLike, settings: RobustSettings | None = None
+) -> RobustTable:
+    """:func:`bmc.robust.robust_p_table` of ``basis``, read from its cache when fresh.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The basis loaded from ``manifest``.
+    manifest : path-like
+        Its manifest; the cache lives beside it (:func:`cache_path`).
+    settings : RobustSettings, optional
+        The solver's settings (defaults as :func:`~bmc.robust.robust_p_table`'s).
+
+    Returns
+    -------
+    RobustTable
+    """
+    settings = settings or RobustSettings()
+    key = table_key(basis, "robust", settings)
+    path = cache_path(manifest, "robust")
+    found = _read(path, key, basis, robust=True)
+    if found is not None:
+        table, extra = found
+        return RobustTable(table, float(extra["weight"]), *(extra[f] for f in _ROBUST_FIELDS))
+    robust = robust_p_table(basis, settings)
+    extra = {f: getattr(robust, f) for f in _ROBUST_FIELDS}
+    _write(path, key, robust.table, {"weight": np.array(robust.weight), **extra})
+    return robust
+
+
+def _keyable(basis: BasisSet) -> bool:
+    exact_time_scales = all(
+        isinstance(b.motion.time_scale, (Linear, Polynomial)) for b in basis.motions
+    )
+    return (
+        isinstance(basis.primitive, Quintic)
+        and isinstance(basis.structure, (PaperTwoLink, TimeScaleOnly))
+        and exact_time_scales
+    )
+
+
+def _bytes(array) -> bytes:
+    a = np.ascontiguousarray(array, dtype=float)
+    return repr(a.shape).encode() + a.tobytes()
+
+
+def _read(
+    path: Path, key: str | None, basis: BasisSet, robust: bool = False
+) -> tuple[PTable, dict] | None:
+    """The cached table and its extra fields, or ``None`` when absent, stale or unreadable."""
+    if key is None or not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            fields = {name: data[name] for name in data.files}
+        if str(fields.pop("key")) != key:
+            return None
+        errors = None
+        if "sensitivity" in fields:
+            errors = ErrorModel(*(fields.pop(f, None) for f in _ERROR_FIELDS))
+            if errors.sensitivity.shape[:2] != (fields["t"].size, basis.structure.n_unknowns):
+                return None
+        table = PTable(
+            basis.structure,
+            basis.primitive,
+            fields.pop("t"),
+            fields.pop("series"),
+            fields.pop("condition"),
+            errors,
+        )
+        if robust and not all(f in fields for f in ("weight", *_ROBUST_FIELDS)):
+            return None
+        return table, fields
+    # A damaged or foreign file is a cache miss: recompute, and the write below replaces it.
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile, BmcError):
+        return None
+
+
+def _write(path: Path, key: str | None, table: PTable, extra: dict) -> None:
+    if key is None:
+        return
+    arrays = {"key": np.array(key), "t": table.t, "series": table.series}
+    arrays["condition"] = table.condition
+    if table.errors is not None:
+        for f in _ERROR_FIELDS:
+            value = getattr(table.errors, f)
+            if value is not None:
+                arrays[f] = value
+    arrays.update(extra)
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    _replace(path, buffer.getvalue())
+
+
+def _replace(path: Path, content: bytes) -> None:
+    """Write ``content`` whole or not at all; an unwritable folder leaves no cache."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(content)
+        os.replace(tmp, path)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)

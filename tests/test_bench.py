@@ -1,0 +1,57 @@
+"""The benchmark figures of ``bmc bench``: every documented key, and relations between them that
+hold on any machine (no wall-clock thresholds: times are measured in benchmarks, not tests)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from bmc import bench
+from bmc.errors import BmcError
+from bmc.experiments.exact import random_targets
+from bmc.motion.paper import PRIMITIVE
+
+
+@pytest.fixture(scope="module")
+def figures() -> dict:
+    return bench.run(quick=True)
+
+
+def _documented_keys() -> set[str]:
+    returns = bench.run.__doc__.split("Returns")[1]
+    return set(re.findall(r"``(\w+)``:", returns))
+
+
+def test_every_documented_figure_is_reported(figures):
+    assert _documented_keys() == set(figures)
+
+
+def test_figures_are_positive_and_finite(figures):
+    for key, value in figures.items():
+        assert math.isfinite(value) and value > 0, key
+
+
+def test_einsum_reference_is_beside_composition(figures):
+    # The ratio is the two rates of the same run, not a third measurement.
+    assert figures["compose_vs_einsum"] == pytest.approx(
+        figures["compose_per_s"] / figures["einsum_eq27_per_s"], rel=1e-12
+    )
+    # The batch is the documented one: 200 random targets (seed 0) at 1 kHz.
+    batch = random_targets(np.random.default_rng(0), PRIMITIVE, 200)
+    samples = int(np.mean([round(m.duration * 1000) + 1 for m in batch]))
+    assert figures["compose_samples_per_target"] == samples == 2797
+
+
+def test_einsum_operands_have_the_documented_shape():
+    regressors, series = bench.einsum_eq27_operands(2797, 2, 16)
+    assert regressors.shape == (2797, 2, 16) and series.shape == (2797, 16)
+    # The reference evaluates eq. (27)'s product: one torque per sample and joint.
+    assert np.einsum("kjc,kc->kj", regressors, series).shape == (2797, 2)
+
+
+def test_median_seconds_refuses_no_repeats():
+    with pytest.raises(BmcError, match="repeats"):
+        bench.median_seconds(lambda: None, 0)
