@@ -236,3 +236,41 @@ def test_every_offered_plant_kind_builds(kind):
     if kind == "mujoco":
         pytest.importorskip("mujoco")
     assert type(make_plant(kind)).__name__.lower().startswith(kind)
+
+
+def test_compose_at_a_controller_rate_runs_interpreted_and_equals_the_compiled_run(
+    tmp_path, paper_basis
+):
+    from bmc.files.basis import save_basis
+    from bmc.files.columns import read_csv
+    from bmc.files.target import save_target
+    from bmc.motion.paper import table_ii
+
+    save_basis(tmp_path / "basis.toml", paper_basis)
+    save_target(tmp_path / "case1.toml", table_ii()[0])
+    code = (
+        "import sys\nfrom bmc.cli import main\n"
+        "status = main(sys.argv[1:])\n"
+        "print('numba loaded:', 'numba' in sys.modules)\nsys.exit(status)\n"
+    )
+    runs = {}
+    for mode, env in (("interpreted", {}), ("compiled", {"NUMBA_DISABLE_JIT": "0"})):
+        out = tmp_path / f"{mode}.csv"
+        argv = ["compose", "--basis", str(tmp_path / "basis.toml"), "--target",
+                str(tmp_path / "case1.toml"), "--out", str(out)]  # fmt: skip
+        done = subprocess.run(
+            [sys.executable, "-c", code, *argv],
+            capture_output=True,
+            text=True,
+            env={**os.environ, **env, "PYTHONPATH": str(SRC)},
+            check=True,
+        )
+        runs[mode] = (done.stdout, read_csv(out, ["t_s", "tau1_Nm", "tau2_Nm"]))
+    assert "numba loaded: False" in runs["interpreted"][0]
+    assert "numba loaded: True" in runs["compiled"][0]
+    a, b = runs["interpreted"][1], runs["compiled"][1]
+    peak = max(abs(a["tau1_Nm"]).max(), abs(a["tau2_Nm"]).max())
+    for column in ("tau1_Nm", "tau2_Nm"):
+        # The same arithmetic, compiled or not; fastmath's reassociation in eq. (27)'s loop leaves
+        # rounding differences only (1e-12 of the peak is ~1e4 ulps).
+        assert abs(a[column] - b[column]).max() <= 1e-12 * peak

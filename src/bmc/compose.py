@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from bmc.basis import (
@@ -20,6 +19,7 @@ from bmc.basis import (
 from bmc.errors import BmcError, DegenerateBasisError, OutsideClassError
 from bmc.motion.motion import Motion, real_time_grid
 from bmc.motion.primitive import Primitive
+from bmc.numerics.compiled import njit
 from bmc.numerics.interp import stencil
 from bmc.structure import Structure
 from bmc.validation import finite_array
@@ -163,7 +163,7 @@ def _solve(b: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
     return p, pinv, np.where(np.isfinite(cond), cond, np.inf)
 
 
-@numba.njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True)
 def _eq27(index, weight, series, condition, stacked):  # pragma: no cover - compiled
     """Eq. (27) at each sample: ``[N1 | N2] [p; ∫p]``, the series interpolated by a stencil.
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from bmc.numerics.compiled import njit
 from bmc.validation import per_joint, set_fields
 
 __all__ = ["PAPER_KP", "PAPER_KV", "HybridController", "feedback_law", "saturate"]

@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         )
     solved, robust = None, None
     if ok:
-        solved, robust = solver_table(basis, args.solver)
+        solved, robust = solver_table(basis, args.solver, args.basis)
         if robust is not None:
             scaled = scaled_condition(basis, table.t, robust.scale)
             print(

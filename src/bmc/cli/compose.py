@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 
-from bmc.cli.solver import solver_table
-from bmc.compose import compose
 from bmc.errors import BmcError
-from bmc.files.basis import load_basis
-from bmc.files.columns import write_torque
-from bmc.files.target import load_target
 
-__all__ = ["run"]
+__all__ = ["INTERPRETED_MAX_RATE_HZ", "run"]
+
+#: Output rates up to which ``bmc compose`` runs its kernels interpreted, Hz. One target at a
+#: controller's rate is a few thousand samples: ~0.1 s of plain Python, where numba's start-up
+#: (import, loading cached machine code) costs ~0.6 s. Faster outputs have more samples and are
+#: composed compiled. ``NUMBA_DISABLE_JIT`` set in the environment decides instead.
+INTERPRETED_MAX_RATE_HZ = 2000.0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -29,10 +32,26 @@ def run(args: argparse.Namespace) -> int:
     """
     if args.out.is_dir():
         raise BmcError(f"--out: expected a CSV file path, got the folder {args.out}")
+    interpret = (
+        args.rate <= INTERPRETED_MAX_RATE_HZ
+        and "NUMBA_DISABLE_JIT" not in os.environ
+        and "bmc.numerics.compiled" not in sys.modules  # decided once per process, at its import
+    )
+    if interpret:
+        os.environ["NUMBA_DISABLE_JIT"] = "1"
+    try:
+        from bmc.cli.solver import solver_table
+        from bmc.compose import compose
+        from bmc.files.basis import load_basis
+        from bmc.files.columns import write_torque
+        from bmc.files.target import load_target
+    finally:
+        if interpret:  # read at import; a process this one starts decides for itself
+            del os.environ["NUMBA_DISABLE_JIT"]
 
     basis = load_basis(args.basis)
     target = load_target(args.target, basis.primitive)
-    table, robust = solver_table(basis, args.solver)
+    table, robust = solver_table(basis, args.solver, args.basis)
     comp = compose(table, target, args.rate)
     extra = {}
     if args.band:

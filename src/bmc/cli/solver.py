@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import os
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bmc.compose import PTable, p_table
+from bmc.compose import PTable
 
 if TYPE_CHECKING:
     from bmc.basis import BasisSet
@@ -15,8 +16,13 @@ if TYPE_CHECKING:
 __all__ = ["solver_table"]
 
 
-def solver_table(basis: BasisSet, solver: str) -> tuple[PTable, RobustTable | None]:
+def solver_table(
+    basis: BasisSet, solver: str, manifest: str | os.PathLike
+) -> tuple[PTable, RobustTable | None]:
     """The p-table ``--solver`` asks for, and the robust table when robust composition made it.
+
+    The table is read from its cache beside the manifest when it is fresh
+    (:mod:`bmc.files.ptable_cache`): the next target of a basis skips the solve.
 
     Parameters
     ----------
@@ -26,6 +32,8 @@ def solver_table(basis: BasisSet, solver: str) -> tuple[PTable, RobustTable | No
         ``robust``: :func:`bmc.robust.robust_p_table`; ``plain``: eq. (26)'s
         :func:`bmc.compose.p_table`; ``auto``: robust where the structure has a fitted form of
         p (eq. 22) and the basis more than one motion to cross-validate, plain otherwise.
+    manifest : path-like
+        The manifest ``basis`` was loaded from (where its cache lives).
 
     Returns
     -------
@@ -34,12 +42,10 @@ def solver_table(basis: BasisSet, solver: str) -> tuple[PTable, RobustTable | No
     robust : RobustTable or None
         The robust composition's table and weight, or None for the plain solve.
     """
-    # The robust solver's module (and its filters) loads only when it is chosen: a plain
-    # `bmc compose` does without it.
-    from bmc.robust import robust_p_table
+    from bmc.files.ptable_cache import cached_p_table, cached_robust_p_table
 
     has_form = basis.structure.shapes(basis.primitive, np.zeros(1)) is not None
     if solver == "robust" or (solver == "auto" and has_form and len(basis.motions) > 1):
-        robust = robust_p_table(basis)
+        robust = cached_robust_p_table(basis, manifest)
         return robust.table, robust
-    return p_table(basis), None
+    return cached_p_table(basis, manifest), None

@@ -6,7 +6,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
@@ -14,6 +13,7 @@ from bmc.errors import BmcError
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear
+from bmc.numerics.compiled import njit, prange
 from bmc.structure import PaperTwoLink, Structure
 from bmc.structure.two_link import _stacked as _paper_stacked
 from bmc.validation import finite_array, set_fields
@@ -247,13 +247,13 @@ def start_dependence(structure: Structure, primitive: Primitive) -> np.ndarray:
     return enters
 
 
-@numba.njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True)
 def _paper_rows(params, eta):  # pragma: no cover - compiled
     """``B(t)`` of eq. (25) under eq. (20) for ``params[p] = [(m, n, q02, alpha), …]``."""
     size, nm, n_t = params.shape[0], params.shape[1], eta.size
     out = np.empty((size, n_t, 2 * nm, 8))
     zero = np.zeros(n_t)
-    for p in numba.prange(size):
+    for p in prange(size):
         for i in range(nm):
             sm, sn, q02, al = params[p, i, 0], params[p, i, 1], params[p, i, 2], params[p, i, 3]
             rows = _paper_stacked(sm, sn, sn * eta + q02, np.full(n_t, al), zero)
@@ -307,7 +307,7 @@ def population_regressors(
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _largest_eigenvalue(g):  # pragma: no cover - compiled
     """Largest eigenvalue of a small symmetric matrix (closed form up to 2 x 2)."""
     if g.shape[0] == 1:
@@ -318,7 +318,7 @@ def _largest_eigenvalue(g):  # pragma: no cover - compiled
     return np.linalg.eigvalsh(g)[-1]
 
 
-@numba.njit(cache=True, parallel=True, fastmath=False)
+@njit(cache=True, parallel=True, fastmath=False)
 def _population_worst(b, n1, n2, sigma, dt):  # pragma: no cover - compiled
     """``max_x max_t g_x(t)`` for each candidate's ``B(t)``, ``b[p]`` of shape (N, rows, nu).
 
@@ -328,7 +328,7 @@ def _population_worst(b, n1, n2, sigma, dt):  # pragma: no cover - compiled
     size, n_t, rows, nu = b.shape
     n_targets, nj = n1.shape[0], n1.shape[2]
     out = np.empty(size)
-    for p in numba.prange(size):
+    for p in prange(size):
         mm = np.empty((nu, nu))
         low = np.zeros((nu, nu))
         bp = np.empty((nu, rows))

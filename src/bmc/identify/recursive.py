@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from bmc.errors import BmcError
 from bmc.identify.paper import (
@@ -24,6 +23,7 @@ from bmc.identify.signals import (
     _check_speed,
     _signals,
 )
+from bmc.numerics.compiled import njit
 from bmc.parameters import PaperParameters
 from bmc.validation import finite_array, set_fields
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from bmc.errors import BmcError, FileFormatError
+from bmc.numerics.compiled import njit
 from bmc.trial import Reference
 from bmc.validation import integer, number, set_fields
 
@@ -21,7 +21,7 @@ BACKOFF = "back off"
 # Error record
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _rms_and_peak(signals, refs):  # pragma: no cover - compiled
     """RMS and largest absolute value over time of ``signals - refs``, shape (K, N, n)."""
     k, n, m = signals.shape

@@ -9,16 +9,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
 
 from bmc.errors import BmcError
+from bmc.numerics.compiled import njit
 from bmc.validation import check_derivatives, set_fields
 
 __all__ = ["CallablePrimitive", "Primitive", "Quintic"]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _quintic(phi, big_t, t):  # pragma: no cover - compiled
     """Eq. (6) and its two derivatives in one pass (numpy would make a dozen temporaries)."""
     eta = np.empty_like(t)

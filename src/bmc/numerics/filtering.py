@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import functools
 
-import numba
 import numpy as np
 
 from bmc.errors import BmcError
+from bmc.numerics.compiled import njit
 
 __all__ = ["zero_phase_lowpass"]
 
@@ -68,7 +68,7 @@ def zero_phase_lowpass(
     return ext[pad:-pad].reshape(x.shape)
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _cascade(sos, zi, x, forward):  # pragma: no cover - compiled
     # Second-order sections in transposed direct form II, as scipy.signal.sosfilt, started from
     # the steady state of the first sample (zi scaled by it), in place.
@@ -90,7 +90,7 @@ def _cascade(sos, zi, x, forward):  # pragma: no cover - compiled
             x[i, c] = v
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _forward_backward(sos, zi, x):  # pragma: no cover - compiled
     _cascade(sos, zi, x, True)
     _cascade(sos, zi, x, False)

@@ -8,15 +8,15 @@ end sample takes that sample. The stencil is computed once and applied to any nu
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from bmc.errors import BmcError
+from bmc.numerics.compiled import njit
 
 __all__ = ["Stencil", "linear", "stencil"]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _intervals(x, xq):  # pragma: no cover - compiled
     """For each query ``x[0] < q < x[-1]``, the ``j`` with ``x[j] <= q < x[j + 1]``.
 
@@ -45,7 +45,7 @@ def _intervals(x, xq):  # pragma: no cover - compiled
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _locate(x, xq):  # pragma: no cover - compiled
     k = x.size
     m = xq.size
@@ -78,7 +78,7 @@ def _locate(x, xq):  # pragma: no cover - compiled
     return index, weight
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _linear(xp, fp, xq):  # pragma: no cover - compiled
     out = np.empty_like(xq)
     k = xp.size
@@ -96,7 +96,7 @@ def _linear(xp, fp, xq):  # pragma: no cover - compiled
     return out
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _apply(index, weight, y):  # pragma: no cover - compiled
     m = index.shape[0]
     out = np.zeros((m, y.shape[1]))

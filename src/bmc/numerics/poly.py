@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from bmc.numerics.compiled import njit
 
 __all__ = ["NEWTON_ERROR", "horner", "newton_inverse"]
 
@@ -12,7 +13,7 @@ __all__ = ["NEWTON_ERROR", "horner", "newton_inverse"]
 NEWTON_ERROR = 2e-14
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def horner(coefficients, x):  # pragma: no cover - compiled
     """A polynomial and its first two derivatives at ``x`` by Horner's rule.
 
@@ -41,7 +42,7 @@ def horner(coefficients, x):  # pragma: no cover - compiled
     return value, first, second
 
 
-@numba.njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def newton_inverse(coefficients, y, x, upper, max_iterations):  # pragma: no cover - compiled
     """Solve ``p(x) = y`` for increasing ``p`` on ``[0, upper]`` by Newton's method from ``x``.
 

@@ -35,10 +35,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
+from bmc.numerics.compiled import njit
 from bmc.plants.base import OracleFromInverseDynamics, trial_arguments
 from bmc.plants.conditions import DEMO_CONDITIONS
 from bmc.plants.measure import drift_factors, measure, velocity_noise

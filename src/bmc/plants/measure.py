@@ -16,7 +16,8 @@ inline.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from bmc.numerics.compiled import njit
 
 __all__ = ["drift_factors", "measure", "velocity_noise"]
 

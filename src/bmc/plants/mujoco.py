@@ -44,10 +44,10 @@ from importlib import resources
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from bmc.control import HybridController, feedback_law, saturate
 from bmc.errors import BmcError
+from bmc.numerics.compiled import njit
 from bmc.plants.analytic import PlantConditions
 from bmc.plants.base import OracleFromInverseDynamics, trial_arguments
 from bmc.plants.measure import drift_factors, measure, velocity_noise

@@ -56,7 +56,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.linalg import qr
 
 from bmc.errors import BmcError, OutsideClassError
 from bmc.motion.motion import Motion
@@ -182,6 +181,8 @@ def _reduce(w: np.ndarray, floor: float) -> _Block:
     rank = int(np.count_nonzero(sv > floor))
     if rank == 0:
         return _Block(np.zeros(0, int), np.arange(cols), np.zeros((0, cols)))
+    from scipy.linalg import qr  # only where a model is reduced: keeps `import bmc.basis` light
+
     _, _, piv = qr(w, mode="economic", pivoting=True)
     keep = np.sort(piv[:rank])
     drop = np.setdiff1d(np.arange(cols), keep)

@@ -8,17 +8,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from bmc.errors import OutsideClassError
 from bmc.motion.motion import Motion
+from bmc.numerics.compiled import njit
 from bmc.structure.base import Structure
 
 __all__ = ["PaperTwoLink"]
 
 
-@numba.njit(cache=True)
+@njit(cache=True)
 def _stacked(sm, sn, q2, alpha, beta):  # pragma: no cover - compiled
     size = q2.size
     out = np.zeros((size, 2, 16))
