@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -85,7 +86,7 @@ def main_design(
         f"designing {envelope.n_motions} basis motions for {len(envelope.targets)} targets "
         f"(seed {envelope.seed}, {envelope.max_iterations} generations)"
     )
-    design = design_basis(envelope)
+    design = design_basis(envelope, progress=sys.stderr)
     lines = [_summary("design", design.amplification)]
     comparison = envelope.comparison()
     if comparison is not None:

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import math
+import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TextIO
 
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
+from tqdm import tqdm
 
 from bmc.design.envelope import (
     Envelope,
@@ -141,7 +145,7 @@ def _population_objective(envelope: Envelope, data: _ObjectiveData, x: np.ndarra
     return value
 
 
-def design_basis(envelope: Envelope) -> Design:
+def design_basis(envelope: Envelope, *, progress: TextIO | None = None) -> Design:
     """Choose basis motions that minimise the worst-case noise amplification for the targets.
 
     Deterministic for the envelope's seed (see the module docstring for the objective and the
@@ -151,6 +155,9 @@ def design_basis(envelope: Envelope) -> Design:
     ----------
     envelope : Envelope
         Bounds, targets, structure and optimiser settings.
+    progress : text stream, optional
+        Where a progress bar of the search's generations goes, on a terminal only
+        (``sys.stderr`` from the command line); none by default.
 
     Returns
     -------
@@ -175,18 +182,29 @@ def design_basis(envelope: Envelope) -> Design:
         return value[0] if single else value
 
     start = time.perf_counter()
-    result = differential_evolution(
-        objective,
-        bounds,
-        seed=envelope.seed,
-        maxiter=envelope.max_iterations,
-        popsize=envelope.population,
-        recombination=0.9,
-        tol=1e-8,
-        polish=False,
-        vectorized=True,
-        updating="deferred",
+    tty = progress is not None and getattr(progress, "isatty", lambda: False)()
+    bar = tqdm(
+        total=envelope.max_iterations,
+        desc="design",
+        unit="generation",
+        file=progress or sys.stderr,
+        disable=not tty,
+        leave=False,
     )
+    with bar:
+        result = differential_evolution(
+            objective,
+            bounds,
+            seed=envelope.seed,
+            maxiter=envelope.max_iterations,
+            popsize=envelope.population,
+            recombination=0.9,
+            tol=1e-8,
+            polish=False,
+            vectorized=True,
+            updating="deferred",
+            callback=_advance(bar),
+        )
     best = result.x
     if envelope.polish_evaluations:
         # The objective is a maximum, not smooth: a simplex refines the best member far better
@@ -225,3 +243,12 @@ def design_basis(envelope: Envelope) -> Design:
         evaluations,
         seconds,
     )
+
+
+def _advance(bar: tqdm) -> Callable[[object], None]:
+    """A differential-evolution callback that advances the bar and never stops the search."""
+
+    def callback(intermediate_result: object) -> None:
+        bar.update(1)  # returns True on a redraw, which would stop the search if passed on
+
+    return callback
