@@ -104,7 +104,8 @@ def _basis_with(tmp_path, files, edit_manifest=None, edit_csv=None, name="a"):
     for f in src.iterdir():
         text = f.read_text()
         if f.name == "basis.toml" and edit_manifest:
-            text = edit_manifest(text)
+            text, before = edit_manifest(text), text
+            assert text != before, "the edit must change the manifest"
         if f.name == f"{name}.csv" and edit_csv:
             text = edit_csv(text)
         (dst / f.name).write_text(text)
@@ -118,6 +119,10 @@ def _replace_row(text, row, col, value):
     lines[row] = ",".join(fields)
     return "\n".join(lines) + "\n"
 
+
+# Motion a's scales and time scale as the manifest writer (tomli-w) lays them out.
+_SCALES = "scales = [\n    1.0,\n    1.4,\n]\n"
+_LINEAR = 'kind = "linear"\nrate = 1.0\n'
 
 BAD_BASIS = {
     "missing column": (None, lambda t: t.replace("tau2_Nm", "tau_2"), "missing column 'tau2_Nm'"),
@@ -144,25 +149,17 @@ BAD_BASIS = {
         "do the manifest and the data match",
     ),
     "joint count": (
-        lambda m: m.replace("scales = [1.0, 1.4]", "scales = [1.0, 1.4, 1.0]"),
+        lambda m: m.replace(_SCALES, _SCALES.replace("1.4,\n", "1.4,\n    1.0,\n")),
         None,
         "start_deg: expected 3 values",
     ),
     "non-monotone": (
-        lambda m: m.replace(
-            '{ kind = "linear", rate = 1.0 }',
-            '{ kind = "polynomial", coefficients = [0.0, 1.0, -0.5] }',
-            1,
-        ),
+        lambda m: m.replace(_LINEAR, 'kind = "polynomial"\ncoefficients = [0.0, 1.0, -0.5]\n', 1),
         None,
         "(9)(iii) dr/dt > 0 fails at t = 2 s",
     ),
     "r(0)": (
-        lambda m: m.replace(
-            '{ kind = "linear", rate = 1.0 }',
-            '{ kind = "polynomial", coefficients = [0.1, 1.0] }',
-            1,
-        ),
+        lambda m: m.replace(_LINEAR, 'kind = "polynomial"\ncoefficients = [0.1, 1.0]\n', 1),
         None,
         "(9)(i) r(0) = 0 fails",
     ),
@@ -183,7 +180,7 @@ BAD_BASIS = {
     ),
     "degenerate": (
         lambda m: (
-            m.replace("scales = [1.0, 1.4]", "scales = [1.0, 1.0]")
+            m.replace(_SCALES, _SCALES.replace("1.4", "1.0"))
             .replace("rate = 1.2", "rate = 1.0")
             .replace("rate = 1.5", "rate = 1.0")
         ),

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import math
 import os
 from pathlib import Path
 
@@ -19,14 +17,10 @@ from bmc.files.columns import (
     read_csv,
     write_csv,
 )
-from bmc.files.target import (
-    _motion,
-    _primitive,
-    time_scale_to_toml,
-)
-from bmc.files.toml import _floats, _load_toml, _Table
+from bmc.files.names import file_stem
+from bmc.files.target import _motion, _motion_table, _primitive, _primitive_table
+from bmc.files.toml import _FILE_DIGITS, _load_toml, _significant, _Table, _toml_text
 from bmc.motion.motion import Motion
-from bmc.motion.primitive import Quintic
 from bmc.structure import ModelStructure, PaperTwoLink, Structure, TimeScaleOnly
 
 __all__ = ["file_reference", "load_basis", "save_basis"]
@@ -38,7 +32,9 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
     Parameters
     ----------
     path : path-like
-        The manifest; CSVs are written to the same folder as ``<name>.csv``.
+        The manifest; CSVs are written to the same folder as ``<stem>.csv``, the stem being the
+        motion's name made safe for a file name (:func:`bmc.files.names.file_stem`); the manifest
+        names each.
     basis : BasisSet
         A basis set with a quintic primitive and linear or polynomial time scales. Its structure
         is written as the ``[structure]`` table (none for the default ``paper_two_link``); a
@@ -47,18 +43,13 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
         otherwise), with the structure's switches.
     """
     path = Path(path)
-    prim = basis.primitive
-    if not isinstance(prim, Quintic):
-        raise BmcError(f"primitive: only the quintic has a file form, got {prim!r}")
-    parts = [
-        "[primitive]",
-        'kind = "quintic"',
-        f"amplitude_deg = {math.degrees(prim.amplitude)!r}",
-        f"duration_s = {prim.duration!r}",
-        "",
-    ]
-    parts += _structure_toml(basis.structure, path)
-    for b in basis.motions:
+    doc: dict = {"primitive": _primitive_table(basis.primitive)}
+    structure = _structure_table(basis.structure, path)
+    if structure is not None:
+        doc["structure"] = structure
+    stems = _data_stems(basis)
+    doc["motion"] = []
+    for b, stem in zip(basis.motions, stems, strict=True):
         m = b.motion
         q = (
             b.q
@@ -68,19 +59,27 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
         cols = {"t_s": b.t}
         cols.update(joint_table("q", "rad", q))
         cols.update(joint_table("tau", "Nm", b.tau))
-        write_csv(path.parent / f"{m.name}.csv", cols)
-        parts += [
-            "[[motion]]",
-            f'name = "{m.name}"',
-            f"scales = {_floats(m.scales)}",
-            f"start_deg = {_floats(np.rad2deg(m.start))}",
-            f"time_scale = {time_scale_to_toml(m.time_scale)}",
-            f'data = "{m.name}.csv"',
-        ]
+        write_csv(path.parent / f"{stem}.csv", cols)
+        table = {**_motion_table(m, _FILE_DIGITS), "data": f"{stem}.csv"}
         if b.tau_error is not None:
-            parts.append(f"tau_error_Nm = {_floats(b.tau_error)}")
-        parts.append("")
-    atomic_write(path, "\n".join(parts))
+            table["tau_error_Nm"] = _significant(b.tau_error, _FILE_DIGITS)
+        doc["motion"].append(table)
+    atomic_write(path, _toml_text(doc))
+
+
+def _data_stems(basis: BasisSet) -> list[str]:
+    """The CSV stems of a basis set's motions, refused if two would share a file on a disk that
+    ignores case (macOS, Windows): motion names are unique, their files must be too."""
+    stems = [file_stem(b.motion.name) for b in basis.motions]
+    seen: dict[str, str] = {}
+    for b, stem in zip(basis.motions, stems, strict=True):
+        other = seen.setdefault(stem.casefold(), b.motion.name)
+        if other != b.motion.name:
+            raise BmcError(
+                f"basis set: motions {other!r} and {b.motion.name!r} differ only in case; "
+                "expected names whose data files differ on every disk"
+            )
+    return stems
 
 
 # The switches of the model structure, in the order a manifest lists them.
@@ -88,7 +87,7 @@ _MODEL_SWITCHES = ("rotor_inertia", "viscous", "coulomb", "gravity")
 
 
 def file_reference(source: str | os.PathLike, written_at: str | os.PathLike) -> str:
-    """How a file written at ``written_at`` names ``source``, as a TOML string.
+    """How a file written at ``written_at`` names ``source``.
 
     Relative when ``source`` sits in the written file's folder tree (the folder moves as one),
     absolute otherwise (a model kept elsewhere stays where it is).
@@ -103,29 +102,28 @@ def file_reference(source: str | os.PathLike, written_at: str | os.PathLike) -> 
     Returns
     -------
     str
-        A TOML basic string, quotes included.
+        The path with ``/`` separators, as the TOML string's value.
     """
     source = Path(source).resolve()
     folder = Path(written_at).parent.resolve()
     name = source.relative_to(folder) if source.is_relative_to(folder) else source
-    # A JSON string is a valid TOML basic string (quotes, backslashes and non-ASCII escaped).
-    return json.dumps(name.as_posix())
+    return name.as_posix()
 
 
-def _structure_toml(structure: Structure, manifest: Path) -> list[str]:
-    """The manifest's ``[structure]`` table (none for the default paper structure)."""
+def _structure_table(structure: Structure, written_at: Path) -> dict | None:
+    """The ``[structure]`` table of a manifest or spec (none for the default paper structure)."""
     if isinstance(structure, PaperTwoLink):
-        return []
-    lines = ["[structure]", f'kind = "{structure.kind}"']
+        return None
+    table: dict = {"kind": structure.kind}
     if isinstance(structure, ModelStructure):
         if structure.source is None:
             raise BmcError(
                 "structure.model: a model built in code has no file form; build the structure "
                 "with ModelStructure.from_file to save the basis set"
             )
-        lines.append(f"model = {file_reference(structure.source, manifest)}")
-        lines += [f"{k} = {str(getattr(structure, k)).lower()}" for k in _MODEL_SWITCHES]
-    return [*lines, ""]
+        table["model"] = file_reference(structure.source, written_at)
+        table.update({k: bool(getattr(structure, k)) for k in _MODEL_SWITCHES})
+    return table
 
 
 def load_basis(path: str | os.PathLike) -> BasisSet:
@@ -184,15 +182,6 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
     return BasisSet(tuple(basis), structure)
 
 
-def _switch(table: _Table, key: str) -> bool:
-    """An optional boolean of the ``[structure]`` table, true when absent."""
-    table.used.add(key)
-    value = table.data.get(key, True)
-    if not isinstance(value, bool):
-        raise FileFormatError(f"{table.where}.{key}: expected true or false, got {value!r}")
-    return value
-
-
 def _structure(
     table: _Table | None, motions: list[Motion], path: Path, folder: Path | None = None
 ) -> Structure:
@@ -206,7 +195,9 @@ def _structure(
         raise FileFormatError(f"{path} structure.kind: expected {kinds}, got {kind!r}")
     if kind == "model":
         model = table.get("model", "string", "a .urdf or .xml (MJCF) file relative to the manifest")
-        switches = {k: _switch(table, k) for k in _MODEL_SWITCHES}
+        switches = {
+            k: table.get(k, "boolean", default=True, required=False) for k in _MODEL_SWITCHES
+        }
         table.done()
         try:
             return ModelStructure.from_file((folder or path.parent) / model, **switches)

@@ -12,6 +12,7 @@ import numpy as np
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.atomic import atomic_write
 from bmc.files.columns import joint_array, joint_columns, joint_table, read_csv, write_csv
+from bmc.files.text import read_text
 from bmc.ilc.learner import LearnerState
 from bmc.ilc.record import TrialErrors
 
@@ -122,12 +123,7 @@ def load_state(folder: str | os.PathLike, t, n_joints: int) -> tuple[LearnerStat
     """
     folder = Path(folder)
     path = folder / "state.json"
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: file not found (no learner state in {folder})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(f"{path}: not valid JSON ({exc})") from None
+    doc = _load_json(path)
     keys = {"format", "version", "trial", "gain", "backoffs", "status", "message", "tau",
             "best_trial", "best", "meta", "record"}  # fmt: skip
     if not isinstance(doc, dict) or doc.get("format") != _STATE_FORMAT or set(doc) != keys:
@@ -230,3 +226,20 @@ def _diff(saved: dict, meta: dict) -> str:
         if saved.get(k) != meta.get(k):
             return f"{k}: saved {saved.get(k)!r:.60}, now {meta.get(k)!r:.60}"
     return "none"  # pragma: no cover
+
+
+def _refuse_constant(name: str):
+    raise ValueError(f"non-finite number {name}")
+
+
+def _load_json(path: Path):
+    """Parse a JSON file strictly (no ``NaN`` or ``Infinity``): one line naming it otherwise."""
+    if not path.exists() and not path.is_symlink():
+        raise FileFormatError(f"{path}: file not found (no learner state in {path.parent})")
+    text = read_text(path, "JSON")
+    try:
+        return json.loads(text, parse_constant=_refuse_constant)
+    except ValueError as exc:  # a JSONDecodeError, or NaN or Infinity
+        raise FileFormatError(f"{path}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise FileFormatError(f"{path}: not a bmc file: lists nested too deeply to read") from None

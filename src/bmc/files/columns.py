@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 from collections.abc import Iterable
@@ -13,8 +14,17 @@ import numpy as np
 from bmc.compose import Composition
 from bmc.errors import FileFormatError
 from bmc.files.atomic import atomic_write
+from bmc.files.text import read_text
 
-__all__ = ["joint_array", "joint_columns", "joint_table", "read_csv", "write_csv", "write_torque"]
+__all__ = [
+    "joint_array",
+    "joint_columns",
+    "joint_table",
+    "read_csv",
+    "read_header",
+    "write_csv",
+    "write_torque",
+]
 
 
 def joint_columns(stem: str, unit: str, n_joints: int) -> list[str]:
@@ -131,13 +141,7 @@ def read_csv(path: str | os.PathLike, required: Iterable[str]) -> dict[str, np.n
     """
     path = Path(path)
     required = list(required)
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.reader(fh))
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: file not found") from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{path}: not a text CSV file") from None
+    rows = _rows(path)
     while rows and not any(cell.strip() for cell in rows[-1]):
         rows.pop()
     if not rows:
@@ -171,3 +175,28 @@ def read_csv(path: str | os.PathLike, required: Iterable[str]) -> dict[str, np.n
     if len(rows) < 2:
         raise FileFormatError(f"{path}: no data rows")
     return out
+
+
+def read_header(path: str | os.PathLike) -> list[str]:
+    """The column names of a CSV (its first line), to choose what :func:`read_csv` requires.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+
+    Returns
+    -------
+    list of str
+        The names, stripped; empty for an empty file.
+    """
+    rows = _rows(Path(path))
+    return [h.strip() for h in rows[0]] if rows else []
+
+
+def _rows(path: Path) -> list[list[str]]:
+    """The rows of a CSV file, read whole (a regular UTF-8 file, or one line saying why not)."""
+    try:
+        return list(csv.reader(io.StringIO(read_text(path, "CSV"), newline="")))
+    except csv.Error as exc:
+        raise FileFormatError(f"{path}: not a CSV file ({exc})") from None

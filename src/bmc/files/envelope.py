@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import json
-import math
 import os
-import re
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,11 +21,11 @@ from bmc.design.objective import (
     DEFAULT_SAMPLES,
 )
 from bmc.errors import BmcError, FileFormatError
-from bmc.files.basis import _structure, _structure_toml, file_reference
-from bmc.files.target import _motion, _primitive, _time_scale
-from bmc.files.toml import _load_toml, _Table
+from bmc.files.basis import _structure, _structure_table, file_reference
+from bmc.files.target import _motion, _motion_table, _primitive, _primitive_table, _time_scale
+from bmc.files.toml import _DESIGN_DIGITS, _load_toml, _significant, _Table, _toml_text
 from bmc.motion.motion import Motion
-from bmc.motion.primitive import Primitive, Quintic
+from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear
 from bmc.structure import Structure
 
@@ -36,10 +33,7 @@ __all__ = ["load_envelope", "spec_text"]
 
 
 def _numbers(table: _Table, key: str, what: str, n: int, required=True, default=None):
-    value = table.get(key, "numbers", what, default=default, required=required)
-    if value is not None and len(value) != n:
-        raise FileFormatError(f"{table.where}.{key}: expected {n} values ({what}), got {value!r}")
-    return value
+    return table.get(key, "numbers", what, default=default, required=required, length=n)
 
 
 def _envelope_structure(table: _Table | None, path: Path) -> Structure:
@@ -124,14 +118,14 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
         }  # fmt: skip
         bounds.done()
         opts = {
-            "n_motions": design.get("n_motions", "number", "basis motions"),
-            "seed": design.get("seed", "number", default=0, required=False),
-            "max_iterations": design.get("max_iterations", "number", default=100, required=False),
-            "population": design.get("population", "number", default=10, required=False),
+            "n_motions": design.get("n_motions", "integer", "basis motions"),
+            "seed": design.get("seed", "integer", default=0, required=False),
+            "max_iterations": design.get("max_iterations", "integer", default=100, required=False),
+            "population": design.get("population", "integer", default=10, required=False),
             "polish_evaluations": design.get(
-                "polish_evaluations", "number", default=_POLISH_EVALUATIONS, required=False
+                "polish_evaluations", "integer", default=_POLISH_EVALUATIONS, required=False
             ),
-            "samples": design.get("samples", "number", default=DEFAULT_SAMPLES, required=False),
+            "samples": design.get("samples", "integer", default=DEFAULT_SAMPLES, required=False),
             "basis_error": _numbers(
                 design, "basis_error_Nm", "N·m, one per joint", n, required=False,
                 default=[1.0] * n,
@@ -151,8 +145,8 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
                 rad(_numbers(r, "start_deg_min", degrees, n)),
                 rad(_numbers(r, "start_deg_max", degrees, n)),
                 tuple(_time_scale(x) for x in r.get("time_scales", "tables", "time scales")),
-                r.get("samples", "number", "how many targets"),
-                r.get("seed", "number", default=0, required=False),
+                r.get("samples", "integer", "how many targets"),
+                r.get("seed", "integer", default=0, required=False),
             )
             r.done()
             targets += spec.motions(primitive, b["joint_min"], b["joint_max"])
@@ -173,29 +167,6 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
 
 # The spec (TOML) that `bmc learn` runs
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else json.dumps(key, ensure_ascii=False)
-
-
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, dict):
-        inner = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
-        return "{ " + inner + " }" if inner else "{}"
-    raise BmcError(f"learning settings: cannot write a value of type {type(value).__name__}")
-
 
 def _learning_tables(envelope: Envelope) -> dict:
     """The envelope's ``controller``, ``law``, ``learning`` tables, the shipped spec's if absent."""
@@ -203,10 +174,6 @@ def _learning_tables(envelope: Envelope) -> dict:
 
     default = _load_toml(default_spec_path())
     return {name: envelope.learning.get(name, default.get(name)) for name in _LEARNING_TABLES}
-
-
-def _floats(values) -> str:
-    return "[" + ", ".join(repr(float(f"{float(v):.12g}")) for v in values) + "]"
 
 
 def spec_text(
@@ -226,7 +193,8 @@ def spec_text(
         spec's ``[structure]`` table (none for the paper's), which ``bmc learn`` writes into the
         basis manifest.
     motions : sequence of Motion
-        The basis motions, linear time scales.
+        The basis motions, linear time scales; their numbers are written to the designer's 12
+        significant digits.
     header : sequence of str, optional
         Comment lines for the top of the file (without ``#``).
     path : path-like, optional
@@ -240,40 +208,25 @@ def spec_text(
     str
         TOML that :func:`bmc.files.spec.load_spec` reads.
     """
-    prim = envelope.primitive
-    if not isinstance(prim, Quintic):
-        raise BmcError(f"primitive: only the quintic has a file form, got {prim!r}")
-    lines = [f"# {h}" if h else "#" for h in header]
-    lines += [
-        "[primitive]",
-        'kind = "quintic"',
-        f"amplitude_deg = {float(f'{math.degrees(prim.amplitude):.12g}')!r}",
-        f"duration_s = {prim.duration!r}",
-        "",
-    ]
+    doc: dict = {"primitive": _primitive_table(envelope.primitive, _DESIGN_DIGITS)}
     for name, table in _learning_tables(envelope).items():
         if table is None:
             continue
-        lines.append(f"[{name}]")
-        lines += [
-            f"{_toml_key(k)} = "
-            + (file_reference(v, path) if k == "guess_model" else _toml_value(v))
-            for k, v in table.items()
-        ]
-        lines.append("")
-    lines += _structure_toml(envelope.structure, Path(path))
+        table = dict(table)
+        if isinstance(table.get("guess_model"), str):
+            table["guess_model"] = file_reference(table["guess_model"], path)
+        doc[name] = table
+    structure = _structure_table(envelope.structure, Path(path))
+    if structure is not None:
+        doc["structure"] = structure
+    doc["motion"] = []
     for m in motions:
         if not isinstance(m.time_scale, Linear):
             raise BmcError(f"motion {m.name!r}: expected a linear time scale (eq. 23)")
-        lines += [
-            "[[motion]]",
-            f'name = "{m.name}"',
-            f"scales = {_floats(m.scales)}",
-            f"start_deg = {_floats(np.rad2deg(m.start))}",
-            f'time_scale = {{ kind = "linear", rate = {float(f"{m.time_scale.rate:.12g}")!r} }}',
-            "",
-        ]
-    return "\n".join(lines)
+        table = _motion_table(m, _DESIGN_DIGITS)
+        [table["time_scale"]["rate"]] = _significant([m.time_scale.rate], _DESIGN_DIGITS)
+        doc["motion"].append(table)
+    return _toml_text(doc, header)
 
 
 def _load_spec_text(text: str, folder: Path):

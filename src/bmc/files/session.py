@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -13,13 +12,15 @@ import numpy as np
 
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.atomic import atomic_write
-from bmc.files.checkpoint import (
-    _ff_name,
-    _write_torque,
-    load_state,
-    save_state,
+from bmc.files.checkpoint import _ff_name, _load_json, _write_torque, load_state, save_state
+from bmc.files.columns import (
+    joint_array,
+    joint_columns,
+    joint_table,
+    read_csv,
+    read_header,
+    write_csv,
 )
-from bmc.files.columns import joint_array, joint_columns, joint_table, read_csv, write_csv
 from bmc.files.spec import load_spec
 from bmc.ilc.record import TrialErrors
 from bmc.trial import Reference
@@ -110,15 +111,7 @@ def init_session(
 
 def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray, np.ndarray | None]:
     """Read a measured log strictly against the reference; raise one clear line on any fault."""
-    import csv
-
-    try:
-        with path.open(newline="") as fh:
-            header = [h.strip() for h in next(csv.reader(fh), [])]
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: file not found") from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{path}: not a text CSV file") from None
+    header = read_header(path)
     nj = ref.n_joints
     angles, speeds = joint_columns("q", "rad", nj), joint_columns("qd", "rad_s", nj)
     in_rad = ", ".join(angles)
@@ -250,11 +243,6 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
 
 def _saved_meta(folder: Path) -> dict:
     """The ``meta`` of a saved state, read before the state itself (which needs the time base)."""
-    path = folder / "state.json"
-    try:
-        meta = json.loads(path.read_text()).get("meta")
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: file not found (no learner state in {folder})") from None
-    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
-        raise FileFormatError(f"{path}: not a bmc learner state ({exc})") from None
+    doc = _load_json(folder / "state.json")
+    meta = doc.get("meta") if isinstance(doc, dict) else None
     return meta if isinstance(meta, dict) else {}

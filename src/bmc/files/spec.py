@@ -10,7 +10,8 @@ from bmc.control import HybridController
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.basis import _structure
 from bmc.files.target import _motion, _primitive
-from bmc.files.toml import _load_toml, _Table
+from bmc.files.text import read_text
+from bmc.files.toml import _parse_toml, _Table
 from bmc.ilc.laws import (
     ArimotoLaw,
     InertiaGuess,
@@ -59,8 +60,8 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
     """
     path = Path(path)
     folder = path.parent if folder is None else Path(folder)
-    data = _load_toml(path)
-    doc = _Table(data, str(path))
+    text = read_text(path, "TOML")
+    doc = _Table(_parse_toml(text, path), str(path))
     primitive = _primitive(doc.get("primitive", "table"))
     ctl = doc.get("controller", "table")
     law_t = doc.get("law", "table")
@@ -81,13 +82,9 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
         settings = {}
         if lrn is not None:
             for key, kind in _SETTINGS_KEYS:
-                value = lrn.get(key, "number", required=False)
+                value = lrn.get(key, kind, required=False)
                 if value is not None:
-                    if kind is int and value != int(value):
-                        raise FileFormatError(
-                            f"{lrn.where}.{key}: expected an integer, got {value!r}"
-                        )
-                    settings[key] = kind(value)
+                    settings[key] = value
             lrn.done()
         learner = Learner(law, LearnerSettings(torque_limit=limit, **settings))
         motions = []
@@ -97,7 +94,7 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
             t.done()
         structure = _structure(structure_table, motions, path, folder)
         return IlcSpec(
-            primitive, tuple(motions), controller, rate, learner, path.read_text(), structure
+            primitive, tuple(motions), controller, rate, learner, _source(text), structure
         )
     except FileFormatError:
         raise
@@ -105,24 +102,25 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
         raise FileFormatError(f"{path}: {exc}") from None
 
 
+# The [learning] keys and their kinds (bmc.files.toml: an integer is written without a point).
 _SETTINGS_KEYS = (
-    ("max_trials", int),
-    ("gain", float),
-    ("rel_tol", float),
-    ("patience", int),
-    ("growth", float),
-    ("backoff", float),
-    ("max_backoffs", int),
-    ("min_fold", float),
-    ("max_error_rad", float),
+    ("max_trials", "integer"),
+    ("gain", "number"),
+    ("rel_tol", "number"),
+    ("patience", "integer"),
+    ("growth", "number"),
+    ("backoff", "number"),
+    ("max_backoffs", "integer"),
+    ("min_fold", "number"),
+    ("max_error_rad", "number"),
 )
 
 
 def _law(table: _Table, controller: HybridController, folder: Path) -> _Law:
     kind = table.get("kind", "string", '"inverse_model", "arimoto" or "naive"')
     cutoff = table.get("cutoff_Hz", "number", "Hz", required=False)
-    order = table.get("filter_order", "number", "Butterworth order", default=4, required=False)
-    q_filter = QFilter(cutoff, int(order))
+    order = table.get("filter_order", "integer", "Butterworth order", default=4, required=False)
+    q_filter = QFilter(cutoff, order)
     if kind == "inverse_model":
         g = table.get("guess", "table", "{ a11, a22, a } of eq. (4), kg·m²", required=False)
         model = table.get("guess_model", "string", "a URDF or MJCF file", required=False)
@@ -154,3 +152,9 @@ def _law(table: _Table, controller: HybridController, folder: Path) -> _Law:
         )
     table.done()
     return law
+
+
+def _source(text: str) -> str:
+    """A spec's text as the spec's hash and a session's copy hold it: newlines as ``\\n``, as
+    Python's text mode reads them (a spec saved with Windows line ends keeps its hash)."""
+    return text.replace("\r\n", "\n").replace("\r", "\n")

@@ -10,34 +10,12 @@ import numpy as np
 
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.atomic import atomic_write
-from bmc.files.toml import _floats, _load_toml, _Table
+from bmc.files.toml import _FILE_DIGITS, _load_toml, _significant, _Table, _toml_text
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive, Quintic
 from bmc.motion.time_scale import Linear, Polynomial, TimeScale
 
-__all__ = ["load_target", "save_target", "time_scale_to_toml"]
-
-
-def time_scale_to_toml(ts: TimeScale) -> str:
-    """The inline TOML table of a linear or polynomial time scale.
-
-    Parameters
-    ----------
-    ts : TimeScale
-        A :class:`~bmc.motion.time_scale.Linear` or :class:`~bmc.motion.time_scale.Polynomial`.
-
-    Returns
-    -------
-    str
-        E.g. ``{ kind = "linear", rate = 1.2 }``.
-    """
-    if isinstance(ts, Linear):
-        return f'{{ kind = "linear", rate = {ts.rate!r} }}'
-    if isinstance(ts, Polynomial):
-        return f'{{ kind = "polynomial", coefficients = {list(ts.coefficients)!r} }}'
-    raise BmcError(
-        f"time_scale: only linear and polynomial time scales have a file form, got {ts!r}"
-    )
+__all__ = ["load_target", "save_target"]
 
 
 def save_target(path: str | os.PathLike, motion: Motion) -> None:
@@ -50,16 +28,38 @@ def save_target(path: str | os.PathLike, motion: Motion) -> None:
     motion : Motion
         A motion with a linear or polynomial time scale.
     """
-    text = "\n".join(
-        [
-            f'name = "{motion.name}"',
-            f"scales = {_floats(motion.scales)}",
-            f"start_deg = {_floats(np.rad2deg(motion.start))}",
-            f"time_scale = {time_scale_to_toml(motion.time_scale)}",
-            "",
-        ]
+    atomic_write(path, _toml_text(_motion_table(motion, _FILE_DIGITS)))
+
+
+def _time_scale_table(ts: TimeScale) -> dict:
+    """The file form of a linear or polynomial time scale: ``{kind = "linear", rate = 1.2}``."""
+    if isinstance(ts, Linear):
+        return {"kind": "linear", "rate": float(ts.rate)}
+    if isinstance(ts, Polynomial):
+        return {"kind": "polynomial", "coefficients": [float(c) for c in ts.coefficients]}
+    raise BmcError(
+        f"time_scale: only linear and polynomial time scales have a file form, got {ts!r}"
     )
-    atomic_write(path, text)
+
+
+def _motion_table(motion: Motion, digits: int) -> dict:
+    """A motion's table in a target, manifest or spec; scales and starts to ``digits`` digits."""
+    return {
+        "name": motion.name,
+        "scales": _significant(motion.scales, digits),
+        "start_deg": _significant(np.rad2deg(motion.start), digits),
+        "time_scale": _time_scale_table(motion.time_scale),
+    }
+
+
+def _primitive_table(primitive: Primitive, digits: int | None = None) -> dict:
+    """The ``[primitive]`` table; the amplitude to ``digits`` digits (exact when ``None``)."""
+    if not isinstance(primitive, Quintic):
+        raise BmcError(f"primitive: only the quintic has a file form, got {primitive!r}")
+    amplitude = math.degrees(primitive.amplitude)
+    if digits is not None:
+        [amplitude] = _significant([amplitude], digits)
+    return {"kind": "quintic", "amplitude_deg": amplitude, "duration_s": float(primitive.duration)}
 
 
 def _time_scale(table: _Table) -> TimeScale:

@@ -1,39 +1,118 @@
-"""Strict reading of TOML tables: unknown keys, wrong types and non-finite numbers are errors naming
-the file and the field.
+"""TOML for every file of bmc: strict reading (:class:`_Table`) and writing with ``tomli-w``.
+
+Reading is strict in one place: every key of a table must be used, and each value is checked for
+its kind, the error naming the file and the field in one line:
+
+- ``number``: a TOML integer or float, finite (``inf``, ``nan`` and integers too large for a
+  double are refused); returned as a float.
+- ``integer`` (counts, seeds, orders): a TOML integer: ``3``, not ``3.0``. TOML types numbers as
+  it reads them, so a value written with a decimal point is a float, and a count never needs one;
+  a number field takes an integer (``1`` for ``1.0``), not the other way round.
+- ``string``, ``boolean`` (``true``/``false``, not ``1``), ``numbers`` (a list of numbers as
+  above, of a given length if asked), ``table`` and ``tables`` (``[[key]]``).
+
+Writing builds a plain dict and hands it to ``tomli_w``, which quotes and escapes every key and
+string; comment lines for the top of a file are written before it.
 """
 
 from __future__ import annotations
 
 import math
+import reprlib
 import tomllib
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+import tomli_w
+
 from bmc.errors import FileFormatError
+from bmc.files.text import read_text
 
 __all__ = []
 
 
-def _floats(values: Iterable[float]) -> str:
-    # 15 digits drop the rounding of a degree-radian round trip (-29.999999999999996 -> -30.0).
-    return "[" + ", ".join(repr(float(f"{float(v):.15g}")) for v in values) + "]"
+# Significant digits of the numbers a writer rounds (the rest are written exactly, by ``repr``).
+# Motions in targets and manifests: 15 digits drop the noise of a degree-radian round trip
+# (-29.999999999999996 -> -30.0) and keep every digit a person or the p-table needs.
+_FILE_DIGITS = 15
+# Designed motions: the optimiser puts them on a grid (bmc.design.search), whose products leave
+# noise in the 13th digit and beyond; 12 digits write the grid's values, as the designer rounds.
+_DESIGN_DIGITS = 12
+
+
+# Writing
+
+
+def _significant(values: Iterable[float], digits: int) -> list[float]:
+    """``values`` rounded to ``digits`` significant digits, as plain floats."""
+    return [float(f"{float(v):.{digits}g}") for v in values]
+
+
+def _comments(header: Sequence[str]) -> str:
+    """TOML comment lines: ``# line`` each, ``#`` for an empty one.
+
+    A comment ends at a newline and may hold no other control character but a tab: a line
+    break inside an entry starts a new comment line, and other control characters are written
+    as their ``\\uXXXX`` escape (a comment is read, never parsed).
+    """
+    lines = []
+    for entry in header:
+        for line in entry.splitlines() or [""]:
+            text = "".join(
+                c if c == "\t" or (c >= " " and c != "\x7f") else f"\\u{ord(c):04x}" for c in line
+            )
+            lines.append(f"# {text}" if text else "#")
+    return "".join(f"{line}\n" for line in lines)
+
+
+def _toml_text(doc: dict, header: Sequence[str] = ()) -> str:
+    """The TOML text of ``doc`` (plain dicts, lists, strings, numbers, booleans), comments first.
+
+    Raises
+    ------
+    TypeError
+        If a value has no TOML form (a programming error: writers build plain values).
+    """
+    return _comments(header) + tomli_w.dumps(doc)
 
 
 # Reading
 
 
 def _load_toml(path: Path) -> dict:
+    """Parse a TOML file: one line naming the file for anything that is not one."""
+    return _parse_toml(read_text(path, "TOML"), path)
+
+
+def _parse_toml(text: str, path: Path) -> dict:
+    """Parse the TOML text of the file at ``path`` (named in errors)."""
     try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise FileFormatError(f"{path}: file not found") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise FileFormatError(f"{path}: not valid TOML ({exc})") from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{path}: not a UTF-8 TOML file") from None
-    except IsADirectoryError:
-        raise FileFormatError(f"{path}: expected a TOML file, got a folder") from None
+    except RecursionError:
+        # tomllib parses nested arrays and inline tables recursively.
+        raise FileFormatError(
+            f"{path}: not a bmc file: arrays or tables nested too deeply to read"
+        ) from None
+
+
+# Values in messages: short and on one line, however long or deep the value is.
+_SHOWN = reprlib.Repr()
+_SHOWN.maxlevel, _SHOWN.maxlist, _SHOWN.maxdict, _SHOWN.maxstring, _SHOWN.maxother = 2, 6, 4, 60, 60
+
+
+def _shown(value) -> str:
+    return _SHOWN.repr(value)
+
+
+def _is_number(value) -> bool:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond a double's range
+        return False
 
 
 class _Table:
@@ -41,12 +120,20 @@ class _Table:
 
     def __init__(self, data, where: str) -> None:
         if not isinstance(data, dict):
-            raise FileFormatError(f"{where}: expected a table, got {type(data).__name__}")
+            raise FileFormatError(f"{where}: expected a table, got {_shown(data)}")
         self.data = data
         self.where = where
         self.used: set[str] = set()
 
-    def get(self, key: str, kind: str, what: str = "", default=None, required: bool = True):
+    def get(
+        self,
+        key: str,
+        kind: str,
+        what: str = "",
+        default=None,
+        required: bool = True,
+        length: int | None = None,
+    ):
         self.used.add(key)
         if key not in self.data:
             if required:
@@ -55,23 +142,33 @@ class _Table:
         value = self.data[key]
         place = f"{self.where}.{key}"
         if kind == "number":
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float)
-                or not math.isfinite(value)
-            ):
-                raise FileFormatError(f"{place}: expected a finite number, got {value!r}")
+            if not _is_number(value):
+                raise FileFormatError(f"{place}: expected a finite number, got {_shown(value)}")
             return float(value)
+        if kind == "integer":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise FileFormatError(
+                    f"{place}: expected an integer (written without a decimal point), "
+                    f"got {_shown(value)}"
+                )
+            return value
         if kind == "string":
             if not isinstance(value, str):
-                raise FileFormatError(f"{place}: expected a string, got {value!r}")
+                raise FileFormatError(f"{place}: expected a string, got {_shown(value)}")
+            return value
+        if kind == "boolean":
+            if not isinstance(value, bool):
+                raise FileFormatError(f"{place}: expected true or false, got {_shown(value)}")
             return value
         if kind == "numbers":
-            if not isinstance(value, list) or not all(
-                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-                for v in value
-            ):
-                raise FileFormatError(f"{place}: expected a list of finite numbers, got {value!r}")
+            if not isinstance(value, list) or not all(_is_number(v) for v in value):
+                raise FileFormatError(
+                    f"{place}: expected a list of finite numbers, got {_shown(value)}"
+                )
+            if length is not None and len(value) != length:
+                raise FileFormatError(
+                    f"{place}: expected {length} values ({what or kind}), got {_shown(value)}"
+                )
             return [float(v) for v in value]
         if kind == "table":
             return _Table(value, place)
@@ -84,4 +181,7 @@ class _Table:
     def done(self) -> None:
         extra = sorted(set(self.data) - self.used)
         if extra:
-            raise FileFormatError(f"{self.where}: unknown key '{extra[0]}'")
+            known = ", ".join(sorted(self.used))
+            raise FileFormatError(
+                f"{self.where}: unknown key {_shown(extra[0])} (expected {known})"
+            )
