@@ -102,7 +102,7 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
         raise FileFormatError(f"{path}: {exc}") from None
 
 
-# The [learning] keys and their kinds (bmc.files.toml: an integer is written without a point).
+# The [learning] keys and their kinds (bmc.files.toml).
 _SETTINGS_KEYS = (
     ("max_trials", "integer"),
     ("gain", "number"),

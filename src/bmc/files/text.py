@@ -59,11 +59,12 @@ def read_text(path: str | os.PathLike, kind: str) -> str:
         raise FileFormatError(f"{path}: cannot read the file (permission denied)") from None
     except OSError as exc:
         raise FileFormatError(f"{path}: cannot read the file ({exc.strerror})") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        what = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+        raise FileFormatError(f"{path}: expected a {kind} file, got {what}")
     with os.fdopen(fd, "rb") as fh:
-        mode = os.fstat(fh.fileno()).st_mode
-        if not stat.S_ISREG(mode):
-            what = next((name for test, name in _KINDS if test(mode)), "not a regular file")
-            raise FileFormatError(f"{path}: expected a {kind} file, got {what}")
         data = fh.read()
     try:
         # A byte-order mark (some editors write one) is not part of the text.

@@ -3,11 +3,12 @@
 Reading is strict in one place: every key of a table must be used, and each value is checked for
 its kind, the error naming the file and the field in one line:
 
-- ``number``: a TOML integer or float, finite (``inf``, ``nan`` and integers too large for a
+- ``number``: an integer or a float, finite (``inf``, ``nan`` and integers too large for a
   double are refused); returned as a float.
-- ``integer`` (counts, seeds, orders): a TOML integer: ``3``, not ``3.0``. TOML types numbers as
-  it reads them, so a value written with a decimal point is a float, and a count never needs one;
-  a number field takes an integer (``1`` for ``1.0``), not the other way round.
+- ``integer`` (counts, seeds, orders): a number with no fractional part, ``3`` or ``3.0`` (not
+  ``3.5``, ``true`` or ``"3"``); returned as an int. Both are the rules of the one validator
+  (:mod:`bmc.validation`), so a file and a value built in code are held to the same; the reader
+  checks the kind, the value's owner its range.
 - ``string``, ``boolean`` (``true``/``false``, not ``1``), ``numbers`` (a list of numbers as
   above, of a given length if asked), ``table`` and ``tables`` (``[[key]]``).
 
@@ -25,8 +26,9 @@ from pathlib import Path
 
 import tomli_w
 
-from bmc.errors import FileFormatError
+from bmc.errors import BmcError, FileFormatError
 from bmc.files.text import read_text
+from bmc.validation import integer, number
 
 __all__ = []
 
@@ -106,13 +108,22 @@ def _shown(value) -> str:
     return _SHOWN.repr(value)
 
 
-def _is_number(value) -> bool:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return False
+def _number(place: str, value) -> float:
+    """``value`` as a finite float, by the one validator's rule (bmc.validation.number)."""
     try:
-        return math.isfinite(value)
-    except OverflowError:  # an integer beyond a double's range
-        return False
+        return number(place, value)
+    except (BmcError, OverflowError):  # OverflowError: an integer beyond a double's range
+        raise FileFormatError(f"{place}: expected a finite number, got {_shown(value)}") from None
+
+
+def _integer(place: str, value) -> int:
+    """``value`` as an int, by the one validator's rule (bmc.validation.integer), any sign."""
+    try:
+        return integer(place, value, low=-math.inf)
+    except (BmcError, OverflowError):
+        raise FileFormatError(
+            f"{place}: expected an integer (a number with no fractional part), got {_shown(value)}"
+        ) from None
 
 
 class _Table:
@@ -142,16 +153,9 @@ class _Table:
         value = self.data[key]
         place = f"{self.where}.{key}"
         if kind == "number":
-            if not _is_number(value):
-                raise FileFormatError(f"{place}: expected a finite number, got {_shown(value)}")
-            return float(value)
+            return _number(place, value)
         if kind == "integer":
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise FileFormatError(
-                    f"{place}: expected an integer (written without a decimal point), "
-                    f"got {_shown(value)}"
-                )
-            return value
+            return _integer(place, value)
         if kind == "string":
             if not isinstance(value, str):
                 raise FileFormatError(f"{place}: expected a string, got {_shown(value)}")
@@ -161,15 +165,21 @@ class _Table:
                 raise FileFormatError(f"{place}: expected true or false, got {_shown(value)}")
             return value
         if kind == "numbers":
-            if not isinstance(value, list) or not all(_is_number(v) for v in value):
+            if not isinstance(value, list):
                 raise FileFormatError(
                     f"{place}: expected a list of finite numbers, got {_shown(value)}"
                 )
+            try:
+                numbers = [_number(place, v) for v in value]
+            except FileFormatError:
+                raise FileFormatError(
+                    f"{place}: expected a list of finite numbers, got {_shown(value)}"
+                ) from None
             if length is not None and len(value) != length:
                 raise FileFormatError(
                     f"{place}: expected {length} values ({what or kind}), got {_shown(value)}"
                 )
-            return [float(v) for v in value]
+            return numbers
         if kind == "table":
             return _Table(value, place)
         if kind == "tables":
