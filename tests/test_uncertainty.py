@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import tomllib
+
 import numpy as np
 import pytest
 
@@ -131,7 +133,8 @@ def test_scaled_condition(paper_basis):
 def test_tau_error_round_trips_through_files(tmp_path, paper_basis):
     noisy = noisy_basis(paper_basis, 0.05, 1)
     save_basis(tmp_path / "b.toml", noisy)
-    assert "tau_error_Nm = [0.05, 0.05]" in (tmp_path / "b.toml").read_text()
+    written = tomllib.loads((tmp_path / "b.toml").read_text())
+    assert written["motion"][0]["tau_error_Nm"] == [0.05, 0.05]
     back = load_basis(tmp_path / "b.toml")
     np.testing.assert_array_equal(back.motions[0].tau_error, [0.05, 0.05])
 
