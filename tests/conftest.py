@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from bmc.compose import p_table
@@ -24,12 +23,3 @@ def paper_basis(arm):
 @pytest.fixture(scope="session")
 def paper_table(paper_basis):
     return p_table(paper_basis)
-
-
-def relative_error(composed: np.ndarray, exact: np.ndarray, trim: int = 1) -> float:
-    """Largest error relative to the exact torque's peak, away from the first and last samples.
-
-    The end samples are the torque at rest, where Coulomb friction steps (sgn 0 = 0).
-    """
-    err = np.abs(composed - exact)[trim : len(exact) - trim]
-    return float(err.max() / np.abs(exact).max())

@@ -17,8 +17,7 @@ from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import TimeScaleOnly
-
-from conftest import relative_error
+from helpers import relative_error
 
 # Basis records at 1 kHz are interpolated by cubics (error h⁴|tau''''|/24 ≈ 1e-13 relative), the
 # solve multiplies that by cond B ≤ 4,250, and Simpson's rule adds ~1e-12: measured ~5e-11.

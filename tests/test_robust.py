@@ -15,9 +15,7 @@ from bmc.motion.time_scale import Linear
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustSettings, _unexplained, robust_p_table
 from bmc.structure import TimeScaleOnly
-from test_uncertainty import noisy_basis
-
-from conftest import relative_error
+from helpers import noisy_basis, relative_error
 
 
 @pytest.mark.parametrize("case", range(5))

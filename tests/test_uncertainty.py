@@ -11,24 +11,10 @@ from bmc.errors import BmcError
 from bmc.experiments.exact import exact_basis, exact_torque
 from bmc.files.basis import load_basis, save_basis
 from bmc.motion.paper import table_i, table_ii
-from bmc.numerics.filtering import zero_phase_lowpass
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import robust_p_table
 from bmc.uncertainty import amplification, band, scaled_condition
-
-
-def noisy_basis(basis, sigma, seed, smooth_hz=None, known=True):
-    """The basis with Gaussian torque noise of std ``sigma`` N·m (optionally low-passed), and
-    ``tau_error = sigma`` when ``known``: noise of known size."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for b in basis.motions:
-        noise = rng.normal(scale=sigma, size=b.tau.shape)
-        if smooth_hz is not None:
-            noise = zero_phase_lowpass(noise, 1e-3, smooth_hz)
-            noise *= sigma / noise.std(axis=0)
-        out.append(BasisMotion(b.motion, b.t, b.tau + noise, b.q, (sigma,) * 2 if known else None))
-    return BasisSet(tuple(out))
+from helpers import noisy_basis
 
 
 def _coverage(table, arm, target):

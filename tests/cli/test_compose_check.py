@@ -17,8 +17,7 @@ from bmc.files.basis import load_basis, save_basis
 from bmc.files.columns import read_csv
 from bmc.files.target import save_target
 from bmc.motion.paper import table_ii
-
-from conftest import relative_error
+from helpers import relative_error
 
 MANIFEST_HEAD = """[primitive]
 kind = "quintic"

@@ -14,7 +14,7 @@ from bmc.files.spec import load_spec
 from bmc.ilc.loop import learn
 from bmc.plants.analytic import demo_plant
 from bmc.trial import Reference
-from test_learn import reduced_spec
+from helpers import reduced_spec
 
 TRIALS = 12
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +29,9 @@ from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import PaperTwoLink
+from helpers import SHIPPED_ENVELOPE, edited_envelope, relative_error
 
-from conftest import relative_error
-
-SHIPPED = Path(str(resources.files("bmc") / "data" / "design_envelope.toml"))
+SHIPPED = SHIPPED_ENVELOPE
 
 
 def _b(motions, t):
@@ -206,15 +204,6 @@ def test_learning_tables_are_copied(tmp_path):
     assert spec.learner.law.q_filter == load_spec(default_spec_path()).learner.law.q_filter
     for m in spec.motions:  # whole periods at 500 Hz
         assert m.sample(500.0).t[-1] == pytest.approx(m.duration, abs=1e-9)
-
-
-def edited_envelope(tmp_path, old, new, source=SHIPPED):
-    """A copy of an envelope in ``tmp_path`` with one edit (``old`` must be in it)."""
-    text = Path(source).read_text()
-    assert old in text
-    path = tmp_path / "env.toml"
-    path.write_text(text.replace(old, new, 1))
-    return path
 
 
 @pytest.mark.parametrize(

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import shutil
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,14 +24,13 @@ from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import ModelStructure, PaperTwoLink
-
-from conftest import relative_error
+from helpers import PACKAGE_DATA, TEST_DATA, relative_error
 
 pin = pytest.importorskip("pinocchio")
 
-DATA = Path(__file__).parent / "data"
+DATA = TEST_DATA
 PLANAR3 = DATA / "planar3.urdf"
-PA10_MJCF = Path(__file__).parents[1] / "src" / "bmc" / "data" / "pa10_two_link.xml"
+PA10_MJCF = PACKAGE_DATA / "pa10_two_link.xml"
 
 # Eq. (19) with the arm's own constants against RNEA: both are closed forms in double precision,
 # and Simpson's rule on a 0.5 ms grid integrates the N_x2 term to ~1e-13 of peak (measured

@@ -25,11 +25,12 @@ from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.structure import ModelStructure
 from bmc.structure.model import load_model
 from bmc.trial import Reference, quintic_reference
+from helpers import TEST_DATA
 
 pin = pytest.importorskip("pinocchio")
 
 PLANAR3 = default_model_path(ARM_MODEL)
-ARM6 = str(Path(__file__).parent / "data" / "arm6.xml")
+ARM6 = str(TEST_DATA / "arm6.xml")
 MODELS = {"planar3": PLANAR3, "arm6": ARM6}
 
 # Both sides run exact recursive algorithms on the same numbers (measured 1.8e-15 and 7.1e-15
@@ -252,8 +253,8 @@ def test_a_runaway_state_is_caught_without_mujocos_warnings():
 
 
 def test_model_inertia_guess_reads_continuous_joints_and_caches_safely(tmp_path):
-    urdf = (Path(__file__).parent / "data" / "planar3.urdf").read_text()
-    bounded = ModelInertiaGuess(Path(__file__).parent / "data" / "planar3.urdf")
+    urdf = (TEST_DATA / "planar3.urdf").read_text()
+    bounded = ModelInertiaGuess(TEST_DATA / "planar3.urdf")
     path = tmp_path / "cont.urdf"
     path.write_text(urdf.replace('type="revolute"', 'type="continuous"'))
     continuous = ModelInertiaGuess(path)  # Pinocchio's configuration is (cos, sin) per joint

@@ -30,13 +30,11 @@ from bmc.motion.time_scale import Linear
 from bmc.plants.mujoco import default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import ModelStructure, PaperTwoLink
-from test_design import edited_envelope
+from helpers import PACKAGE_DATA, TEST_DATA, edited_envelope, relative_error
 
-from conftest import relative_error
-
-DATA = Path(__file__).resolve().parents[1] / "src" / "bmc" / "data"
+DATA = PACKAGE_DATA
 ROTOR_ENVELOPE = DATA / "design_envelope_rotor.toml"
-PLANAR3 = Path(__file__).resolve().parent / "data" / "planar3.urdf"
+PLANAR3 = TEST_DATA / "planar3.urdf"
 
 # Composition from exact basis torques under the model structure: interpolation of the 1 kHz
 # records and Simpson on the p-table grid, times cond B <= ~50 (measured ~1e-10 of peak); 1e-8

@@ -14,19 +14,9 @@ import pytest
 
 from bmc.cli import main
 from bmc.files.basis import load_basis
-from bmc.files.spec import default_spec_path
 from bmc.files.target import save_target
 from bmc.motion.paper import table_ii
-
-
-def reduced_spec(path: Path, motions=("a", "b"), max_trials=40) -> Path:
-    """The shipped spec with fewer motions and another budget."""
-    text = default_spec_path().read_text()
-    head, *blocks = text.split("[[motion]]")
-    keep = [b for b in blocks if any(f'name = "{m}"' in b for m in motions)]
-    head = head.replace("max_trials = 40", f"max_trials = {max_trials}")
-    path.write_text(head + "".join("[[motion]]" + b for b in keep))
-    return path
+from helpers import SRC, reduced_spec
 
 
 def test_learn_writes_a_basis_set_that_compose_reads(tmp_path, capsys):
@@ -72,7 +62,7 @@ def test_learn_rejects_a_bad_spec_with_one_line(tmp_path, capsys):
 
 
 def _bmc(args, **kw):
-    env = dict(os.environ, PYTHONPATH=str(Path(__file__).parents[1] / "src"))
+    env = dict(os.environ, PYTHONPATH=str(SRC))
     return subprocess.Popen(
         [sys.executable, "-m", "bmc", *args],
         env=env,

@@ -20,6 +20,7 @@ from bmc.ilc.learner import Learner
 from bmc.ilc.loop import learn
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.mujoco import MujocoPlant, default_model_path
+from helpers import one_motion_spec
 
 # The shipped spec's own budget. Measured on the shipped MJCF (no noise), RMS velocity error of
 # both joints, first -> best trial of 40: a 1.41 -> 7.5e-4 (1,880-fold), b 1.16 -> 5.1e-4
@@ -132,13 +133,6 @@ def test_demo_mujoco_physics(demo_out):
 # ---------------------------------------------------------------------------------------------
 # `bmc learn --plant mujoco` and the flags' errors.
 # ---------------------------------------------------------------------------------------------
-
-
-def one_motion_spec(path: Path) -> Path:
-    """The shipped spec with motion a only."""
-    head, *blocks = default_spec_path().read_text().split("[[motion]]")
-    path.write_text(head + "[[motion]]" + next(b for b in blocks if 'name = "a"' in b))
-    return path
 
 
 def test_learn_on_mujoco_records_the_model_and_refuses_another_plant_on_resume(tmp_path, capsys):
