@@ -29,7 +29,7 @@ from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import PaperTwoLink
-from helpers import SHIPPED_ENVELOPE, edited_envelope, relative_error
+from helpers import PACKAGE_DATA, SHIPPED_ENVELOPE, edited_envelope, relative_error
 
 SHIPPED = SHIPPED_ENVELOPE
 
@@ -109,7 +109,9 @@ def _random_basis_motion(rng, i):
 
 @pytest.fixture(scope="module")
 def designed(tmp_path_factory):
-    out = tmp_path_factory.mktemp("design") / "spec.toml"
+    """`bmc design` on the shipped envelope, once: the search is deterministic for its seed, so
+    every test of its output reads this one run."""
+    out = tmp_path_factory.mktemp("design") / "designed_basis.toml"
     lines: list[str] = []
     assert main_design(SHIPPED, out, progress=lines.append) == 0
     return load_envelope(SHIPPED), out, lines
@@ -280,12 +282,8 @@ def test_parser():
         parser.parse_args(["design", "env.toml"])  # --out is required
 
 
-def test_shipped_designed_spec_is_what_the_command_writes(tmp_path):
+def test_shipped_designed_spec_is_what_the_command_writes(designed):
     """The demo's BMC_designed learns src/bmc/data/designed_basis.toml: it must be exactly the
     output of `bmc design` on the shipped envelope (the design is deterministic given its seed)."""
-    from bmc.cli.design import main_design
-
-    data = Path(__file__).resolve().parents[1] / "src" / "bmc" / "data"
-    out = tmp_path / "designed_basis.toml"
-    assert main_design(data / "design_envelope.toml", out, progress=lambda line: None) == 0
-    assert out.read_text() == (data / "designed_basis.toml").read_text()
+    _, out, _ = designed
+    assert out.read_text() == (PACKAGE_DATA / "designed_basis.toml").read_text()

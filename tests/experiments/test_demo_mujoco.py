@@ -82,23 +82,15 @@ def test_condition_plants():
 # `bmc demo --plant mujoco`, reduced: 30 trials per learning run, the paper condition beside it.
 # ---------------------------------------------------------------------------------------------
 
-# 30 trials (not 100) keep the test at ~20 s; PD stays worst by 4.7x or more in velocity RMS
-# (measured) since every other method carries a feedforward that learning or identification
-# brought within ~10 % of the torque.
-DEMO_TRIALS = 30
-
 
 @pytest.fixture(scope="module")
-def demo_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demo_mujoco")
-    args = ["demo", "--plant", "mujoco", "--conditions", f"paper,{MUJOCO_CONDITION}"]
-    assert main([*args, "--trials", str(DEMO_TRIALS), "--out", str(out)]) == 0
-    return out
+def demo_out(mujoco_demo):
+    return mujoco_demo.out
 
 
-def test_demo_mujoco_rows(demo_out):
+def test_demo_mujoco_rows(demo_out, mujoco_demo):
     metrics = json.loads((demo_out / "metrics.json").read_text())
-    assert metrics["trials"] == DEMO_TRIALS
+    assert metrics["trials"] == mujoco_demo.trials
     conds = metrics["conditions"]
     assert list(conds) == ["paper", MUJOCO_CONDITION]
     assert conds["paper"]["plant"] == "analytic" and conds["paper"]["model"] is None

@@ -110,7 +110,6 @@ def test_sigkill_mid_run_then_resume_equals_an_uninterrupted_run(tmp_path):
     assert 3 <= saved["trial"] and saved["status"] == "running"
     assert not (cut / "learning.json").exists()
 
-    again = _bmc(["learn", *common, "--out", str(cut)])
-    _, err = again.communicate(timeout=300)
-    assert again.returncode == 0, err.decode()
+    # The resume needs no process of its own (only the kill does): the same command in-process.
+    assert main(["learn", *common, "--out", str(cut)]) == 0
     assert _outputs(cut) == _outputs(whole)

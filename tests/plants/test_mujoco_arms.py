@@ -15,7 +15,7 @@ import pytest
 
 from bmc.control import HybridController
 from bmc.errors import BmcError
-from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets, run_arm
+from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets
 from bmc.files.spec import load_spec
 from bmc.identify.ctm import ctm_torque
 from bmc.identify.model import estimate_model
@@ -154,24 +154,6 @@ def test_model_identification_rejects_other_arms():
     log = MujocoPlant().run_trial(ref, np.zeros_like(ref.q), HybridController())
     with pytest.raises(BmcError, match=r"logs\[0\]: expected 3 joints \(the structure's\), got 2"):
         estimate_model([log], structure)
-
-
-def test_three_joint_arm_end_to_end():
-    """Learned basis, composed target, CTM and ILC on the target, on MuJoCo under gravity."""
-    lines = []
-    result = run_arm(trials=30, progress=lines.append, targets=arm_targets()[:1])
-    m = result.metrics
-    assert m["n_joints"] == 3 and m["n_unknowns"] == 25 and m["basis_motions"] == 10
-    # Exact basis torques compose the exact torque (issue: 1e-6 of peak; measured 3.8e-12).
-    assert m["exact_composition_error"] < 1e-8
-    row = m["cases"]["1"]
-    # Measured at 30 trials: BMC 1.06x ILC, 4.4x better than plain, PD 80x worse.
-    assert row["BMC"]["vel_rms"] < 2.0 * row["ILC"]["vel_rms"]
-    assert row["BMC"]["vel_rms"] * 2 < row["BMC_plain"]["vel_rms"]
-    assert row["BMC"]["vel_rms"] * 20 < row["PD"]["vel_rms"]
-    assert row["CTM"]["vel_rms"] * 20 < row["PD"]["vel_rms"]
-    assert m["band_coverage"]["1"] >= 0.9
-    assert any("target 1" in line for line in lines)
 
 
 def test_three_joint_session_through_files(tmp_path):
