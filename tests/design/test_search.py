@@ -108,6 +108,9 @@ def test_design_is_deterministic_and_least_squares_works():
 def test_learning_tables_are_copied(tmp_path):
     text = SHIPPED.read_text().replace("max_iterations = 100", "max_iterations = 3")
     text = text.replace("population = 10 ", "population = 5  ")
+    # A short search and a short polish, as in _small: the test is about the tables copied into
+    # the spec, not about the design's quality.
+    text = text.replace("samples = 101 ", "polish_evaluations = 200\nsamples = 101 ")
     text += (
         "\n[controller]\nkv = [2.0, 0.5]\nkp = [30.0, 4.0]\nrate_Hz = 500.0\n"
         "\n[learning]\nmax_trials = 7\n"
