@@ -17,9 +17,12 @@ __all__ = [
     "SHIPPED_ENVELOPE",
     "SRC",
     "TEST_DATA",
+    "assert_log_layout",
+    "assert_one_line_refusal",
     "edited_envelope",
     "noisy_basis",
     "one_motion_spec",
+    "pinocchio_two_link",
     "reduced_spec",
     "relative_error",
 ]
@@ -81,3 +84,54 @@ def edited_envelope(tmp_path, old, new, source=SHIPPED_ENVELOPE):
     path = tmp_path / "env.toml"
     path.write_text(text.replace(old, new, 1))
     return path
+
+
+def assert_one_line_refusal(info, field: str, path) -> None:
+    """A refused file's error (``pytest.raises``'s ``info``): one line naming the field and the
+    file."""
+    message = str(info.value)
+    assert "\n" not in message and field in message
+    assert str(path) in message
+
+
+def assert_log_layout(plant, log, reference, feedforward, trial: int) -> None:
+    """A trial log as the plant protocol lays it out: the reference's grid and initial state,
+    the feedforward given, (N, 2) signals, and torque = feedforward + feedback."""
+    from bmc.trial import Plant
+
+    assert isinstance(plant, Plant)
+    assert log.trial == trial
+    np.testing.assert_array_equal(log.t, reference.t)
+    np.testing.assert_array_equal(log.q_true[0], reference.q[0])
+    np.testing.assert_array_equal(log.qd_true[0], reference.qd[0])
+    np.testing.assert_array_equal(log.feedforward, feedforward)
+    for name in ("q", "qd", "q_true", "qd_true", "torque", "feedforward", "feedback"):
+        assert getattr(log, name).shape == (reference.n_samples, 2), name
+    np.testing.assert_allclose(log.torque, log.feedforward + log.feedback, rtol=0, atol=1e-12)
+
+
+def pinocchio_two_link(arm, *, gravity: bool = False):
+    """The two-link arm as a Pinocchio model: two revolute-z joints in a horizontal plane, joint 2
+    at ``l1`` along link 1's x axis, reflected rotor inertias as armature.
+
+    With ``gravity`` Pinocchio's default gravity (along -z) is kept: it has no effect on joints
+    that turn about z, but a structure read from the model sees it.
+    """
+    import pinocchio as pin
+
+    model = pin.Model()
+    if not gravity:
+        model.gravity = pin.Motion.Zero()
+    parent, placement = 0, pin.SE3.Identity()
+    for j in range(2):
+        joint = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{j + 1}")
+        # Only the z inertia enters a planar motion about parallel z axes; x, y are set equal.
+        inertia = pin.Inertia(
+            float(arm.mass[j]), np.array([arm.com[j], 0.0, 0.0]), float(arm.inertia[j]) * np.eye(3)
+        )
+        model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
+        parent = joint
+        placement = pin.SE3(np.eye(3), np.array([arm.link_length[0], 0.0, 0.0]))
+    rotor2 = arm.rotor_inertia[1] if arm.joint2_rotor else 0.0
+    model.armature = np.array([arm.rotor_inertia[0], rotor2])
+    return model

@@ -30,7 +30,13 @@ from bmc.motion.time_scale import Linear
 from bmc.plants.mujoco import default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import ModelStructure, PaperTwoLink
-from helpers import PACKAGE_DATA, TEST_DATA, edited_envelope, relative_error
+from helpers import (
+    PACKAGE_DATA,
+    TEST_DATA,
+    assert_one_line_refusal,
+    edited_envelope,
+    relative_error,
+)
 
 DATA = PACKAGE_DATA
 ROTOR_ENVELOPE = DATA / "design_envelope_rotor.toml"
@@ -282,9 +288,7 @@ def _bad(tmp_path, old, new):
 def test_bad_rotor_envelopes_give_one_line_errors(tmp_path, old, new, field):
     with pytest.raises(BmcError) as info:
         load_envelope(_bad(tmp_path, old, new))
-    message = str(info.value)
-    assert "\n" not in message and field in message
-    assert str(tmp_path / "env.toml") in message
+    assert_one_line_refusal(info, field, tmp_path / "env.toml")
 
 
 def test_too_few_reference_motions(tmp_path):

@@ -8,7 +8,7 @@ import pytest
 from bmc.errors import BmcError
 from bmc.files.envelope import load_envelope
 from helpers import SHIPPED_ENVELOPE as SHIPPED
-from helpers import edited_envelope
+from helpers import assert_one_line_refusal, edited_envelope
 
 
 @pytest.mark.parametrize(
@@ -42,9 +42,7 @@ from helpers import edited_envelope
 def test_bad_envelopes_give_one_line_errors(tmp_path, old, new, field):
     with pytest.raises(BmcError) as info:
         load_envelope(edited_envelope(tmp_path, old, new))
-    message = str(info.value)
-    assert "\n" not in message and field in message
-    assert str(tmp_path / "env.toml") in message
+    assert_one_line_refusal(info, field, tmp_path / "env.toml")
 
 
 def test_targets_are_required(tmp_path):

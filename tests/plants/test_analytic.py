@@ -17,7 +17,8 @@ from bmc.plants.analytic import (
     demo_plant,
 )
 from bmc.plants.two_link import TwoLinkArm
-from bmc.trial import Plant, Reference, TrialLog
+from bmc.trial import Reference, TrialLog
+from helpers import assert_log_layout
 
 
 def quintic(scales=(0.8, 1.2), start_deg=(-30.0, 10.0), duration=2.5, dt=1e-3, phi_deg=80.0):
@@ -170,15 +171,7 @@ def test_reset_axiom_and_log_layout():
     ref = quintic(duration=0.5)
     ff = plant.oracle(ref)
     log = plant.run_trial(ref, ff, HybridController(), trial=3)
-    assert isinstance(plant, Plant)
-    assert log.trial == 3
-    np.testing.assert_array_equal(log.t, ref.t)
-    np.testing.assert_array_equal(log.q_true[0], ref.q[0])
-    np.testing.assert_array_equal(log.qd_true[0], ref.qd[0])
-    np.testing.assert_array_equal(log.feedforward, ff)
-    for name in ("q", "qd", "q_true", "qd_true", "torque", "feedforward", "feedback"):
-        assert getattr(log, name).shape == (ref.n_samples, 2), name
-    np.testing.assert_allclose(log.torque, log.feedforward + log.feedback, rtol=0, atol=1e-12)
+    assert_log_layout(plant, log, ref, ff, trial=3)
 
 
 def test_measurement_noise_levels():

@@ -10,11 +10,12 @@ from bmc.errors import BmcError
 from bmc.motion.paper import table_ii
 from bmc.plants.analytic import AnalyticPlant, PlantConditions
 from bmc.plants.two_link import TwoLinkArm
-from bmc.trial import Plant, Reference
+from bmc.trial import Reference
 
 pytest.importorskip("mujoco")
 
 from bmc.plants.mujoco import MujocoPlant, default_model_path
+from helpers import assert_log_layout
 
 # Both sides evaluate the same closed-form rigid-body terms in double precision on torques of
 # ~20 N·m (rounding ~1e-14 N·m); 1e-9 N·m is the bound, and any wrong term (the smallest,
@@ -175,18 +176,10 @@ def test_own_oracle_tracks_on_mujoco():
 
 def test_protocol_reset_axiom_and_log_layout():
     plant = MujocoPlant(conditions=PlantConditions.noise(seed=2))
-    assert isinstance(plant, Plant)
     ref = reference(4)
     ff = plant.oracle(ref)
     log = plant.run_trial(ref, ff, HybridController(), trial=3)
-    assert log.trial == 3
-    np.testing.assert_array_equal(log.t, ref.t)
-    np.testing.assert_array_equal(log.q_true[0], ref.q[0])
-    np.testing.assert_array_equal(log.qd_true[0], ref.qd[0])
-    np.testing.assert_array_equal(log.feedforward, ff)
-    for name in ("q", "qd", "q_true", "qd_true", "torque", "feedforward", "feedback"):
-        assert getattr(log, name).shape == (ref.n_samples, 2), name
-    np.testing.assert_allclose(log.torque, log.feedforward + log.feedback, rtol=0, atol=1e-12)
+    assert_log_layout(plant, log, ref, ff, trial=3)
     step = 2 * np.pi / plant.conditions.encoder_counts
     # Rounding to the nearest count: at most half a count (plus rounding of q/δ ~1e-16 relative).
     assert np.max(np.abs(log.q - log.q_true)) <= 0.5 * step * (1 + 1e-9)

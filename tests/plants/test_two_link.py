@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from bmc.plants.two_link import TwoLinkArm
+from helpers import pinocchio_two_link
 
 pin = pytest.importorskip("pinocchio")
 
@@ -15,30 +16,10 @@ pin = pytest.importorskip("pinocchio")
 TORQUE_TOL = 1e-10
 
 
-def planar_model(arm: TwoLinkArm):
-    """Two revolute-Z joints in a horizontal plane, joint 2 at ``l1`` along link 1's x axis."""
-    model = pin.Model()
-    model.gravity = pin.Motion.Zero()  # the arm moves in a horizontal plane
-    parent = 0
-    placement = pin.SE3.Identity()
-    for j in range(2):
-        joint = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{j + 1}")
-        # Only the z inertia enters a planar motion about parallel z axes; x, y are set equal.
-        inertia = pin.Inertia(
-            float(arm.mass[j]), np.array([arm.com[j], 0.0, 0.0]), float(arm.inertia[j]) * np.eye(3)
-        )
-        model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
-        parent = joint
-        placement = pin.SE3(np.eye(3), np.array([arm.link_length[0], 0.0, 0.0]))
-    rotor2 = arm.rotor_inertia[1] if arm.joint2_rotor else 0.0
-    model.armature = np.array([arm.rotor_inertia[0], rotor2])  # reflected rotor inertias
-    return model
-
-
 @pytest.mark.parametrize("joint2_rotor", [False, True])
 def test_inverse_dynamics_equals_rnea(joint2_rotor):
     arm = TwoLinkArm(viscous=(0.0, 0.0), coulomb=(0.0, 0.0), joint2_rotor=joint2_rotor)
-    model = planar_model(arm)
+    model = pinocchio_two_link(arm)
     data = model.createData()
     rng = np.random.default_rng(3)
     n = 64
@@ -53,7 +34,7 @@ def test_inverse_dynamics_equals_rnea(joint2_rotor):
 @pytest.mark.parametrize("joint2_rotor", [False, True])
 def test_mass_matrix_equals_crba(joint2_rotor):
     arm = TwoLinkArm(joint2_rotor=joint2_rotor)
-    model = planar_model(arm)
+    model = pinocchio_two_link(arm)
     data = model.createData()
     q = np.random.default_rng(4).uniform(-np.pi, np.pi, (16, 2))
     ours = arm.mass_matrix(q)
@@ -68,7 +49,7 @@ def test_mass_matrix_equals_crba(joint2_rotor):
 def test_rotor_switch_matters():
     """The comparison can fail: joint 2's rotor on one side only breaks it."""
     arm = TwoLinkArm(viscous=(0.0, 0.0), coulomb=(0.0, 0.0), joint2_rotor=True)
-    model = planar_model(TwoLinkArm(joint2_rotor=False))
+    model = pinocchio_two_link(TwoLinkArm(joint2_rotor=False))
     data = model.createData()
     q, qd, qdd = np.array([0.3, 0.5]), np.array([0.1, -0.2]), np.array([1.0, 2.0])
     diff = arm.inverse_dynamics(q, qd, qdd)[0] - pin.rnea(model, data, q, qd, qdd)

@@ -24,7 +24,7 @@ from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import ModelStructure, PaperTwoLink
-from helpers import PACKAGE_DATA, TEST_DATA, relative_error
+from helpers import PACKAGE_DATA, TEST_DATA, pinocchio_two_link, relative_error
 
 pin = pytest.importorskip("pinocchio")
 
@@ -60,25 +60,6 @@ class PinocchioArm:
     def inverse_dynamics(self, q, qd, qdd):
         tau = np.array([pin.rnea(self.model, self.data, *x) for x in zip(q, qd, qdd, strict=True)])
         return tau + self.viscous * qd + self.coulomb * np.sign(qd)
-
-
-def planar_two_link(arm: TwoLinkArm):
-    """TwoLinkArm as a Pinocchio model (as in test_pinocchio.py), Pinocchio's default gravity.
-
-    Both joints turn about z and gravity is along -z: a horizontal arm, gravity has no effect.
-    """
-    model = pin.Model()
-    parent, placement = 0, pin.SE3.Identity()
-    for j in range(2):
-        joint = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{j + 1}")
-        inertia = pin.Inertia(
-            float(arm.mass[j]), np.array([arm.com[j], 0.0, 0.0]), float(arm.inertia[j]) * np.eye(3)
-        )
-        model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
-        parent = joint
-        placement = pin.SE3(np.eye(3), np.array([arm.link_length[0], 0.0, 0.0]))
-    model.armature = np.array([arm.rotor_inertia[0], arm.rotor_inertia[1] * arm.joint2_rotor])
-    return model
 
 
 def randomised(model, seed: int):
@@ -163,7 +144,7 @@ COUNTS = [
 ]
 
 MODELS = {
-    "two_link": lambda: planar_two_link(TwoLinkArm()),
+    "two_link": lambda: pinocchio_two_link(TwoLinkArm(), gravity=True),
     "planar3": lambda: pin.buildModelFromUrdf(str(PLANAR3)),
     "six": pin.buildSampleModelManipulator,
 }
@@ -179,7 +160,7 @@ def test_identifiable_counts(name, rotor, gravity, blocks, unknowns, motions):
 
 
 def test_two_link_names():
-    s = ModelStructure(planar_two_link(TwoLinkArm()))
+    s = ModelStructure(pinocchio_two_link(TwoLinkArm(), gravity=True))
     assert s.unknowns == (
         "Izz[joint1]*eta_ddot",
         "mx[joint2]*eta_ddot",
@@ -259,7 +240,7 @@ def test_gravity_entries_are_constant_in_primitive_time():
 
 def test_two_link_agrees_with_paper_structure(arm):
     basis_motions = two_link_basis()
-    derived = ModelStructure(planar_two_link(arm), rotor_inertia=False)
+    derived = ModelStructure(pinocchio_two_link(arm, gravity=True), rotor_inertia=False)
     assert basis_coverage(derived, basis_motions).suffices
     paper = p_table(exact_basis(arm, basis_motions))  # PaperTwoLink, least squares on 12 rows
     ours = p_table(exact_basis(arm, basis_motions, structure=derived))
@@ -276,8 +257,8 @@ def test_rotor_condition_exact_only_with_rotor_columns():
     rotor columns stays exact, and without them errs like the paper's."""
     arm = TwoLinkArm(joint2_rotor=True)
     basis_motions = two_link_basis()
-    derived = ModelStructure(planar_two_link(arm))
-    no_rotor = ModelStructure(planar_two_link(arm), rotor_inertia=False)
+    derived = ModelStructure(pinocchio_two_link(arm, gravity=True))
+    no_rotor = ModelStructure(pinocchio_two_link(arm, gravity=True), rotor_inertia=False)
     tables = {
         "paper": p_table(exact_basis(arm, basis_motions)),
         "derived": p_table(exact_basis(arm, basis_motions, structure=derived)),
@@ -318,7 +299,7 @@ def test_exact_on_n_joint_arms(n_joints, gravity):
 
 
 def test_basis_coverage():
-    s = ModelStructure(planar_two_link(TwoLinkArm()))
+    s = ModelStructure(pinocchio_two_link(TwoLinkArm(), gravity=True))
     good = basis_coverage(s, two_link_basis())
     assert good.suffices and good.required_motions == 6 and good.n_unknowns == 11
     assert np.all(good.condition < 100)
@@ -341,7 +322,7 @@ def test_mjcf_gives_the_code_model_structure():
     """The shipped MJCF of the two-link arm, read by Pinocchio, has the same structure as the
     model built in code (Pinocchio ignores MJCF's <option gravity>; the arm is horizontal)."""
     from_file = ModelStructure.from_file(PA10_MJCF)
-    in_code = ModelStructure(planar_two_link(TwoLinkArm()))
+    in_code = ModelStructure(pinocchio_two_link(TwoLinkArm(), gravity=True))
     assert from_file.unknowns == in_code.unknowns
     target = table_ii()[0]
     t = np.linspace(0.0, PRIMITIVE.duration, 101)
@@ -503,7 +484,7 @@ def test_cli_compose_and_check_three_joints(three_joint_files, capsys):
 
 
 def test_nonlinear_basis_motion_rejected():
-    s = ModelStructure(planar_two_link(TwoLinkArm()))
+    s = ModelStructure(pinocchio_two_link(TwoLinkArm(), gravity=True))
     motions = [*two_link_basis()[:5], Motion(PRIMITIVE, (1.0, 1.0), (0.0, 0.0),
                                              Polynomial((0.0, 1.0, 0.1)), "nl")]  # fmt: skip
     with pytest.raises(BmcError, match="N_x2 is not zero"):
