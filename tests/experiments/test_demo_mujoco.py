@@ -20,6 +20,7 @@ from bmc.ilc.learner import Learner
 from bmc.ilc.loop import learn
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.mujoco import MujocoPlant, default_model_path
+from helpers import one_motion_spec
 
 # The shipped spec's own budget. Measured on the shipped MJCF (no noise), RMS velocity error of
 # both joints, first -> best trial of 40: a 1.41 -> 7.5e-4 (1,880-fold), b 1.16 -> 5.1e-4
@@ -81,23 +82,15 @@ def test_condition_plants():
 # `bmc demo --plant mujoco`, reduced: 30 trials per learning run, the paper condition beside it.
 # ---------------------------------------------------------------------------------------------
 
-# 30 trials (not 100) keep the test at ~20 s; PD stays worst by 4.7x or more in velocity RMS
-# (measured) since every other method carries a feedforward that learning or identification
-# brought within ~10 % of the torque.
-DEMO_TRIALS = 30
-
 
 @pytest.fixture(scope="module")
-def demo_out(tmp_path_factory):
-    out = tmp_path_factory.mktemp("demo_mujoco")
-    args = ["demo", "--plant", "mujoco", "--conditions", f"paper,{MUJOCO_CONDITION}"]
-    assert main([*args, "--trials", str(DEMO_TRIALS), "--out", str(out)]) == 0
-    return out
+def demo_out(mujoco_demo):
+    return mujoco_demo.out
 
 
-def test_demo_mujoco_rows(demo_out):
+def test_demo_mujoco_rows(demo_out, mujoco_demo):
     metrics = json.loads((demo_out / "metrics.json").read_text())
-    assert metrics["trials"] == DEMO_TRIALS
+    assert metrics["trials"] == mujoco_demo.trials
     conds = metrics["conditions"]
     assert list(conds) == ["paper", MUJOCO_CONDITION]
     assert conds["paper"]["plant"] == "analytic" and conds["paper"]["model"] is None
@@ -132,13 +125,6 @@ def test_demo_mujoco_physics(demo_out):
 # ---------------------------------------------------------------------------------------------
 # `bmc learn --plant mujoco` and the flags' errors.
 # ---------------------------------------------------------------------------------------------
-
-
-def one_motion_spec(path: Path) -> Path:
-    """The shipped spec with motion a only."""
-    head, *blocks = default_spec_path().read_text().split("[[motion]]")
-    path.write_text(head + "[[motion]]" + next(b for b in blocks if 'name = "a"' in b))
-    return path
 
 
 def test_learn_on_mujoco_records_the_model_and_refuses_another_plant_on_resume(tmp_path, capsys):

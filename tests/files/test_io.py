@@ -29,7 +29,7 @@ from bmc.motion.time_scale import Linear, Polynomial
 # A name each TOML writer must escape (quotes, a backslash) with a non-ASCII letter.
 NAME = 'case "1" \\ Ä'
 PRIMITIVE = Quintic(np.deg2rad(80.0), 2.0)
-DATA = Path(__file__).resolve().parents[1] / "src" / "bmc" / "data"
+DATA = Path(__file__).resolve().parents[2] / "src" / "bmc" / "data"
 
 
 def _named(motion: Motion, name: str) -> Motion:

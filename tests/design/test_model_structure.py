@@ -30,13 +30,17 @@ from bmc.motion.time_scale import Linear
 from bmc.plants.mujoco import default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.structure import ModelStructure, PaperTwoLink
-from test_design import edited_envelope
+from helpers import (
+    PACKAGE_DATA,
+    TEST_DATA,
+    assert_one_line_refusal,
+    edited_envelope,
+    relative_error,
+)
 
-from conftest import relative_error
-
-DATA = Path(__file__).resolve().parents[1] / "src" / "bmc" / "data"
+DATA = PACKAGE_DATA
 ROTOR_ENVELOPE = DATA / "design_envelope_rotor.toml"
-PLANAR3 = Path(__file__).resolve().parent / "data" / "planar3.urdf"
+PLANAR3 = TEST_DATA / "planar3.urdf"
 
 # Composition from exact basis torques under the model structure: interpolation of the 1 kHz
 # records and Simpson on the p-table grid, times cond B <= ~50 (measured ~1e-10 of peak); 1e-8
@@ -284,9 +288,7 @@ def _bad(tmp_path, old, new):
 def test_bad_rotor_envelopes_give_one_line_errors(tmp_path, old, new, field):
     with pytest.raises(BmcError) as info:
         load_envelope(_bad(tmp_path, old, new))
-    message = str(info.value)
-    assert "\n" not in message and field in message
-    assert str(tmp_path / "env.toml") in message
+    assert_one_line_refusal(info, field, tmp_path / "env.toml")
 
 
 def test_too_few_reference_motions(tmp_path):

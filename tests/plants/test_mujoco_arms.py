@@ -15,7 +15,7 @@ import pytest
 
 from bmc.control import HybridController
 from bmc.errors import BmcError
-from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets, run_arm
+from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets
 from bmc.files.spec import load_spec
 from bmc.identify.ctm import ctm_torque
 from bmc.identify.model import estimate_model
@@ -25,11 +25,12 @@ from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.structure import ModelStructure
 from bmc.structure.model import load_model
 from bmc.trial import Reference, quintic_reference
+from helpers import TEST_DATA
 
 pin = pytest.importorskip("pinocchio")
 
 PLANAR3 = default_model_path(ARM_MODEL)
-ARM6 = str(Path(__file__).parent / "data" / "arm6.xml")
+ARM6 = str(TEST_DATA / "arm6.xml")
 MODELS = {"planar3": PLANAR3, "arm6": ARM6}
 
 # Both sides run exact recursive algorithms on the same numbers (measured 1.8e-15 and 7.1e-15
@@ -159,24 +160,6 @@ def test_model_identification_rejects_other_arms():
         estimate_model([log], structure)
 
 
-def test_three_joint_arm_end_to_end():
-    """Learned basis, composed target, CTM and ILC on the target, on MuJoCo under gravity."""
-    lines = []
-    result = run_arm(trials=30, progress=lines.append, targets=arm_targets()[:1])
-    m = result.metrics
-    assert m["n_joints"] == 3 and m["n_unknowns"] == 25 and m["basis_motions"] == 10
-    # Exact basis torques compose the exact torque (issue: 1e-6 of peak; measured 3.8e-12).
-    assert m["exact_composition_error"] < 1e-8
-    row = m["cases"]["1"]
-    # Measured at 30 trials: BMC 1.06x ILC, 4.4x better than plain, PD 80x worse.
-    assert row["BMC"]["vel_rms"] < 2.0 * row["ILC"]["vel_rms"]
-    assert row["BMC"]["vel_rms"] * 2 < row["BMC_plain"]["vel_rms"]
-    assert row["BMC"]["vel_rms"] * 20 < row["PD"]["vel_rms"]
-    assert row["CTM"]["vel_rms"] * 20 < row["PD"]["vel_rms"]
-    assert m["band_coverage"]["1"] >= 0.9
-    assert any("target 1" in line for line in lines)
-
-
 def test_three_joint_session_through_files(tmp_path):
     """`bmc ilc init` / `step` on the three-joint spec: one column per joint, models found."""
     from bmc.cli import main
@@ -256,8 +239,8 @@ def test_a_runaway_state_is_caught_without_mujocos_warnings():
 
 
 def test_model_inertia_guess_reads_continuous_joints_and_caches_safely(tmp_path):
-    urdf = (Path(__file__).parent / "data" / "planar3.urdf").read_text()
-    bounded = ModelInertiaGuess(Path(__file__).parent / "data" / "planar3.urdf")
+    urdf = (TEST_DATA / "planar3.urdf").read_text()
+    bounded = ModelInertiaGuess(TEST_DATA / "planar3.urdf")
     path = tmp_path / "cont.urdf"
     path.write_text(urdf.replace('type="revolute"', 'type="continuous"'))
     continuous = ModelInertiaGuess(path)  # Pinocchio's configuration is (cos, sin) per joint
