@@ -8,6 +8,7 @@ part: ``3`` and ``3.0`` (as a TOML file may write it) are both 3; ``3.5`` and ``
 from __future__ import annotations
 
 import math
+import reprlib
 from collections.abc import Callable
 
 import numpy as np
@@ -61,11 +62,11 @@ def number(
     -------
     float
     """
-    ok = isinstance(value, _REAL) and not isinstance(value, bool | np.bool_)
-    ok = ok and math.isfinite(value) and (value > low if low_open else value >= low)
+    ok = isinstance(value, _REAL) and not isinstance(value, bool | np.bool_) and _finite(value)
+    ok = ok and (value > low if low_open else value >= low)
     if not (ok and value <= high):
         raise BmcError(f"{name}: expected {_span('a number', low, high, low_open, unit)}, "
-                       f"got {value!r}")  # fmt: skip
+                       f"got {reprlib.repr(value)}")  # fmt: skip
     return float(value)
 
 
@@ -87,12 +88,20 @@ def integer(name: str, value, *, low: int = 0, high: int | None = None) -> int:
     -------
     int
     """
-    ok = isinstance(value, _REAL) and not isinstance(value, bool | np.bool_)
-    ok = ok and math.isfinite(value) and value == int(value)
+    ok = isinstance(value, _REAL) and not isinstance(value, bool | np.bool_) and _finite(value)
+    ok = ok and value == int(value)
     if not (ok and value >= low and (high is None or value <= high)):
         span = f">= {low}" if high is None else f"in [{low}, {high}]"
-        raise BmcError(f"{name}: expected an integer {span}, got {value!r}")
+        raise BmcError(f"{name}: expected an integer {span}, got {reprlib.repr(value)}")
     return int(value)
+
+
+def _finite(value) -> bool:
+    """A finite number, and an int that a double can hold (``10**400`` is not)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def _span(what: str, low: float, high: float, low_open: bool, unit: str) -> str:

@@ -27,8 +27,14 @@ from bmc.design.objective import (
 from bmc.errors import BmcError
 from bmc.motion.motion import Motion
 from bmc.motion.time_scale import Linear
+from bmc.numerics.rounding import significant
 
-__all__ = ["Design", "design_basis"]
+__all__ = ["DESIGN_DIGITS", "Design", "design_basis"]
+
+#: Significant digits of a designed motion's numbers: the search puts motions on a grid whose
+#: products leave noise in the 13th digit and beyond; 12 digits keep the grid's values (and the
+#: spec file writes them so).
+DESIGN_DIGITS = 12
 
 # The penalised objective of a candidate with an empty interval: above log(_SINGULAR_GAIN).
 _INFEASIBLE = 40.0
@@ -100,9 +106,9 @@ def _round_inward(envelope: Envelope, params: np.ndarray) -> list[Motion]:
         out.append(
             Motion.from_degrees(
                 envelope.primitive,
-                [float(f"{v:.12g}") for v in scales],
-                [float(f"{v:.12g}") for v in start_deg],
-                Linear(float(f"{rate:.12g}")),
+                significant(scales, DESIGN_DIGITS),
+                significant(start_deg, DESIGN_DIGITS),
+                Linear(*significant([rate], DESIGN_DIGITS)),
                 chr(ord("a") + i),
             )
         )

@@ -30,6 +30,7 @@ from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
 from bmc.files.basis import save_basis
 from bmc.files.checkpoint import StateFolder
+from bmc.files.names import file_stem
 from bmc.files.spec import default_spec_path, load_spec
 from bmc.ilc.laws import ModelInertiaGuess, torque_error
 from bmc.ilc.learner import Learner, LearningResult
@@ -279,7 +280,7 @@ def run(
             learner,
             spec.controller,
             checkpoint=StateFolder(
-                out / "checkpoints" / motion.name, reference.t, reference.n_joints, meta
+                out / "checkpoints" / file_stem(motion.name), reference.t, reference.n_joints, meta
             ),
             progress=progress,
             label=f"motion {motion.name}",

@@ -19,8 +19,9 @@ from bmc.files.columns import (
 )
 from bmc.files.names import file_stem
 from bmc.files.target import _motion, _motion_table, _primitive, _primitive_table
-from bmc.files.toml import _FILE_DIGITS, _load_toml, _significant, _Table, _toml_text
+from bmc.files.toml import _FILE_DIGITS, _load_toml, _Table, _toml_text
 from bmc.motion.motion import Motion
+from bmc.numerics.rounding import significant
 from bmc.structure import ModelStructure, PaperTwoLink, Structure, TimeScaleOnly
 
 __all__ = ["file_reference", "load_basis", "save_basis"]
@@ -62,7 +63,7 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
         write_csv(path.parent / f"{stem}.csv", cols)
         table = {**_motion_table(m, _FILE_DIGITS), "data": f"{stem}.csv"}
         if b.tau_error is not None:
-            table["tau_error_Nm"] = _significant(b.tau_error, _FILE_DIGITS)
+            table["tau_error_Nm"] = significant(b.tau_error, _FILE_DIGITS)
         doc["motion"].append(table)
     atomic_write(path, _toml_text(doc))
 

@@ -20,13 +20,15 @@ from bmc.design.envelope import (
 from bmc.design.objective import (
     DEFAULT_SAMPLES,
 )
+from bmc.design.search import DESIGN_DIGITS
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.basis import _structure, _structure_table, file_reference
 from bmc.files.target import _motion, _motion_table, _primitive, _primitive_table, _time_scale
-from bmc.files.toml import _DESIGN_DIGITS, _load_toml, _significant, _Table, _toml_text
+from bmc.files.toml import _load_toml, _Table, _toml_text
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear
+from bmc.numerics.rounding import significant
 from bmc.structure import Structure
 
 __all__ = ["load_envelope", "spec_text"]
@@ -208,7 +210,7 @@ def spec_text(
     str
         TOML that :func:`bmc.files.spec.load_spec` reads.
     """
-    doc: dict = {"primitive": _primitive_table(envelope.primitive, _DESIGN_DIGITS)}
+    doc: dict = {"primitive": _primitive_table(envelope.primitive, DESIGN_DIGITS)}
     for name, table in _learning_tables(envelope).items():
         if table is None:
             continue
@@ -223,8 +225,8 @@ def spec_text(
     for m in motions:
         if not isinstance(m.time_scale, Linear):
             raise BmcError(f"motion {m.name!r}: expected a linear time scale (eq. 23)")
-        table = _motion_table(m, _DESIGN_DIGITS)
-        [table["time_scale"]["rate"]] = _significant([m.time_scale.rate], _DESIGN_DIGITS)
+        table = _motion_table(m, DESIGN_DIGITS)
+        [table["time_scale"]["rate"]] = significant([m.time_scale.rate], DESIGN_DIGITS)
         doc["motion"].append(table)
     return _toml_text(doc, header)
 

@@ -10,10 +10,11 @@ import numpy as np
 
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.atomic import atomic_write
-from bmc.files.toml import _FILE_DIGITS, _load_toml, _significant, _Table, _toml_text
+from bmc.files.toml import _FILE_DIGITS, _load_toml, _Table, _toml_text
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive, Quintic
 from bmc.motion.time_scale import Linear, Polynomial, TimeScale
+from bmc.numerics.rounding import significant
 
 __all__ = ["load_target", "save_target"]
 
@@ -46,8 +47,8 @@ def _motion_table(motion: Motion, digits: int) -> dict:
     """A motion's table in a target, manifest or spec; scales and starts to ``digits`` digits."""
     return {
         "name": motion.name,
-        "scales": _significant(motion.scales, digits),
-        "start_deg": _significant(np.rad2deg(motion.start), digits),
+        "scales": significant(motion.scales, digits),
+        "start_deg": significant(np.rad2deg(motion.start), digits),
         "time_scale": _time_scale_table(motion.time_scale),
     }
 
@@ -58,7 +59,7 @@ def _primitive_table(primitive: Primitive, digits: int | None = None) -> dict:
         raise BmcError(f"primitive: only the quintic has a file form, got {primitive!r}")
     amplitude = math.degrees(primitive.amplitude)
     if digits is not None:
-        [amplitude] = _significant([amplitude], digits)
+        [amplitude] = significant([amplitude], digits)
     return {"kind": "quintic", "amplitude_deg": amplitude, "duration_s": float(primitive.duration)}
 
 

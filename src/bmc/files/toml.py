@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import reprlib
 import tomllib
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import tomli_w
@@ -37,17 +37,9 @@ __all__ = []
 # Motions in targets and manifests: 15 digits drop the noise of a degree-radian round trip
 # (-29.999999999999996 -> -30.0) and keep every digit a person or the p-table needs.
 _FILE_DIGITS = 15
-# Designed motions: the optimiser puts them on a grid (bmc.design.search), whose products leave
-# noise in the 13th digit and beyond; 12 digits write the grid's values, as the designer rounds.
-_DESIGN_DIGITS = 12
 
 
 # Writing
-
-
-def _significant(values: Iterable[float], digits: int) -> list[float]:
-    """``values`` rounded to ``digits`` significant digits, as plain floats."""
-    return [float(f"{float(v):.{digits}g}") for v in values]
 
 
 def _comments(header: Sequence[str]) -> str:
