@@ -15,9 +15,9 @@ from bmc.compose import compose, p_table
 from bmc.design.envelope import Envelope
 from bmc.design.objective import (
     _population_worst,
-    amplification,
     population_regressors,
     start_dependence,
+    worst_case_gain,
 )
 from bmc.design.search import _objective_data, design_basis
 from bmc.errors import BmcError
@@ -73,8 +73,8 @@ def test_rotor_design_beats_the_basis_bmc_rotor_used(rotor):
     motions = load_spec(out).motions
     assert len(motions) == env.n_motions == 7 and env.least_motions == 6
     kw = {"samples": 101, "structure": env.structure}
-    design = amplification(motions, env.targets, **kw)
-    before = amplification(env.reference, env.targets, **kw)
+    design = worst_case_gain(motions, env.targets, **kw)
+    before = worst_case_gain(env.reference, env.targets, **kw)
     # Measured on the 101-sample grid: 2.58 against 15.7 (6.1x); max cond B 47 against 284.
     # 3x and cond below 100 leave room for another optimum of the same short search.
     assert design.worst * 3 < before.worst
@@ -120,7 +120,7 @@ def test_rotor_design_composes_the_rotor_arm_exactly(rotor):
         assert relative_error(compose(paper, target).tau, exact) > 1e-4
 
 
-def test_model_kernel_agrees_with_amplification():
+def test_model_kernel_agrees_with_worst_case_gain():
     env = load_envelope(ROTOR_ENVELOPE)
     data = _objective_data(env)
     rng = np.random.default_rng(3)
@@ -135,7 +135,7 @@ def test_model_kernel_agrees_with_amplification():
         b = population_regressors(env.structure, env.primitive, params, data.t)
         sigma = np.tile(env.basis_error, len(basis))  # the reference has six motions
         kernel = _population_worst(b, data.n1, data.n2, sigma, data.dt)[0]
-        expected = amplification(basis, env.targets, samples=env.samples, structure=env.structure)
+        expected = worst_case_gain(basis, env.targets, samples=env.samples, structure=env.structure)
         # Cholesky of B^T B against the SVD: cond(B)^2 eps, below 1e-10 for cond B < 300
         # (measured 5e-14).
         assert kernel == pytest.approx(expected.worst, rel=1e-7)
@@ -219,7 +219,7 @@ def test_three_joint_design(tmp_path):
     assert env.comparison() is None  # no reference listed, and Table I has two joints
     design = design_basis(env)  # a short search: for behaviour, not for quality
     assert design.reference is None
-    assert np.isfinite(design.amplification.worst)
+    assert np.isfinite(design.worst_case_gain.worst)
     for m in design.motions:
         assert m.n_joints == 3 and env.violations(m) == ""
     # The start that does not enter N_x1 is the middle of its feasible interval.

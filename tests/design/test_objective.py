@@ -9,9 +9,9 @@ from scipy.integrate import quad_vec
 
 from bmc.design.objective import (
     _population_worst,
-    amplification,
     population_regressors,
     start_dependence,
+    worst_case_gain,
 )
 from bmc.design.search import _objective_data
 from bmc.errors import BmcError
@@ -41,7 +41,7 @@ def test_objective_matches_direct_computation(five):
     basis = table_i()
     if five:  # more motions than the minimum: the least-squares pseudo-inverse
         basis.append(Motion.from_degrees(PRIMITIVE, (-0.7, 0.5), (20.0, -40.0), Linear(1.7), "e"))
-    amp = amplification(basis, table_ii())
+    amp = worst_case_gain(basis, table_ii())
     for k, target in enumerate(table_ii()):
         for i in (0, 26, 65, 100):  # t = 0, 0.52, 1.3, 2 s on the 101-sample grid
             instant, integral = _direct(basis, target, amp.t[i])
@@ -62,7 +62,7 @@ def _params(basis):
     return np.array([[(*m.scales, *m.start, m.time_scale.rate) for m in basis]])
 
 
-def test_optimiser_kernel_agrees_with_amplification():
+def test_optimiser_kernel_agrees_with_worst_case_gain():
     env = load_envelope(SHIPPED)
     data = _objective_data(env)
     rng = np.random.default_rng(1)
@@ -70,7 +70,7 @@ def test_optimiser_kernel_agrees_with_amplification():
         b = population_regressors(env.structure, env.primitive, _params(basis), data.t)
         kernel = _population_worst(b, data.n1, data.n2, data.sigma, data.dt)[0]
         # Cholesky of B^T B loses cond(B)^2 eps (~4e-9 for Table I) against the SVD.
-        assert kernel == pytest.approx(amplification(basis, env.targets).worst, rel=1e-7)
+        assert kernel == pytest.approx(worst_case_gain(basis, env.targets).worst, rel=1e-7)
 
 
 def test_population_regressors_are_eq_20():
@@ -96,11 +96,11 @@ def _random_basis_motion(rng, i):
     return Motion.from_degrees(PRIMITIVE, scales, start, Linear(rng.uniform(0.6, 2.0)), f"r{i}")
 
 
-def test_amplification_refuses_bad_bases():
+def test_worst_case_gain_refuses_bad_bases():
     with pytest.raises(BmcError, match="at least 4 motions"):
-        amplification(table_i()[:3], table_ii())
+        worst_case_gain(table_i()[:3], table_ii())
     curved = Motion.from_degrees(
         PRIMITIVE, (1.0, 1.0), (0.0, 0.0), Polynomial((0.0, 1.0, 0.1)), "curved"
     )
     with pytest.raises(BmcError, match="beta = 0"):
-        amplification([*table_i()[:3], curved], table_ii())
+        worst_case_gain([*table_i()[:3], curved], table_ii())

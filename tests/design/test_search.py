@@ -11,7 +11,7 @@ import pytest
 from bmc.cli.design import main_design
 from bmc.compose import compose, p_table
 from bmc.design.envelope import paper_basis
-from bmc.design.objective import amplification
+from bmc.design.objective import worst_case_gain
 from bmc.design.search import design_basis
 from bmc.experiments.exact import exact_basis, exact_torque
 from bmc.files.envelope import load_envelope
@@ -36,8 +36,8 @@ def designed(tmp_path_factory):
 def test_design_beats_table_i_for_table_ii(designed):
     _, out, _ = designed
     spec = load_spec(out)
-    design = amplification(spec.motions, table_ii())
-    paper = amplification(table_i(), table_ii())
+    design = worst_case_gain(spec.motions, table_ii())
+    paper = worst_case_gain(table_i(), table_ii())
     # Measured: design 3.2, Table I 467 (148x); max cond B 31 against 4,249. "Several times"
     # with a wide margin for another optimum of the same search: 20x and cond below 200.
     assert design.worst * 20 < paper.worst
@@ -81,8 +81,8 @@ def test_spec_loads_and_composes_table_ii_exactly(designed):
 def test_summary_names_both_objectives(designed):
     env, out, lines = designed
     text = "\n".join(lines)
-    design = amplification(load_spec(out).motions, env.targets)
-    paper = amplification(paper_basis(env.primitive), env.targets)
+    design = worst_case_gain(load_spec(out).motions, env.targets)
+    paper = worst_case_gain(paper_basis(env.primitive), env.targets)
     assert f"design: worst-case noise amplification {design.worst:.4g}" in text
     assert f"paper's Table I basis: worst-case noise amplification {paper.worst:.4g}" in text
     assert f"max cond B(t) {paper.max_condition:.4g}" in text
@@ -100,7 +100,7 @@ def test_design_is_deterministic_and_least_squares_works():
     env = _small(load_envelope(SHIPPED), n_motions=5)
     first, second = design_basis(env), design_basis(env)
     assert [m == n for m, n in zip(first.motions, second.motions, strict=True)] == [True] * 5
-    assert first.amplification.worst == second.amplification.worst
+    assert first.worst_case_gain.worst == second.worst_case_gain.worst
     other = design_basis(dataclasses.replace(env, seed=1))
     assert not all(m == n for m, n in zip(first.motions, other.motions, strict=True))
 

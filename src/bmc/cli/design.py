@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from bmc.cli.parser import add_design_parser
-from bmc.design.objective import Amplification
+from bmc.design.objective import WorstCaseGain
 from bmc.design.search import design_basis
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
@@ -32,7 +32,7 @@ __all__ = ["add_design_parser", "main_design", "run"]
 # The command
 
 
-def _summary(label: str, amp: Amplification) -> str:
+def _summary(label: str, amp: WorstCaseGain) -> str:
     name, at = amp.worst_at
     return (
         f"{label}: worst-case noise amplification {amp.worst:.4g} (target {name!r} at "
@@ -87,13 +87,13 @@ def main_design(
         f"(seed {envelope.seed}, {envelope.max_iterations} generations)"
     )
     design = design_basis(envelope, progress=sys.stderr)
-    lines = [_summary("design", design.amplification)]
+    lines = [_summary("design", design.worst_case_gain)]
     comparison = envelope.comparison()
     if comparison is not None:
         label = comparison[0]
         lines.append(_summary(label, design.reference))
         short = "Table I" if label.endswith("Table I basis") else f"the {label}"
-        ratio = design.reference.worst / design.amplification.worst
+        ratio = design.reference.worst / design.worst_case_gain.worst
         lines.append(f"the design amplifies basis-torque errors {ratio:.3g}x less than {short}")
     header = [
         f"Basis motions designed by `bmc design` from {Path(envelope_path).name} "

@@ -10,12 +10,13 @@ from bmc.design.envelope import (
 from bmc.design.objective import (
     DEFAULT_SAMPLES,
     START_RTOL,
-    Amplification,
-    amplification,
+    WorstCaseGain,
     population_regressors,
     start_dependence,
+    worst_case_gain,
 )
 from bmc.design.search import (
+    DESIGN_DIGITS,
     Design,
     design_basis,
 )
@@ -24,14 +25,15 @@ __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
     "DEFAULT_SAMPLES",
     "DEFAULT_SCALE_ABS_MIN",
+    "DESIGN_DIGITS",
     "START_RTOL",
-    "Amplification",
     "Design",
     "Envelope",
     "TargetRange",
-    "amplification",
+    "WorstCaseGain",
     "design_basis",
     "paper_basis",
     "population_regressors",
     "start_dependence",
+    "worst_case_gain",
 ]

@@ -21,10 +21,10 @@ from bmc.validation import finite_array, set_fields
 __all__ = [
     "DEFAULT_SAMPLES",
     "START_RTOL",
-    "Amplification",
-    "amplification",
+    "WorstCaseGain",
     "population_regressors",
     "start_dependence",
+    "worst_case_gain",
 ]
 
 _START_SHIFT = 1.0
@@ -52,8 +52,8 @@ _SINGULAR_GAIN = 1e12
 
 
 @dataclass(frozen=True, eq=False)
-class Amplification:
-    """Noise amplification ``g_x(t)`` of a basis for a set of targets (see the module docstring).
+class WorstCaseGain:
+    """The worst-case 2-norm noise gain ``g_x(t)`` of a basis for a set of targets (eq. 24-25).
 
     Parameters
     ----------
@@ -77,19 +77,19 @@ class Amplification:
     targets: tuple[str, ...]
 
     def __post_init__(self) -> None:
-        t = finite_array("Amplification.t", self.t, (None,))
+        t = finite_array("WorstCaseGain.t", self.t, (None,))
         k = len(self.targets)
         set_fields(self, t=t)
         for name in ("instant", "integral"):
             value = np.array(getattr(self, name), dtype=float)
             if value.shape != (k, t.size):
                 raise BmcError(
-                    f"Amplification.{name}: expected shape ({k}, {t.size}), got {value.shape}"
+                    f"WorstCaseGain.{name}: expected shape ({k}, {t.size}), got {value.shape}"
                 )
             object.__setattr__(self, name, value)
         cond = np.array(self.condition, dtype=float)
         if cond.shape != t.shape:
-            raise BmcError(f"Amplification.condition: expected shape ({t.size},), got {cond.shape}")
+            raise BmcError(f"WorstCaseGain.condition: expected shape ({t.size},), got {cond.shape}")
         set_fields(self, condition=cond)
 
     @property
@@ -134,14 +134,14 @@ class Amplification:
         return float(np.max(self.condition))
 
 
-def amplification(
+def worst_case_gain(
     basis: Sequence[Motion],
     targets: Sequence[Motion],
     *,
     samples: int = DEFAULT_SAMPLES,
     basis_error=None,
     structure: Structure | None = None,
-) -> Amplification:
+) -> WorstCaseGain:
     """Noise amplification of a basis for targets (module docstring), by SVD pseudo-inverses.
 
     Parameters
@@ -161,16 +161,16 @@ def amplification(
 
     Returns
     -------
-    Amplification
+    WorstCaseGain
     """
     structure = structure or PaperTwoLink()
     basis, targets = list(basis), list(targets)
     if not basis or not targets:
-        raise BmcError("amplification: expected one or more basis motions and targets")
+        raise BmcError("worst_case_gain: expected one or more basis motions and targets")
     nj = structure.n_joints
     if len(basis) * nj < structure.n_unknowns:
         raise BmcError(
-            f"amplification: {len(basis)} basis motions give {len(basis) * nj} equations for "
+            f"worst_case_gain: {len(basis)} basis motions give {len(basis) * nj} equations for "
             f"{structure.n_unknowns} unknowns; expected at least "
             f"{math.ceil(structure.n_unknowns / nj)} motions"
         )
@@ -205,7 +205,7 @@ def amplification(
         n1, n2 = structure.regressors(x, t)
         inst.append(np.linalg.norm(n1 @ pinv, 2, axis=(1, 2)))
         integ.append(np.linalg.norm(n2 @ integral, 2, axis=(1, 2)))
-    return Amplification(
+    return WorstCaseGain(
         t, np.array(inst), np.array(integ), np.where(np.isfinite(cond), cond, np.inf),
         tuple(x.name for x in targets),
     )  # fmt: skip

@@ -19,10 +19,10 @@ from bmc.design.envelope import (
     _start_interval,
 )
 from bmc.design.objective import (
-    Amplification,
+    WorstCaseGain,
     _population_worst,
-    amplification,
     population_regressors,
+    worst_case_gain,
 )
 from bmc.errors import BmcError
 from bmc.motion.motion import Motion
@@ -52,9 +52,9 @@ class Design:
         What it was designed within and for.
     motions : tuple of Motion
         The designed basis motions, named ``"a"``, ``"b"``, …, linear time scales.
-    amplification : Amplification
+    worst_case_gain : WorstCaseGain
         Of the design for the envelope's targets.
-    reference : Amplification or None
+    reference : WorstCaseGain or None
         Of the envelope's comparison basis (:meth:`Envelope.comparison`: Table I on the
         envelope's primitive under the paper structure by default) for the same targets, under
         the same structure; ``None`` without one.
@@ -66,8 +66,8 @@ class Design:
 
     envelope: Envelope
     motions: tuple[Motion, ...]
-    amplification: Amplification
-    reference: Amplification | None
+    worst_case_gain: WorstCaseGain
+    reference: WorstCaseGain | None
     evaluations: int
     seconds: float
 
@@ -244,8 +244,8 @@ def design_basis(envelope: Envelope, *, progress: TextIO | None = None) -> Desig
     return Design(
         envelope,
         motions,
-        amplification(motions, envelope.targets, **kwargs),
-        None if comparison is None else amplification(comparison[1], envelope.targets, **kwargs),
+        worst_case_gain(motions, envelope.targets, **kwargs),
+        None if comparison is None else worst_case_gain(comparison[1], envelope.targets, **kwargs),
         evaluations,
         seconds,
     )
