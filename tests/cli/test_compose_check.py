@@ -101,6 +101,8 @@ def _basis_with(tmp_path, files, edit_manifest=None, edit_csv=None, name="a"):
     dst = tmp_path / "edited"
     dst.mkdir()
     for f in src.iterdir():
+        if f.suffix == ".npz":  # a p-table cache an earlier compose left: the copy makes its own
+            continue
         text = f.read_text()
         if f.name == "basis.toml" and edit_manifest:
             text, before = edit_manifest(text), text
