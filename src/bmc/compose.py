@@ -26,6 +26,11 @@ from bmc.validation import finite_array
 
 __all__ = ["Composition", "PTable", "compose", "compose_many", "p_table"]
 
+# A grid whose samples lie within this fraction of a step of t_0 + k h is uniform: linspace
+# misplaces them by rounding (~1e-16), and weights computed from k h then agree with those of the
+# samples themselves to rounding (the fused pass of eq. 27 needs a uniform grid).
+_UNIFORM_TOLERANCE = 1e-12
+
 
 @dataclass(frozen=True, eq=False)
 class PTable:
@@ -68,6 +73,11 @@ class PTable:
         if cond.shape != t.shape:
             raise BmcError(f"p-table condition: expected shape ({t.size},), got {cond.shape}")
         object.__setattr__(self, "condition", cond)
+        step = (t[-1] - t[0]) / (t.size - 1)
+        ideal = t[0] + step * np.arange(t.size)
+        object.__setattr__(
+            self, "_uniform", bool(np.max(np.abs(t - ideal)) <= _UNIFORM_TOLERANCE * step)
+        )
 
     @classmethod
     def from_p(
@@ -269,10 +279,18 @@ def compose(table: PTable, target: Motion, rate: float = 1000.0) -> Composition:
     """
     _check_target(table, target)
     real = real_time_grid(target.duration, rate)
-    prim = target.primitive_time(real)
-    at = stencil(table.t, prim)
-    stacked = table.structure.stacked_regressors(target, prim)
-    tau, condition = _eq27(at.index, at.weight, table.series, table.condition, stacked)
+    fused = None
+    if table._uniform:
+        fused = table.structure.fused_eq27(
+            target, real, grid_t=table.t, series=table.series, condition=table.condition
+        )
+    if fused is None:
+        prim = target.primitive_time(real)
+        at = stencil(table.t, prim)
+        stacked = table.structure.stacked_regressors(target, prim)
+        tau, condition = _eq27(at.index, at.weight, table.series, table.condition, stacked)
+    else:
+        prim, tau, condition = fused
     return Composition(target, real, prim, tau, condition)
 
 

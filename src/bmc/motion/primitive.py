@@ -15,7 +15,35 @@ import numpy as np
 from bmc.errors import BmcError
 from bmc.validation import check_derivatives, set_fields
 
-__all__ = ["CallablePrimitive", "Primitive", "Quintic"]
+__all__ = ["CallablePrimitive", "Primitive", "Quintic", "quintic_at"]
+
+
+@numba.njit(cache=True)
+def quintic_at(phi, big_t, t):  # pragma: no cover - compiled
+    """Eq. (6) and its two derivatives at one primitive time (the one copy of the formula).
+
+    Parameters
+    ----------
+    phi : float
+        Amplitude, rad.
+    big_t : float
+        Duration ``T``, s.
+    t : float
+        Primitive time, s.
+
+    Returns
+    -------
+    eta, eta_dot, eta_ddot : float
+        rad, rad/s, rad/s².
+    """
+    s = t / big_t
+    # Factored forms: exactly 0 speed and acceleration at s = 0 and s = 1 (the motion is at
+    # rest there, and sgn(eta_dot) must be 0), which Horner's rule would miss by rounding.
+    return (
+        phi * (s * s * s) * (10.0 + s * (-15.0 + 6.0 * s)),
+        phi / big_t * (s * s) * (30.0 + s * (-60.0 + 30.0 * s)),
+        phi / big_t**2 * s * (60.0 + s * (-180.0 + 120.0 * s)),
+    )
 
 
 @numba.njit(cache=True)
@@ -24,14 +52,8 @@ def _quintic(phi, big_t, t):  # pragma: no cover - compiled
     eta = np.empty_like(t)
     eta_dot = np.empty_like(t)
     eta_ddot = np.empty_like(t)
-    speed, accel = phi / big_t, phi / big_t**2
     for i in range(t.size):
-        s = t[i] / big_t
-        # Factored forms: exactly 0 speed and acceleration at s = 0 and s = 1 (the motion is at
-        # rest there, and sgn(eta_dot) must be 0), which Horner's rule would miss by rounding.
-        eta[i] = phi * (s * s * s) * (10.0 + s * (-15.0 + 6.0 * s))
-        eta_dot[i] = speed * (s * s) * (30.0 + s * (-60.0 + 30.0 * s))
-        eta_ddot[i] = accel * s * (60.0 + s * (-180.0 + 120.0 * s))
+        eta[i], eta_dot[i], eta_ddot[i] = quintic_at(phi, big_t, t[i])
     return eta, eta_dot, eta_ddot
 
 

@@ -10,20 +10,137 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from bmc.errors import BmcError
 from bmc.numerics.interp import linear
-from bmc.numerics.poly import NEWTON_ERROR, horner, newton_inverse
+from bmc.numerics.poly import NEWTON_ERROR, horner, horner_at, newton_inverse
 from bmc.validation import check_derivatives, finite_array, set_fields
 
-__all__ = ["CallableTimeScale", "Linear", "Polynomial", "TimeScale"]
+__all__ = [
+    "INVERSE_FAILURE",
+    "CallableTimeScale",
+    "Linear",
+    "Polynomial",
+    "TimeScale",
+    "invert_polynomial",
+    "refine_inverse",
+    "snapped",
+]
 
 # Condition (9)(i) holds when |r(0)| is below this, s: rounding of coefficients, not a shift.
 _ORIGIN_TOLERANCE_S = 1e-12
 
 # Newton steps at most when inverting r(t); a C² time scale converges in a handful.
 _NEWTON_STEPS = 50
+
+# Samples of the table of r on [0, T] whose linear interpolation starts Newton within ~1e-5 s.
+_INVERSE_TABLE_SAMPLES = 257
+
+
+@numba.njit(cache=True, error_model="numpy")
+def refine_inverse(coefficients, real, t, end, duration, work):  # pragma: no cover - compiled
+    """Primitive times at which a polynomial time scale ``r(t)`` equals real times, from guesses.
+
+    A linear ``r`` (two coefficients) is inverted exactly; a higher degree by Newton's method
+    from the guesses, to 1e-13 s or better. Real times within rounding of ``0`` or ``r(T)`` map
+    to the ends, where the motion is at rest.
+
+    Parameters
+    ----------
+    coefficients : numpy.ndarray, shape (K,)
+        ``r``'s coefficients, lowest power first, ``K >= 2``, increasing on ``[0, T]``.
+    real : numpy.ndarray, shape (M,)
+        Real times in ``[0, r(T)]``, s.
+    t : numpy.ndarray, shape (M,)
+        Guesses (unused for a linear ``r``); overwritten by the primitive times in ``[0, T]``, s.
+    end : float
+        ``r(T)``, s.
+    duration : float
+        The primitive's duration ``T``, s.
+    work : numpy.ndarray, shape (4, >= M)
+        Scratch space for Newton's method.
+
+    Returns
+    -------
+    bool
+        Whether Newton's method converged at every real time (always, for a linear ``r``).
+    """
+    if coefficients.size == 2:
+        for i in range(real.size):
+            t[i] = min(max((real[i] - coefficients[0]) / coefficients[1], 0.0), duration)
+        return True
+    converged = newton_inverse(coefficients, real, t, duration, _NEWTON_STEPS, work)
+    for i in range(real.size):
+        t[i] = snapped(real[i], t[i], end, duration)
+    return converged
+
+
+@numba.njit(cache=True, error_model="numpy")
+def invert_polynomial(coefficients, real, duration):  # pragma: no cover - compiled
+    """:func:`refine_inverse` from guesses interpolated in a table of ``r``'s inverse.
+
+    Parameters
+    ----------
+    coefficients : numpy.ndarray, shape (K,)
+        ``r``'s coefficients, lowest power first, ``K >= 2``, increasing on ``[0, T]``.
+    real : numpy.ndarray, shape (M,)
+        Real times in ``[0, r(T)]``, s, in any order.
+    duration : float
+        The primitive's duration ``T``, s.
+
+    Returns
+    -------
+    t : numpy.ndarray, shape (M,)
+        Primitive times in ``[0, T]``, s.
+    converged : bool
+        Whether Newton's method converged at every real time.
+    """
+    grid = np.linspace(0.0, duration, _INVERSE_TABLE_SAMPLES)
+    # Linear interpolation of the inverse table starts Newton within ~1e-5 s of the root.
+    t = linear(horner(coefficients, grid)[0], grid, real)
+    end = horner_at(coefficients, duration)[0]
+    converged = refine_inverse(coefficients, real, t, end, duration, np.empty((4, real.size)))
+    return t, converged
+
+
+@numba.njit(cache=True)
+def snapped(real, t, end, duration):  # pragma: no cover - compiled
+    """``t`` clipped to ``[0, T]``, or the end itself for a real time at ``0`` or ``r(T)``.
+
+    Parameters
+    ----------
+    real : float
+        Real time, s.
+    t : float
+        Its primitive time, s.
+    end : float
+        ``r(T)``, s.
+    duration : float
+        ``T``, s.
+
+    Returns
+    -------
+    float
+    """
+    # Real times at the ends to rounding are the ends: there the motion is at rest.
+    snap = 1e-12 * max(end, 1.0)
+    if real <= snap:
+        return 0.0
+    if real >= end - snap:
+        return duration
+    return min(max(t, 0.0), duration)
+
+
+@numba.njit(cache=True)
+def _snap_to_ends(real, t, end, duration):  # pragma: no cover - compiled
+    for i in range(real.size):
+        t[i] = snapped(real[i], t[i], end, duration)
+
+
+#: The message when the inverse of ``r(t)`` fails to converge.
+INVERSE_FAILURE = "time_scale: the inverse of r(t) did not converge; is r(t) smooth?"
 
 
 class TimeScale:
@@ -53,6 +170,19 @@ class TimeScale:
         bool
         """
         return False
+
+    @property
+    def polynomial_coefficients(self) -> np.ndarray | None:
+        """``r``'s coefficients, lowest power first, when ``r`` is a polynomial; else ``None``.
+
+        Compiled code (:func:`invert_polynomial`, the composition's fused pass) evaluates a
+        polynomial time scale from them.
+
+        Returns
+        -------
+        numpy.ndarray, shape (K,), or None
+        """
+        return None
 
     def alpha_beta(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return ``alpha = 1/(dr/dt)`` and ``beta = d²r/dt²`` of eq. (16) at primitive times ``t``.
@@ -135,18 +265,16 @@ class TimeScale:
         numpy.ndarray, shape (M,)
             Primitive times in ``[0, T]``, s.
         """
-        real = np.asarray(real, dtype=float)
-        grid = np.linspace(0.0, duration, 257)
+        real = np.ascontiguousarray(real, dtype=float)
+        grid = np.linspace(0.0, duration, _INVERSE_TABLE_SAMPLES)
         table = self.derivatives(grid)[0]
         _check_range(real, table[-1])
         # Linear interpolation of the inverse table starts Newton within ~1e-5 s of the root.
         t = linear(table, grid, real)
         if not self._newton(real, t, duration):
-            raise BmcError("time_scale: the inverse of r(t) did not converge; is r(t) smooth?")
-        # Real times at the ends (to rounding) are the ends: there the motion is at rest.
-        snap = 1e-12 * max(table[-1], 1.0)
-        t = np.where(real >= table[-1] - snap, duration, t)
-        return np.clip(np.where(real <= snap, 0.0, t), 0.0, duration)
+            raise BmcError(INVERSE_FAILURE)
+        _snap_to_ends(real, t, float(table[-1]), float(duration))
+        return t
 
     def _newton(self, real: np.ndarray, t: np.ndarray, duration: float) -> bool:
         """Refine ``t`` in place toward ``r(t) = real``; whether it converged in 50 steps."""
@@ -210,6 +338,16 @@ class Linear(TimeScale):
         """
         return True
 
+    @property
+    def polynomial_coefficients(self) -> np.ndarray:
+        """``[0, rate]``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,)
+        """
+        return np.array([0.0, self.rate])
+
     def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``rate t``, ``rate`` and ``0`` at primitive times ``t``.
 
@@ -239,9 +377,9 @@ class Linear(TimeScale):
         -------
         numpy.ndarray, shape (M,)
         """
-        real = np.asarray(real, dtype=float)
+        real = np.ascontiguousarray(real, dtype=float)
         _check_range(real, self.rate * duration)
-        return np.clip(real / self.rate, 0.0, duration)
+        return invert_polynomial(self.polynomial_coefficients, real, float(duration))[0]
 
 
 @dataclass(frozen=True)
@@ -278,6 +416,16 @@ class Polynomial(TimeScale):
         """
         return all(c == 0.0 for c in self.coefficients[2:])
 
+    @property
+    def polynomial_coefficients(self) -> np.ndarray:
+        """The coefficients, lowest power first.
+
+        Returns
+        -------
+        numpy.ndarray, shape (K,)
+        """
+        return np.array(self.coefficients)
+
     def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``r``, ``dr/dt`` and ``d²r/dt²`` by Horner's rule at primitive times ``t``.
 
@@ -292,11 +440,41 @@ class Polynomial(TimeScale):
         """
         return horner(np.asarray(self.coefficients), np.ascontiguousarray(t, dtype=float))
 
-    def _newton(self, real: np.ndarray, t: np.ndarray, duration: float) -> bool:
-        # The same iteration as the base class's, compiled: one pass per step, no temporaries.
-        return newton_inverse(
-            np.asarray(self.coefficients), real, t, float(duration), _NEWTON_STEPS
-        )
+    def primitive_time(self, real: np.ndarray, duration: float) -> np.ndarray:
+        """Invert ``r`` by :func:`invert_polynomial` (compiled).
+
+        Parameters
+        ----------
+        real : numpy.ndarray, shape (M,)
+            Real times in ``[0, r(T)]``, s.
+        duration : float
+            The primitive's duration ``T``, s.
+
+        Returns
+        -------
+        numpy.ndarray, shape (M,)
+            Primitive times in ``[0, T]``, s.
+        """
+        real = np.ascontiguousarray(real, dtype=float)
+        _check_range(real, self.end_time(duration))
+        t, converged = invert_polynomial(self.polynomial_coefficients, real, float(duration))
+        if not converged:
+            raise BmcError(INVERSE_FAILURE)
+        return t
+
+    def end_time(self, duration: float) -> float:
+        """The real duration ``r(T)``, s.
+
+        Parameters
+        ----------
+        duration : float
+            The primitive's duration ``T``, s.
+
+        Returns
+        -------
+        float
+        """
+        return horner_at(self.polynomial_coefficients, float(duration))[0]
 
     def _rate_extremes(self, duration: float) -> tuple[np.ndarray, np.ndarray]:
         # The minimum of a polynomial rate on [0, T] is at an end or where d²r/dt² = 0.

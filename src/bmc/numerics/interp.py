@@ -13,7 +13,7 @@ import numpy as np
 
 from bmc.errors import BmcError
 
-__all__ = ["Stencil", "linear", "stencil"]
+__all__ = ["Stencil", "linear", "stencil", "uniform_stencil_at"]
 
 
 @numba.njit(cache=True)
@@ -78,24 +78,6 @@ def _locate(x, xq):  # pragma: no cover - compiled
     return index, weight
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _linear(xp, fp, xq):  # pragma: no cover - compiled
-    out = np.empty_like(xq)
-    k = xp.size
-    interval = _intervals(xp, xq)
-    for i in range(xq.size):
-        q = xq[i]
-        if q <= xp[0]:
-            out[i] = fp[0]
-        elif q >= xp[k - 1]:
-            out[i] = fp[k - 1]
-        else:
-            j = interval[i]
-            slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
-            out[i] = slope * (q - xp[j]) + fp[j]
-    return out
-
-
 @numba.njit(cache=True)
 def _apply(index, weight, y):  # pragma: no cover - compiled
     m = index.shape[0]
@@ -107,6 +89,42 @@ def _apply(index, weight, y):  # pragma: no cover - compiled
             for c in range(y.shape[1]):
                 out[i, c] += w * y[row, c]
     return out
+
+
+@numba.njit(cache=True, error_model="numpy")
+def uniform_stencil_at(first_sample, last_sample, inverse_step, size, q):  # pragma: no cover
+    """:func:`stencil` at one query on a uniform grid: no search, the interval is computed.
+
+    Parameters
+    ----------
+    first_sample, last_sample : float
+        The grid's end samples ``x[0]`` and ``x[K - 1]``; queries at or beyond them take them.
+    inverse_step : float
+        ``(K - 1) / (x[K - 1] - x[0])``.
+    size : int
+        ``K >= 6``.
+    q : float
+        The query.
+
+    Returns
+    -------
+    first : int
+        Index of the stencil's first sample; it spans ``first … first + 3``.
+    w0, w1, w2, w3 : float
+        Lagrange weights; they sum to 1.
+    """
+    # The end tests compare with the samples themselves, as stencil() does: the ends are values
+    # at rest, and a query a rounding error inside must still take the interior stencil.
+    if q <= first_sample:
+        return 0, 1.0, 0.0, 0.0, 0.0
+    if q >= last_sample:
+        return size - 4, 0.0, 0.0, 0.0, 1.0
+    s = (q - first_sample) * inverse_step
+    first = min(max(min(int(s), size - 2), 2), size - 4) - 1
+    # Cubic Lagrange weights at u steps from the stencil's first sample.
+    u0 = s - first
+    u1, u2, u3 = u0 - 1.0, u0 - 2.0, u0 - 3.0
+    return first, -u1 * u2 * u3 / 6.0, u0 * u2 * u3 / 2.0, -u0 * u1 * u3 / 2.0, u0 * u1 * u2 / 6.0
 
 
 class Stencil:
@@ -164,24 +182,36 @@ def stencil(x: np.ndarray, xq: np.ndarray) -> Stencil:
     return Stencil(*_locate(x, np.ascontiguousarray(xq, dtype=float)))
 
 
-def linear(xp: np.ndarray, fp: np.ndarray, xq: np.ndarray) -> np.ndarray:
+@numba.njit(cache=True, error_model="numpy")
+def linear(xp, fp, xq):  # pragma: no cover - compiled
     """Piecewise-linear interpolation, ``numpy.interp``'s formula, fast for queries in order.
+
+    Compiled, so that compiled callers (the inverse of a time scale) use it too.
 
     Parameters
     ----------
     xp : numpy.ndarray, shape (K,)
-        Sample positions, strictly increasing, ``K >= 2``.
+        Sample positions, float, strictly increasing, ``K >= 2``.
     fp : numpy.ndarray, shape (K,)
-        Sample values.
+        Sample values, float.
     xq : numpy.ndarray, shape (M,)
-        Query positions; those outside ``[xp[0], xp[-1]]`` take the end values.
+        Query positions, float; those outside ``[xp[0], xp[-1]]`` take the end values.
 
     Returns
     -------
     numpy.ndarray, shape (M,)
     """
-    return _linear(
-        np.ascontiguousarray(xp, dtype=float),
-        np.ascontiguousarray(fp, dtype=float),
-        np.ascontiguousarray(xq, dtype=float),
-    )
+    out = np.empty_like(xq)
+    k = xp.size
+    interval = _intervals(xp, xq)
+    for i in range(xq.size):
+        q = xq[i]
+        if q <= xp[0]:
+            out[i] = fp[0]
+        elif q >= xp[k - 1]:
+            out[i] = fp[k - 1]
+        else:
+            j = interval[i]
+            slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+            out[i] = slope * (q - xp[j]) + fp[j]
+    return out

@@ -5,11 +5,62 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["NEWTON_ERROR", "horner", "newton_inverse"]
+__all__ = ["NEWTON_ERROR", "horner", "horner_at", "horner_into", "newton_inverse"]
 
 #: Newton's next error is about ``|p'' / (2 p')| step²``; once ``|p''/p'| step²`` is below this
 #: everywhere (1e-14 in x's unit, seconds for a time scale) the roots are found.
 NEWTON_ERROR = 2e-14
+
+
+@numba.njit(cache=True)
+def _step(c, x, value, first, second):  # pragma: no cover - compiled
+    """One step of Horner's rule for a polynomial and its first two derivatives: the one copy."""
+    return value * x + c, first * x + value, second * x + 2.0 * first
+
+
+@numba.njit(cache=True)
+def horner_at(coefficients, x):  # pragma: no cover - compiled
+    """A polynomial and its first two derivatives at one point by Horner's rule.
+
+    Parameters
+    ----------
+    coefficients : numpy.ndarray, shape (K,)
+        Lowest power first.
+    x : float
+        The point.
+
+    Returns
+    -------
+    value, first, second : float
+    """
+    value, first, second = 0.0, 0.0, 0.0
+    for k in range(coefficients.size - 1, -1, -1):
+        value, first, second = _step(coefficients[k], x, value, first, second)
+    return value, first, second
+
+
+@numba.njit(cache=True)
+def horner_into(coefficients, x, value, first, second):  # pragma: no cover - compiled
+    """:func:`horner_at` at every point of ``x``, into ``value``, ``first`` and ``second``.
+
+    Parameters
+    ----------
+    coefficients : numpy.ndarray, shape (K,)
+        Lowest power first.
+    x : numpy.ndarray, shape (N,)
+        Points.
+    value, first, second : numpy.ndarray, shape (>= N,)
+        Overwritten (their first N entries) by the polynomial and its two derivatives.
+    """
+    n = x.size
+    value[:n] = 0.0
+    first[:n] = 0.0
+    second[:n] = 0.0
+    # Points innermost: each coefficient's step is one vectorised pass over the points.
+    for k in range(coefficients.size - 1, -1, -1):
+        c = coefficients[k]
+        for i in range(n):
+            value[i], first[i], second[i] = _step(c, x[i], value[i], first[i], second[i])
 
 
 @numba.njit(cache=True)
@@ -27,22 +78,13 @@ def horner(coefficients, x):  # pragma: no cover - compiled
     -------
     value, first, second : numpy.ndarray, shape (N,)
     """
-    value = np.zeros_like(x)
-    first = np.zeros_like(x)
-    second = np.zeros_like(x)
-    # Points innermost: each coefficient's step is one vectorised pass over the points.
-    for k in range(coefficients.size - 1, -1, -1):
-        c = coefficients[k]
-        for i in range(x.size):
-            xi = x[i]
-            second[i] = second[i] * xi + 2.0 * first[i]
-            first[i] = first[i] * xi + value[i]
-            value[i] = value[i] * xi + c
+    value, first, second = np.empty_like(x), np.empty_like(x), np.empty_like(x)
+    horner_into(coefficients, x, value, first, second)
     return value, first, second
 
 
 @numba.njit(cache=True, error_model="numpy")
-def newton_inverse(coefficients, y, x, upper, max_iterations):  # pragma: no cover - compiled
+def newton_inverse(coefficients, y, x, upper, max_iterations, work):  # pragma: no cover
     """Solve ``p(x) = y`` for increasing ``p`` on ``[0, upper]`` by Newton's method from ``x``.
 
     Parameters
@@ -57,6 +99,8 @@ def newton_inverse(coefficients, y, x, upper, max_iterations):  # pragma: no cov
         Upper end of the domain.
     max_iterations : int
         Iterations at most.
+    work : numpy.ndarray, shape (4, >= N)
+        Scratch space (a caller inverting in blocks allocates it once).
 
     Returns
     -------
@@ -64,15 +108,16 @@ def newton_inverse(coefficients, y, x, upper, max_iterations):  # pragma: no cov
         Whether every point converged: the estimated next step error ``|p''/(2p')| step²`` fell
         below 1e-14 everywhere.
     """
-    error = np.empty_like(x)
+    n = x.size
+    value, first, second, error = work[0], work[1], work[2], work[3]
     for _ in range(max_iterations):
-        value, first, second = horner(coefficients, x)
+        horner_into(coefficients, x, value, first, second)
         # Branch-free, so that the pass vectorises; the reduction follows.
-        for i in range(x.size):
+        for i in range(n):
             step = (value[i] - y[i]) / first[i]
             x[i] = min(max(x[i] - step, 0.0), upper)
             error[i] = abs(second[i] / first[i]) * step * step
         # np.max propagates NaN, which then fails the test, as in numpy.
-        if x.size == 0 or np.max(error) < NEWTON_ERROR:
+        if n == 0 or np.max(error[:n]) < NEWTON_ERROR:
             return True
     return False

@@ -72,6 +72,37 @@ class Structure:
         both = self.stacked_regressors(motion, t)
         return both[:, :, : self.n_unknowns], both[:, :, self.n_unknowns :]
 
+    def fused_eq27(
+        self, motion: Motion, real: np.ndarray, *, grid_t: np.ndarray, series, condition
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Eq. (27) for ``motion`` in one compiled pass, where the structure has one.
+
+        :func:`bmc.compose.compose` calls it first and, on ``None`` (the default: no fused pass
+        for this structure, primitive or time scale), inverts the time scale, builds
+        :meth:`stacked_regressors` and interpolates the p-table itself. A fused pass must give
+        the same values to rounding.
+
+        Parameters
+        ----------
+        motion : Motion
+            The target, already checked to be of the class.
+        real : numpy.ndarray, shape (M,)
+            Its real-time grid, s, increasing, on ``[0, r(T)]``.
+        grid_t : numpy.ndarray, shape (K,)
+            The p-table's primitive-time grid, s, uniform.
+        series : numpy.ndarray, shape (K, 2 n_unknowns)
+            ``[p, ∫p]`` on the grid.
+        condition : numpy.ndarray, shape (K,)
+            ``cond B`` on the grid.
+
+        Returns
+        -------
+        (primitive_time, tau, condition) or None
+            Shapes (M,), (M, n_joints) and (M,): the primitive time (s), the torque (N·m) and
+            the condition number interpolated as :func:`bmc.numerics.interp.stencil` does.
+        """
+        return None
+
     def shapes(self, primitive, t: np.ndarray) -> np.ndarray | None:
         """The known time profile of each entry of ``p(t)``, when the structure has one.
 
