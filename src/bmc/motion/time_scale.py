@@ -251,7 +251,8 @@ class TimeScale:
     def primitive_time(self, real: np.ndarray, duration: float) -> np.ndarray:
         """Invert ``r``: the primitive times at which ``r(t)`` equals the given real times.
 
-        Newton iteration from an interpolated table of ``r``'s inverse, to 1e-13 s or better.
+        Newton iteration from an interpolated table of ``r``'s inverse, to 1e-13 s or better;
+        compiled (:func:`invert_polynomial`) for a polynomial ``r``, exact for a linear one.
 
         Parameters
         ----------
@@ -266,6 +267,13 @@ class TimeScale:
             Primitive times in ``[0, T]``, s.
         """
         real = np.ascontiguousarray(real, dtype=float)
+        coefficients = self.polynomial_coefficients
+        if coefficients is not None:
+            _check_range(real, self.end_time(duration))
+            t, converged = invert_polynomial(coefficients, real, float(duration))
+            if not converged:
+                raise BmcError(INVERSE_FAILURE)
+            return t
         grid = np.linspace(0.0, duration, _INVERSE_TABLE_SAMPLES)
         table = self.derivatives(grid)[0]
         _check_range(real, table[-1])
@@ -363,24 +371,6 @@ class Linear(TimeScale):
         t = np.asarray(t, dtype=float)
         return self.rate * t, np.full_like(t, self.rate), np.zeros_like(t)
 
-    def primitive_time(self, real: np.ndarray, duration: float) -> np.ndarray:
-        """Return ``real / rate``, exact.
-
-        Parameters
-        ----------
-        real : numpy.ndarray, shape (M,)
-            Real times in ``[0, r(T)]``, s.
-        duration : float
-            The primitive's duration ``T``, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (M,)
-        """
-        real = np.ascontiguousarray(real, dtype=float)
-        _check_range(real, self.rate * duration)
-        return invert_polynomial(self.polynomial_coefficients, real, float(duration))[0]
-
 
 @dataclass(frozen=True)
 class Polynomial(TimeScale):
@@ -439,28 +429,6 @@ class Polynomial(TimeScale):
         r, dr, ddr : numpy.ndarray, shape (N,)
         """
         return horner(np.asarray(self.coefficients), np.ascontiguousarray(t, dtype=float))
-
-    def primitive_time(self, real: np.ndarray, duration: float) -> np.ndarray:
-        """Invert ``r`` by :func:`invert_polynomial` (compiled).
-
-        Parameters
-        ----------
-        real : numpy.ndarray, shape (M,)
-            Real times in ``[0, r(T)]``, s.
-        duration : float
-            The primitive's duration ``T``, s.
-
-        Returns
-        -------
-        numpy.ndarray, shape (M,)
-            Primitive times in ``[0, T]``, s.
-        """
-        real = np.ascontiguousarray(real, dtype=float)
-        _check_range(real, self.end_time(duration))
-        t, converged = invert_polynomial(self.polynomial_coefficients, real, float(duration))
-        if not converged:
-            raise BmcError(INVERSE_FAILURE)
-        return t
 
     def end_time(self, duration: float) -> float:
         """The real duration ``r(T)``, s.
