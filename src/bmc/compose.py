@@ -256,8 +256,8 @@ def _check_target(table: PTable, target: Motion) -> None:
     table.structure.check_motion(target, "target")
 
 
-def compose(table: PTable, target: Motion, rate: float = 1000.0) -> Composition:
-    """Compose the target's feedforward torque by eq. (27) on its real-time grid at ``rate``.
+def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Composition:
+    """Compose the target's feedforward torque by eq. (27) on its real-time grid at ``rate_hz``.
 
     Parameters
     ----------
@@ -265,7 +265,7 @@ def compose(table: PTable, target: Motion, rate: float = 1000.0) -> Composition:
         From :func:`p_table`.
     target : Motion
         A motion of the table's class, with the table's primitive.
-    rate : float, optional
+    rate_hz : float, optional
         Output sample rate, Hz (the control rate).
 
     Returns
@@ -278,7 +278,7 @@ def compose(table: PTable, target: Motion, rate: float = 1000.0) -> Composition:
         If the target is not composable from this table.
     """
     _check_target(table, target)
-    real = real_time_grid(target.duration, rate)
+    real = real_time_grid(target.duration, rate_hz)
     fused = None
     if table._uniform:
         fused = table.structure.fused_eq27(
@@ -295,7 +295,7 @@ def compose(table: PTable, target: Motion, rate: float = 1000.0) -> Composition:
 
 
 def compose_many(
-    table: PTable, targets: Sequence[Motion], rate: float = 1000.0
+    table: PTable, targets: Sequence[Motion], rate_hz: float = 1000.0
 ) -> list[Composition]:
     """Compose several targets from one p-table (eq. 27).
 
@@ -308,7 +308,7 @@ def compose_many(
         From :func:`p_table`.
     targets : sequence of Motion
         Targets of the table's class.
-    rate : float, optional
+    rate_hz : float, optional
         Output sample rate, Hz.
 
     Returns
@@ -316,4 +316,4 @@ def compose_many(
     list of Composition
         One per target, in order.
     """
-    return [compose(table, target, rate) for target in targets]
+    return [compose(table, target, rate_hz) for target in targets]

@@ -349,8 +349,8 @@ def _log(n=400, **change):
             r"target: expected a Motion, Trajectory or Reference",
         ),
         (
-            lambda: ctm_torque(TwoLinkArm().paper_parameters, table_ii()[0], rate=0.0),
-            r"rate: expected a positive number of Hz",
+            lambda: ctm_torque(TwoLinkArm().paper_parameters, table_ii()[0], rate_hz=0.0),
+            r"rate_hz: expected a number > 0 Hz",
         ),
         (
             lambda: ctm_torque(TwoLinkArm().paper_parameters, table_ii()[0].sample(500.0), 1000.0),

@@ -21,7 +21,7 @@ from bmc.structure import PaperTwoLink, Structure
 __all__ = ["exact_basis", "exact_composition_error", "exact_torque", "random_targets"]
 
 
-def exact_torque(arm: TwoLinkArm, motion: Motion, rate: float = 1000.0):
+def exact_torque(arm: TwoLinkArm, motion: Motion, rate_hz: float = 1000.0):
     """The arm's exact torque along ``motion`` on its real-time grid.
 
     Parameters
@@ -31,27 +31,27 @@ def exact_torque(arm: TwoLinkArm, motion: Motion, rate: float = 1000.0):
         torque.
     motion : Motion
         A motion with the arm's number of joints.
-    rate : float, optional
+    rate_hz : float, optional
         Sample rate, Hz.
 
     Returns
     -------
     trajectory : Trajectory
-        The motion sampled at ``rate``.
+        The motion sampled at ``rate_hz``.
     tau : numpy.ndarray, shape (N, 2)
         Torque, N·m.
     """
-    traj = motion.sample(rate)
+    traj = motion.sample(rate_hz)
     return traj, arm.inverse_dynamics(traj.q, traj.qd, traj.qdd)
 
 
 def exact_basis(
     arm: TwoLinkArm,
     motions: Sequence[Motion],
-    rate: float = 1000.0,
+    rate_hz: float = 1000.0,
     structure: Structure | None = None,
 ) -> BasisSet:
-    """A basis set whose torques are the arm's exact inverse dynamics, sampled at ``rate``.
+    """A basis set whose torques are the arm's exact inverse dynamics, sampled at ``rate_hz``.
 
     Parameters
     ----------
@@ -59,7 +59,7 @@ def exact_basis(
         The arm.
     motions : sequence of Motion
         Basis motions.
-    rate : float, optional
+    rate_hz : float, optional
         Sample rate of the records, Hz.
     structure : Structure, optional
         Defaults to :class:`~bmc.structure.PaperTwoLink`.
@@ -70,7 +70,7 @@ def exact_basis(
     """
     records = []
     for m in motions:
-        traj, tau = exact_torque(arm, m, rate)
+        traj, tau = exact_torque(arm, m, rate_hz)
         records.append(BasisMotion(m, traj.t, tau, traj.q))
     return BasisSet(tuple(records), structure or PaperTwoLink())
 
@@ -79,7 +79,7 @@ def exact_composition_error(
     arm,
     motions: Sequence[Motion],
     targets: Sequence[Motion],
-    rate: float = 1000.0,
+    rate_hz: float = 1000.0,
     structure: Structure | None = None,
 ) -> float:
     """What composition itself contributes: targets composed from exact basis torques.
@@ -92,7 +92,7 @@ def exact_composition_error(
         Basis motions.
     targets : sequence of Motion
         Targets.
-    rate : float, optional
+    rate_hz : float, optional
         Sample rate, Hz.
     structure : Structure, optional
         Defaults to :class:`~bmc.structure.PaperTwoLink`.
@@ -103,11 +103,11 @@ def exact_composition_error(
         The largest error of any target's composed torque (eq. 27, plain solve) against its exact
         torque, relative to that target's peak torque.
     """
-    table = p_table(exact_basis(arm, motions, rate, structure))
+    table = p_table(exact_basis(arm, motions, rate_hz, structure))
     worst = 0.0
     for target in targets:
-        exact = exact_torque(arm, target, rate)[1]
-        err = np.abs(compose(table, target, rate).tau - exact)
+        exact = exact_torque(arm, target, rate_hz)[1]
+        err = np.abs(compose(table, target, rate_hz).tau - exact)
         worst = max(worst, float(err.max() / np.abs(exact).max()))
     return worst
 

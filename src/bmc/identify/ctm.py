@@ -10,11 +10,12 @@ from bmc.identify.paper import Identification, _regressor, _state, to_theta
 from bmc.identify.recursive import RecursiveIdentification
 from bmc.motion.motion import Motion, Trajectory, real_time_grid
 from bmc.trial import Reference
+from bmc.validation import number
 
 __all__ = ["ctm_torque"]
 
 
-def ctm_torque(parameters, target, rate: float = 1000.0) -> np.ndarray:
+def ctm_torque(parameters, target, rate_hz: float = 1000.0) -> np.ndarray:
     """The computed-torque feedforward of a target: eq. (5), or a model, with estimated constants.
 
     Parameters
@@ -24,9 +25,9 @@ def ctm_torque(parameters, target, rate: float = 1000.0) -> np.ndarray:
         a kinematic model (:func:`estimate_model`), for any arm.
     target : Motion or Trajectory or Reference
         The target. A :class:`~bmc.motion.Motion` is sampled on its real-time control grid
-        ``k / rate``; a :class:`~bmc.motion.Trajectory` or :class:`~bmc.trial.Reference`
+        ``k / rate_hz``; a :class:`~bmc.motion.Trajectory` or :class:`~bmc.trial.Reference`
         (with ``qdd``) must already lie on that grid.
-    rate : float
+    rate_hz : float
         Control rate, Hz, > 0.
 
     Returns
@@ -39,30 +40,28 @@ def ctm_torque(parameters, target, rate: float = 1000.0) -> np.ndarray:
     ------
     BmcError
         If an argument has the wrong type, the target's joints are not the parameters' (two for
-        eq. 5), or its samples are not on the grid ``k / rate``.
+        eq. 5), or its samples are not on the grid ``k / rate_hz``.
     """
     model = isinstance(parameters, ModelIdentification)
     if isinstance(parameters, Identification | RecursiveIdentification):
         parameters = parameters.parameters
     theta = parameters.theta if model else to_theta(parameters)
     nj = parameters.structure.n_joints if model else 2
-    ok = isinstance(rate, int | float | np.integer | np.floating) and not isinstance(rate, bool)
-    if not ok or not np.isfinite(rate) or rate <= 0:
-        raise BmcError(f"rate: expected a positive number of Hz, got {rate!r}")
+    rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, unit="Hz")
     if isinstance(target, Motion):
         if target.n_joints != nj:
             raise BmcError(f"target: expected a {nj}-joint motion, got {target.n_joints} joints")
-        traj = target.sample(float(rate))
+        traj = target.sample(float(rate_hz))
         t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
     elif isinstance(target, Trajectory | Reference):
         qdd = target.qdd
         if qdd is None:
             raise BmcError("target.qdd: expected the reference accelerations, got None")
         t, q, qd = target.t, target.q, target.qd
-        grid = real_time_grid(float(t[-1]), float(rate))
-        if grid.shape != t.shape or np.max(np.abs(grid - t)) > 1e-6 / rate:
+        grid = real_time_grid(float(t[-1]), float(rate_hz))
+        if grid.shape != t.shape or np.max(np.abs(grid - t)) > 1e-6 / rate_hz:
             raise BmcError(
-                f"target.t: expected the control grid k / rate at rate = {rate:g} Hz "
+                f"target.t: expected the control grid k / rate at rate = {rate_hz:g} Hz "
                 f"from 0 to {float(t[-1]):.6g} s"
             )
     else:

@@ -26,14 +26,14 @@ _MAX_SAMPLES = 1e8
 _GRID_SLACK_S = 1e-9
 
 
-def real_time_grid(duration: float, rate: float) -> np.ndarray:
-    """Control instants ``k / rate`` for ``k = 0 … floor(rate · duration)``.
+def real_time_grid(duration: float, rate_hz: float) -> np.ndarray:
+    """Control instants ``k / rate_hz`` for ``k = 0 … floor(rate_hz · duration)``.
 
     Parameters
     ----------
     duration : float
         Real duration ``r(T)``, s.
-    rate : float
+    rate_hz : float
         Control (sample) rate, Hz, positive.
 
     Returns
@@ -42,16 +42,16 @@ def real_time_grid(duration: float, rate: float) -> np.ndarray:
         Real times, s. The last is ``duration`` when it is a whole number of periods.
     """
     # math on the scalars: numpy's scalar calls cost microseconds on every composition.
-    if not (math.isfinite(rate) and rate > 0):
-        raise BmcError(f"rate: expected a positive number of Hz, got {rate!r}")
-    samples = duration * rate
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise BmcError(f"rate_hz: expected a positive number of Hz, got {rate_hz!r}")
+    samples = duration * rate_hz
     if not samples <= _MAX_SAMPLES:
         raise BmcError(
-            f"rate: {rate:g} Hz over {duration:g} s is {samples:.3g} samples, more than "
+            f"rate_hz: {rate_hz:g} Hz over {duration:g} s is {samples:.3g} samples, more than "
             f"{_MAX_SAMPLES:.0e}; expected a control rate of a real controller"
         )
-    n = math.floor(samples + _GRID_SLACK_S * rate)
-    return np.arange(n + 1) / rate
+    n = math.floor(samples + _GRID_SLACK_S * rate_hz)
+    return np.arange(n + 1) / rate_hz
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,19 +237,19 @@ class Motion:
             qdd=np.outer(path_accel, self.scales),
         )
 
-    def sample(self, rate: float = 1000.0) -> Trajectory:
-        """Sample the motion on its real-time grid at ``rate`` (see :func:`real_time_grid`).
+    def sample(self, rate_hz: float = 1000.0) -> Trajectory:
+        """Sample the motion on its real-time grid at ``rate_hz`` (see :func:`real_time_grid`).
 
         Parameters
         ----------
-        rate : float, optional
+        rate_hz : float, optional
             Control rate, Hz.
 
         Returns
         -------
         Trajectory
         """
-        real = real_time_grid(self.duration, rate)
+        real = real_time_grid(self.duration, rate_hz)
         traj = self.at_primitive_time(self.primitive_time(real))
         # Keep the grid's exact instants, not r(r^-1(t)), which differs by rounding.
         return Trajectory(real, traj.primitive_time, traj.q, traj.qd, traj.qdd)
