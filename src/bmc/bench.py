@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 
@@ -15,11 +16,12 @@ from bmc.experiments.exact import exact_basis, random_targets
 from bmc.files.spec import load_spec
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.plants.analytic import AnalyticPlant
+from bmc.plants.c_reference import compile_trial_loop
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.trial import quintic_reference
 
-__all__ = ["einsum_eq27_operands", "median_seconds", "run"]
+__all__ = ["c_trial_ms", "demo_timing", "einsum_eq27_operands", "median_seconds", "run"]
 
 # Targets per timed batch of the composition benchmark and of its einsum reference.
 _BATCH = 200
@@ -139,6 +141,58 @@ def _arm_trial_s(repeats: int) -> float:
     return _trial_s(plant, spec.reference(arm_targets()[0]), spec.controller, repeats)
 
 
+def c_trial_ms(repeats: int = 200) -> float | None:
+    """Median wall time of one trial of the analytic arm in plain C, ms; ``None`` without ``cc``.
+
+    The trial of ``trial_ms`` (Table II Case 2, the paper's gains, oracle feedforward, the default
+    :class:`~bmc.plants.analytic.AnalyticPlant`) run by the C loop of
+    :mod:`bmc.plants.c_reference` on arguments prepared once: the arm's cost without an
+    interpreter, the reference the demo's time is given against.
+
+    Parameters
+    ----------
+    repeats : int, optional
+        Timed trials, after three warm-up trials.
+
+    Returns
+    -------
+    float or None
+        ms, or ``None`` when there is no C compiler.
+
+    Raises
+    ------
+    BmcError
+        If the compiler fails on the source.
+    """
+    loop = compile_trial_loop()
+    if loop is None:
+        return None
+    plant, reference, controller = AnalyticPlant(), quintic_reference(), HybridController()
+    args = plant.loop_arguments(reference, plant.oracle(reference), controller)
+    return median_seconds(loop.bind(*args), repeats, warmup=3) * 1e3
+
+
+def demo_timing(total_s: float) -> dict:
+    """The ``timing`` table of the demo's ``metrics.json``: its wall time against a C trial's.
+
+    Parameters
+    ----------
+    total_s : float
+        Wall time of the whole ``bmc demo``, s.
+
+    Returns
+    -------
+    dict
+        ``total_s``; with a C compiler also ``c_trial_ms`` (:func:`c_trial_ms`, measured now, in
+        the same run) and ``total_over_c_trial``, the demo's time in C trials.
+    """
+    timing = {"total_s": total_s}
+    c_ms = c_trial_ms()
+    if c_ms is not None:
+        timing |= {"c_trial_ms": c_ms, "total_over_c_trial": total_s / (c_ms * 1e-3)}
+    return timing
+
+
 def run(quick: bool = False) -> dict:
     """Run every benchmark and return their figures.
 
@@ -174,7 +228,7 @@ def run(quick: bool = False) -> dict:
     batch = random_targets(np.random.default_rng(0), PRIMITIVE, _BATCH)
     compose_s = median_seconds(lambda: compose(table, target), 20 if quick else 300)
     compose_per_s, einsum_per_s = _compose_rates(table, batch, 1 if quick else 7)
-    return {
+    figures = {
         "compose_ms": compose_s * 1e3,
         "compose_per_s": compose_per_s,
         "compose_samples_per_target": _mean_samples(batch),
@@ -185,3 +239,12 @@ def run(quick: bool = False) -> dict:
         "mujoco_trial_ms": _trial_s(MujocoPlant(), case2, paper, 2 if quick else 20) * 1e3,
         "mujoco_trial3_ms": _arm_trial_s(2 if quick else 20) * 1e3,
     }
+    return figures | _c_trial_figure(10 if quick else 200)
+
+
+def _c_trial_figure(repeats: int) -> dict:
+    c_ms = c_trial_ms(repeats)
+    if c_ms is None:
+        print("bench: no C compiler (cc or $CC): c_trial_ms left out", file=sys.stderr)
+        return {}
+    return {"c_trial_ms": c_ms}

@@ -579,6 +579,62 @@ class AnalyticPlant(OracleFromInverseDynamics):
             On a bad argument, too few substeps for ``reference.dt``, or a state that became
             non-finite (a wildly wrong feedforward without torque limits).
         """
+        args = self.loop_arguments(reference, feedforward, controller, trial)
+        bad = self._run_loop(args)
+        if bad >= 0:
+            raise BmcError(
+                f"run_trial: the simulated state became non-finite at t = {reference.t[bad]:.4g} "
+                "s; expected a feedforward the arm can follow (set torque limits to bound it)"
+            )
+        q_m, qd_m, q_t, qd_t, torque, fb = args[-6:]
+        ff, trial = args[2], check_trial(trial)
+        return TrialLog(
+            t=reference.t,
+            q=q_m,
+            qd=qd_m,
+            q_true=q_t,
+            qd_true=qd_t,
+            torque=torque,
+            feedforward=ff,
+            feedback=fb,
+            trial=trial,
+        )
+
+    def loop_arguments(
+        self,
+        reference: Reference,
+        feedforward: np.ndarray,
+        controller: HybridController,
+        trial: int = 0,
+    ) -> tuple:
+        """The arguments of the compiled trial loop for one trial, its output arrays last.
+
+        :meth:`run_trial` hands them to the numba loop; the plain C reference of the same loop
+        (:mod:`bmc.plants.c_reference`) takes the same ones.
+
+        Parameters
+        ----------
+        reference : Reference
+            The reference, as for :meth:`run_trial`.
+        feedforward : array_like, shape (N, 2)
+            Feedforward torque at the control instants, N·m.
+        controller : HybridController
+            Gains and torque limit of eq. (2).
+        trial : int
+            Trial index, >= 0 (the noise and drift key).
+
+        Returns
+        -------
+        tuple
+            ``q0, qd0, ff, q_r, qd_r, kv, kp, controller limit, actuator limit, parameters,
+            substeps, dt, q_step, v_step, noise`` and six empty ``(N, 2)`` outputs: measured
+            angles and velocities, true angles and velocities, torque, feedback.
+
+        Raises
+        ------
+        BmcError
+            On a bad argument, or too few substeps for ``reference.dt``.
+        """
         ff, trial = trial_arguments(reference, feedforward, controller, trial, self.n_joints)
         n = reference.n_samples
         dt = reference.dt
@@ -595,9 +651,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
             c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0, self.n_joints
         )
         q_step = 2.0 * np.pi / c.encoder_counts if c.quantisation else 0.0
-        act_limit = c.actuator_limit(self.n_joints)
-        out = [np.empty((n, 2)) for _ in range(6)]
-        bad = _trial_loop(
+        return (
             reference.q[0],
             reference.qd[0],
             ff,
@@ -606,32 +660,19 @@ class AnalyticPlant(OracleFromInverseDynamics):
             controller.kv,
             controller.kp,
             controller.limit_array,
-            act_limit,
+            c.actuator_limit(self.n_joints),
             p,
             self.substeps,
             dt,
             q_step,
             q_step / dt,
             noise,
-            *out,
+            *(np.empty((n, 2)) for _ in range(6)),
         )
-        if bad >= 0:
-            raise BmcError(
-                f"run_trial: the simulated state became non-finite at t = {reference.t[bad]:.4g} "
-                "s; expected a feedforward the arm can follow (set torque limits to bound it)"
-            )
-        q_m, qd_m, q_t, qd_t, torque, fb = out
-        return TrialLog(
-            t=reference.t,
-            q=q_m,
-            qd=qd_m,
-            q_true=q_t,
-            qd_true=qd_t,
-            torque=torque,
-            feedforward=ff,
-            feedback=fb,
-            trial=trial,
-        )
+
+    def _run_loop(self, args: tuple) -> int:
+        """Run the compiled trial loop on :meth:`loop_arguments`; the first non-finite sample."""
+        return _trial_loop(*args)
 
 
 def demo_plant(name: str, seed: int = 0, substeps: int = 3) -> AnalyticPlant:
