@@ -54,6 +54,7 @@ from bmc.compose import PTable, compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_composition_error
 from bmc.experiments.learn import check_joints, make_plant, model_file
+from bmc.experiments.parallel import TaskPool, usable_cores
 from bmc.files.basis import save_basis
 from bmc.files.spec import default_spec_path, load_spec
 from bmc.identify.ctm import ctm_torque
@@ -85,6 +86,7 @@ __all__ = [
     "condition_plant",
     "designed_rotor_spec_path",
     "designed_spec_path",
+    "evaluate_target",
     "learn_basis",
     "learned_run",
     "run",
@@ -222,7 +224,8 @@ class ConditionResult:
     cases : dict of str to CaseRun
         Table II case name to its runs.
     learn_s : float
-        Wall time of the condition, s.
+        Wall time spent on the condition, s: its tasks' (which may run in parallel) and its
+        evaluation.
     """
 
     name: str
@@ -406,92 +409,166 @@ def run_targets(name, targets, plant, spec, learner, tables, identification, pro
     """
     target_learning, cases = {}, {}
     for target in targets:
-        ref, ilc, ilc_log = learned_run(name, target, plant, spec, learner)
-        target_learning[target.name] = ilc
-        comps = {
-            method: compose(getattr(table, "table", table), target, spec.rate)
-            for method, table in tables.items()
-        }
-        feedforwards = {method: comp.tau for method, comp in comps.items()}
-        feedforwards |= {
-            "CTM": ctm_torque(identification, ref, spec.rate),
-            "ILC": ilc.tau,
-            "PD": np.zeros_like(ref.q),
-            "oracle": plant.oracle(ref),
-        }
-        runs = {
-            method: plant.run_trial(ref, tau, spec.controller, trial=EVALUATION_TRIAL)
-            for method, tau in feedforwards.items()
-        }
-        metrics = {method: tracking_metrics(log, ref) for method, log in runs.items()}
-        # The band of the difference to ILC's torque: composition's band and ILC's own error.
-        ilc_error = torque_error(spec.learner.law, ref, ilc_log.q, ilc_log.qd)
-        half = np.sqrt(band(tables["BMC"].table, comps["BMC"]) ** 2 + (BAND_Z * ilc_error) ** 2)
-        cases[target.name] = CaseRun(ref, runs, metrics, half)
-        progress(
-            f"  [{name}] target {target.name}: velocity RMS error BMC "
-            f"{metrics['BMC']['vel_rms']:.2e} (plain {metrics['BMC_plain']['vel_rms']:.2e}), "
-            f"CTM {metrics['CTM']['vel_rms']:.2e}, ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
+        learned = learned_run(name, target, plant, spec, learner)
+        target_learning[target.name] = learned[1]
+        cases[target.name] = evaluate_target(
+            name, target, learned, plant, spec, tables, identification, progress
         )
     return target_learning, cases
 
 
-def _run_condition(
-    name: str,
-    plant: Plant,
-    spec: IlcSpec,
-    designed: Sequence,
-    rotor: IlcSpec,
-    targets: Sequence,
-    trials: int,
-    out: Path | None,
-    progress: Callable[[str], None],
-) -> ConditionResult:
-    start = time.perf_counter()
-    learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
-    basis, basis_learning, logs = learn_basis(name, spec.motions, plant, spec, learner, progress)
-    designed_basis, designed_learning, _ = learn_basis(
-        name, designed, plant, spec, learner, progress, "designed"
-    )
-    # The rotor-column structure is the arm's own: a user's MJCF brings its kinematics.
-    user_model = model_file(plant) if getattr(plant, "model_path", None) is not None else None
-    structure = ModelStructure.from_file(user_model) if user_model else rotor.structure
-    rotor_basis, rotor_learning, _ = learn_basis(
-        name, rotor.motions, plant, spec, learner, progress, "designed_rotor", structure
-    )
-    if out is not None:
-        save_basis(out / "basis" / name / "basis.toml", basis)
-        save_basis(out / "basis" / f"{name}_designed" / "basis.toml", designed_basis)
-        save_basis(out / "basis" / f"{name}_designed_rotor" / "basis.toml", rotor_basis)
-    table = p_table(basis)
-    robust = robust_p_table(basis)
-    designed_robust = robust_p_table(designed_basis)
-    rotor_robust = robust_p_table(rotor_basis)
-    identification = estimate(logs)
+def evaluate_target(name, target, learned, plant, spec, tables, identification, progress):
+    """Compose one target and run every method on :data:`EVALUATION_TRIAL`.
 
-    tables = {
-        "BMC_plain": table,
-        "BMC": robust,
-        "BMC_designed": designed_robust,
-        "BMC_designed_rotor": rotor_robust,
+    Parameters
+    ----------
+    name : str
+        The condition or arm, for messages.
+    target : Motion
+        The target.
+    learned : tuple
+        :func:`learned_run` of the target: its reference, ILC's result and ILC's best trial.
+    plant : Plant
+        The plant.
+    spec : IlcSpec
+        Controller, rate and learning law.
+    tables : dict of str to PTable or RobustTable
+        As for :func:`run_targets`.
+    identification : Identification or ModelIdentification
+        CTM's estimate.
+    progress : callable
+        Receives one line.
+
+    Returns
+    -------
+    CaseRun
+        The composed methods, ``CTM``, ``ILC``, ``PD`` and ``oracle``.
+    """
+    ref, ilc, ilc_log = learned
+    comps = {
+        method: compose(getattr(table, "table", table), target, spec.rate)
+        for method, table in tables.items()
     }
-    target_learning, cases = run_targets(
-        name, targets, plant, spec, learner, tables, identification, progress
+    feedforwards = {method: comp.tau for method, comp in comps.items()}
+    feedforwards |= {
+        "CTM": ctm_torque(identification, ref, spec.rate),
+        "ILC": ilc.tau,
+        "PD": np.zeros_like(ref.q),
+        "oracle": plant.oracle(ref),
+    }
+    runs = {
+        method: plant.run_trial(ref, tau, spec.controller, trial=EVALUATION_TRIAL)
+        for method, tau in feedforwards.items()
+    }
+    metrics = {method: tracking_metrics(log, ref) for method, log in runs.items()}
+    # The band of the difference to ILC's torque: composition's band and ILC's own error.
+    ilc_error = torque_error(spec.learner.law, ref, ilc_log.q, ilc_log.qd)
+    half = np.sqrt(band(tables["BMC"].table, comps["BMC"]) ** 2 + (BAND_Z * ilc_error) ** 2)
+    progress(
+        f"  [{name}] target {target.name}: velocity RMS error BMC "
+        f"{metrics['BMC']['vel_rms']:.2e} (plain {metrics['BMC_plain']['vel_rms']:.2e}), "
+        f"CTM {metrics['CTM']['vel_rms']:.2e}, ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
     )
+    return CaseRun(ref, runs, metrics, half)
+
+
+@dataclass(frozen=True, eq=False)
+class _Context:
+    """What every task of :func:`run` needs; the workers inherit it (:mod:`.parallel`)."""
+
+    spec: IlcSpec
+    plants: dict[str, Plant]
+    motions: dict[str, Sequence]
+    structures: dict[str, object]
+    trials: int
+    out: Path | None
+
+    def learner(self) -> Learner:
+        settings = replace(self.spec.learner.settings, max_trials=self.trials)
+        return Learner(self.spec.learner.law, settings)
+
+
+# The learning tasks of a condition: each basis set with its tables, and ILC on the targets. The
+# rotor-column basis (seven motions and the slowest tables) is submitted first so that the
+# workers finish together.
+_BASES = {"basis": "basis", "designed": "designed", "designed_rotor": "designed_rotor"}
+_TASKS = ("designed_rotor", "basis", "designed", "targets")
+
+
+def _task(context: _Context, name: str, part: str) -> tuple[dict, list[str], float]:
+    """One learning task of condition ``name``: its outputs, its progress lines, its wall time."""
+    start = time.perf_counter()
+    plant, spec, lines = context.plants[name], context.spec, []
+    motions = context.motions[part]
+    if part == "targets":
+        runs = [learned_run(name, m, plant, spec, context.learner()) for m in motions]
+        return {"runs": runs}, lines, time.perf_counter() - start
+    structure = context.structures[name] if part == "designed_rotor" else None
+    label = _BASES[part]
+    basis, learning, logs = learn_basis(
+        name, motions, plant, spec, context.learner(), lines.append, label, structure
+    )
+    if context.out is not None:
+        folder = name if part == "basis" else f"{name}_{part}"
+        save_basis(context.out / "basis" / folder / "basis.toml", basis)
+    done = {"learning": learning, "robust": robust_p_table(basis)}
+    if part == "basis":
+        done |= {"table": p_table(basis), "identification": estimate(logs)}
+    return done, lines, time.perf_counter() - start
+
+
+def _condition(
+    name: str, parts: dict, context: _Context, targets: Sequence, progress: Callable
+) -> ConditionResult:
+    """Compose, identify and evaluate one condition from its learning tasks' outputs."""
+    start = time.perf_counter()
+    basis, designed, rotor = parts["basis"], parts["designed"], parts["designed_rotor"]
+    tables = {
+        "BMC_plain": basis["table"],
+        "BMC": basis["robust"],
+        "BMC_designed": designed["robust"],
+        "BMC_designed_rotor": rotor["robust"],
+    }
+    plant, spec = context.plants[name], context.spec
+    learned = dict(zip((t.name for t in targets), parts["targets"]["runs"], strict=True))
+    cases = {
+        target.name: evaluate_target(
+            name,
+            target,
+            learned[target.name],
+            plant,
+            spec,
+            tables,
+            basis["identification"],
+            progress,
+        )
+        for target in targets
+    }
     return ConditionResult(
         name,
-        table,
-        robust,
-        designed_robust,
-        rotor_robust,
-        basis_learning,
-        designed_learning,
-        rotor_learning,
-        target_learning,
-        identification,
+        basis["table"],
+        basis["robust"],
+        designed["robust"],
+        rotor["robust"],
+        basis["learning"],
+        designed["learning"],
+        rotor["learning"],
+        {case: run[1] for case, run in learned.items()},
+        basis["identification"],
         cases,
         time.perf_counter() - start,
     )
+
+
+def _shared(context: _Context, targets: Sequence) -> list:
+    """The context's objects a task's result may refer to: structures, motions, primitives."""
+    motions = [*targets, *(m for group in context.motions.values() for m in group)]
+    return [
+        context.spec.structure,
+        *context.structures.values(),
+        *motions,
+        *(m.primitive for m in motions),
+    ]
 
 
 def run(
@@ -502,8 +579,13 @@ def run(
     trials: int = DEMO_TRIALS,
     progress: Callable[[str], None] = print,
     model: str | os.PathLike | None = None,
+    *,
+    workers: int | None = None,
 ) -> DemoResult:
     """Run the paper's experiment on the default arm for every condition.
+
+    The learning runs of the conditions are independent: they run in ``workers`` forked
+    processes (:mod:`bmc.experiments.parallel`), with the numbers of a serial run, bit for bit.
 
     Parameters
     ----------
@@ -521,6 +603,9 @@ def run(
         Receives one line per stage.
     model : path-like, optional
         The MJCF of the ``mujoco`` condition; ``None`` for the shipped one.
+    workers : int, optional
+        Worker processes, >= 1; by default one per usable core (at most one per task); 1 runs
+        everything in this process.
 
     Returns
     -------
@@ -552,12 +637,40 @@ def run(
     rotor = load_spec(designed_rotor_spec_path())
     exact = exact_composition_error(TwoLinkArm(), spec.motions, targets, spec.rate)
     progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
+    # The rotor-column structure is the arm's own: a user's MJCF brings its kinematics.
+    structures = {
+        name: ModelStructure.from_file(model_file(plant))
+        if getattr(plant, "model_path", None) is not None
+        else rotor.structure
+        for name, plant in plants.items()
+    }
+    motions = {
+        "basis": spec.motions,
+        "designed": designed,
+        "designed_rotor": rotor.motions,
+        "targets": targets,
+    }
+    context = _Context(spec, plants, motions, structures, trials, out)
+    keys = [(name, part) for name in conditions for part in _TASKS]
+    workers = min(usable_cores(), len(keys)) if workers is None else workers
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise BmcError(f"demo workers: expected an integer >= 1, got {workers!r}")
     results = {}
-    for i, name in enumerate(conditions, start=1):
-        progress(f"[2/2] condition {name} ({i}/{len(conditions)}): learn, compose, identify, run")
-        results[name] = _run_condition(
-            name, plants[name], spec, designed, rotor, targets, trials, out, progress
-        )
+    with TaskPool(_task, context, _shared(context, targets), workers) as pool:
+        futures = {key: pool.submit(*key) for key in keys}
+        for i, name in enumerate(conditions, start=1):
+            progress(
+                f"[2/2] condition {name} ({i}/{len(conditions)}): learn, compose, identify, run"
+            )
+            parts, task_s = {}, 0.0
+            # The lines in the order of a serial run: the basis sets, then the targets.
+            for part in (*_BASES, "targets"):
+                parts[part], lines, seconds = futures[name, part].result()
+                task_s += seconds
+                for line in lines:
+                    progress(line)
+            result = _condition(name, parts, context, targets, progress)
+            results[name] = replace(result, learn_s=result.learn_s + task_s)
     metrics = {
         "conditions": {
             name: {
