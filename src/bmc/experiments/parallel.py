@@ -9,6 +9,7 @@ to the caller's own objects, so a result refers to the same motion and structure
 serial run's would. Each task runs the same code on the same inputs as in a serial run, and every
 plant keys its randomness by ``(seed, trial)``, so the numbers are the same bit for bit.
 
+Each worker limits its BLAS to one thread (``threadpoolctl``): the workers are the parallelism.
 With one worker, or where processes cannot be forked, the tasks run in the calling process, one
 after another, in submission order.
 """
@@ -21,6 +22,8 @@ import os
 import pickle
 from collections.abc import Callable, Iterable
 from concurrent.futures import Future, ProcessPoolExecutor
+
+from threadpoolctl import threadpool_limits
 
 __all__ = ["TaskPool", "usable_cores"]
 
@@ -112,7 +115,10 @@ class _Decoded(Future):
 
 
 def _start_worker(task: Callable, context, shared: dict) -> None:
-    _WORKER.update(task=task, context=context, shared=shared)
+    # The workers already use the cores: one BLAS thread each, or threads outnumber the cores
+    # and the small solves of the tasks spend their time waiting for one another. The thread
+    # count does not change the results here (metrics.json compared with 1 and 2 threads).
+    _WORKER.update(task=task, context=context, shared=shared, limits=threadpool_limits(1))
 
 
 def _run_in_worker(key: tuple) -> bytes:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -148,9 +149,11 @@ class TrialErrors:
             }
         return cls(trial, gain, rms[0], peak[0], rms[1], peak[1], **true)
 
-    @property
+    @functools.cached_property
     def score(self) -> float:
         """The learner's figure of merit: ``‖qd_rms‖₂``, the RMS velocity error over both joints.
+
+        Computed once: the learner reads every trial's score after each trial.
 
         Returns
         -------
