@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import traceback
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -13,6 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from bmc.compose import PTable
+from bmc.errors import BmcError
 
 __all__ = [
     "METHOD_STYLE",
@@ -29,6 +31,10 @@ __all__ = [
 def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     """Save ``fig`` as PNG and SVG beside each other, atomically, and close it.
 
+    The figure is laid out once, at the PNG's resolution; where the OS can fork, the SVG is
+    written by a child process while this one writes the PNG (each format is a full drawing of
+    the figure), and the call returns when both files are in place.
+
     Parameters
     ----------
     fig : matplotlib.figure.Figure
@@ -40,21 +46,34 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     -------
     list of pathlib.Path
         The files written.
+
+    Raises
+    ------
+    BmcError
+        If the SVG's process failed (its traceback is on stderr).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    written = []
-    for ext in ("png", "svg"):
-        final = path.with_suffix(f".{ext}")
-        tmp = final.with_name(f".{final.name}.tmp")
-        fig.savefig(tmp, format=ext, dpi=120)
-        os.replace(tmp, final)
-        written.append(final)
-        # The first save laid the figure out; keep that layout for the second instead of
-        # solving it again (a constrained layout costs as much as drawing).
-        fig.set_layout_engine("none")
+    png, svg = path.with_suffix(".png"), path.with_suffix(".svg")
+    # Lay the figure out once for both formats, at the resolution the PNG is drawn at (the layout
+    # depends on it); a constrained layout costs as much as drawing.
+    fig.set_dpi(_DPI)
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)  # what drawing does first; the drawings below then keep it
+    fig.set_layout_engine("none")
+    child = os.fork() if hasattr(os, "fork") else None
+    if child == 0:
+        _write_in_child(fig, svg)
+    if child is None:
+        _write(fig, svg)
+    _write(fig, png)
     plt.close(fig)
-    return written
+    if child is not None:
+        _, status = os.waitpid(child, 0)
+        if os.waitstatus_to_exitcode(status) != 0:
+            raise BmcError(f"figure {svg}: the process writing it failed (see its error above)")
+    return [png, svg]
 
 
 def plot_learning_curves(
@@ -98,7 +117,7 @@ def plot_learning_curves(
         backoffs = [r.trial for r in record if "back off" in r.event]
         for k in backoffs:
             ax.axvline(k, color="0.6", lw=0.6)
-        ax.set_title(f"motion {name}", fontsize=9, loc="left")
+        ax.set_title(f"motion {name}", fontsize=9, loc="left", y=_TITLE_Y)
         ax.set_xlabel("trial")
         ax.grid(alpha=0.3, which="both")
     axes[0, 0].set_ylabel("RMS velocity error [rad/s]")
@@ -154,7 +173,7 @@ def plot_tracking(runs: Sequence[tuple], path: str | os.PathLike, title: str) ->
             )
             axes[1, col].plot(ref.t[k], ref.qd[k, j], lw=4, alpha=0.25, **kw)
             axes[1, col].plot(log.t[k], log.qd_true[k, j], lw=1, **kw)
-        axes[0, col].set_title(f"Case {case}", fontsize=9)
+        axes[0, col].set_title(f"Case {case}", fontsize=9, y=_TITLE_Y)
         axes[1, col].set_xlabel("time [s]")
         for ax in axes[:, col]:
             ax.grid(alpha=0.3)
@@ -224,7 +243,7 @@ def plot_error_norms(
             ax.plot(log.t[k], err[k], lw=1, label=method, **METHOD_STYLE.get(method, {}))
         if log_scale:
             ax.set_yscale("log")
-        ax.set_title(name, fontsize=9)
+        ax.set_title(name, fontsize=9, y=_TITLE_Y)
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3, which="both")
     axes[0, 0].set_ylabel("|velocity error| [rad/s]")
@@ -290,8 +309,34 @@ def plot_bands(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> li
             ax.grid(alpha=0.3)
             if col == 0:
                 ax.set_ylabel(f"joint {j + 1} [N·m]")
-        axes[0, col].set_title(f"Case {case}", fontsize=9)
+        axes[0, col].set_title(f"Case {case}", fontsize=9, y=_TITLE_Y)
         axes[-1, col].set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle(title, fontsize=10)
     return save_figure(fig, path)
+
+
+# Resolution of the PNG files, dots per inch.
+_DPI = 120
+# Panel titles at the top of their axes, where no ticks or labels are: given, matplotlib need not
+# measure every tick label at each drawing to place them (the pixels are the same).
+_TITLE_Y = 1.0
+
+
+def _write(fig, final: Path) -> None:
+    tmp = final.with_name(f".{final.name}.tmp")
+    fig.savefig(tmp, format=final.suffix[1:], dpi=_DPI)
+    os.replace(tmp, final)
+
+
+def _write_in_child(fig, final: Path) -> None:
+    # A forked copy of this process: write one file, then leave at once (no atexit handlers, no
+    # flushing of the parent's buffers), saying by the exit code whether it worked.
+    code = 1
+    try:
+        _write(fig, final)
+        code = 0
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        os._exit(code)
