@@ -221,6 +221,8 @@ def run(quick: bool = False) -> dict:
         trial of the shipped three-joint arm under gravity on MuJoCo (its example's first target
         and gains, :mod:`bmc.experiments.arm`), median. Each trial time covers the whole
         ``run_trial`` call with the plant's oracle feedforward, after three warm-up trials.
+        ``c_trial_ms``: the trial of ``trial_ms`` in plain C (:func:`c_trial_ms`), median; left
+        out, with a line on stderr, when there is no C compiler.
     """
     table = p_table(exact_basis(TwoLinkArm(), table_i()))
     case2, paper = quintic_reference(), HybridController()  # Table II Case 2, the paper's gains

@@ -39,7 +39,9 @@ def test_c_trial_matches_the_analytic_plant(condition):
                 getattr(b, name), getattr(a, name), rtol=0, atol=STATE_TOLERANCE, err_msg=name
             )
         errors = [
-            TrialErrors.measure(trial, 1.0, reference, x.q, x.qd, x.q_true, x.qd_true)
+            TrialErrors.measure(
+                trial, 1.0, reference, x.q, x.qd, q_true=x.q_true, qd_true=x.qd_true
+            )
             for x in (a, b)
         ]
         np.testing.assert_allclose(errors[1].qd_true_rms, errors[0].qd_true_rms, atol=1e-11)
