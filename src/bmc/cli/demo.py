@@ -54,10 +54,21 @@ def run(args: argparse.Namespace) -> int:
         arm = run_arm(seed=args.seed, trials=args.trials, out=args.out)
     print("[report] figures and report")
     files = report.write_demo_report(result, args.out, arm)
-    metrics = dict(result.metrics, timing={"total_s": time.perf_counter() - start})
+    total_s = time.perf_counter() - start
+    # The compiled-C trial of the same arm, timed after the demo's clock stops: the yardstick the
+    # demo's time is given against (timing.total_over_c_trial).
+    from bmc.bench import demo_timing
+
+    metrics = dict(result.metrics, timing=demo_timing(total_s))
     if arm is not None:
         metrics["arm3"] = arm.metrics
     atomic_write(args.out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
     print(f"report: {args.out / 'report.html'} ({len(files)} files)")
-    print(f"done in {metrics['timing']['total_s']:.1f} s; outputs in {args.out}")
+    timing = metrics["timing"]
+    yardstick = (
+        f" ({timing['total_over_c_trial']:.3g} compiled-C trials of the arm)"
+        if timing.get("total_over_c_trial") is not None
+        else ""
+    )
+    print(f"done in {timing['total_s']:.1f} s{yardstick}; outputs in {args.out}")
     return 0

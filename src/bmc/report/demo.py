@@ -17,6 +17,7 @@ import numpy as np
 from bmc.report.arm import arm_section, plot_arm_figures
 from bmc.report.document import markdown_figure, write_document
 from bmc.report.figures import (
+    draw_figures,
     plot_bands,
     plot_conditioning,
     plot_error_norms,
@@ -111,43 +112,67 @@ def plot_demo_figures(result, shown: str, folder: str | os.PathLike) -> list[Pat
     def bmc_runs(names):
         return [(n, c.cases[n].reference, c.cases[n].logs["BMC"]) for n in names if n in c.cases]
 
-    written = plot_tracking(
-        bmc_runs(("1", "2", "3")), folder / "fig5_cases123", f"Fig. 5 — BMC, Cases 1–3 ({shown})"
-    )
-    if "1" in c.cases:
-        written += plot_torque_split(
-            c.cases["1"].logs["BMC"],
-            folder / "fig6_case1_torque",
-            f"Fig. 6 — BMC, Case 1 ({shown})",
+    jobs = [
+        (
+            folder / "fig5_cases123",
+            lambda: plot_tracking(
+                bmc_runs(("1", "2", "3")),
+                folder / "fig5_cases123",
+                f"Fig. 5 — BMC, Cases 1–3 ({shown})",
+            ),
         )
-    written += plot_tracking(
-        bmc_runs(("4", "5")), folder / "fig7_cases45", f"Fig. 7 — BMC, Cases 4–5 ({shown})"
-    )
+    ]
+    if "1" in c.cases:
+        jobs.append((
+            folder / "fig6_case1_torque",
+            lambda: plot_torque_split(
+                c.cases["1"].logs["BMC"],
+                folder / "fig6_case1_torque",
+                f"Fig. 6 — BMC, Case 1 ({shown})",
+            ),
+        ))  # fmt: skip
+    jobs.append((
+        folder / "fig7_cases45",
+        lambda: plot_tracking(
+            bmc_runs(("4", "5")), folder / "fig7_cases45", f"Fig. 7 — BMC, Cases 4–5 ({shown})"
+        ),
+    ))  # fmt: skip
     fig8 = [m for m in _FIG8_METHODS if m in methods]
     panels = [
         (name, res.cases["4"].reference, {m: res.cases["4"].logs[m] for m in fig8})
         for name, res in result.conditions.items()
         if "4" in res.cases
     ]
-    written += plot_error_norms(
-        panels, folder / "fig8_case4_error", "Fig. 8 — Case 4, velocity error"
-    )
+    jobs.append((
+        folder / "fig8_case4_error",
+        lambda: plot_error_norms(
+            panels, folder / "fig8_case4_error", "Fig. 8 — Case 4, velocity error"
+        ),
+    ))  # fmt: skip
     bands = [
         (n, run.reference.t, run.logs["BMC"].feedforward - run.logs["ILC"].feedforward, run.band)
         for n, run in c.cases.items()
     ]
-    written += plot_bands(
-        bands,
+    jobs.append((
         folder / "band",
-        f"BMC torque minus ILC torque, and the predicted 90 % band ({shown})",
-    )
-    written += plot_conditioning(
-        {"Table I basis": c.table, "designed basis": c.designed.table}, folder / "condition_number"
-    )
-    written += plot_learning_curves(
-        {n: r.record for n, r in c.basis_learning.items()}, folder / "learning_curves"
-    )
-    return written
+        lambda: plot_bands(
+            bands,
+            folder / "band",
+            f"BMC torque minus ILC torque, and the predicted 90 % band ({shown})",
+        ),
+    ))  # fmt: skip
+    tables = {"Table I basis": c.table, "designed basis": c.designed.table}
+    jobs.append((
+        folder / "condition_number",
+        lambda: plot_conditioning(tables, folder / "condition_number"),
+    ))  # fmt: skip
+    records = {n: r.record for n, r in c.basis_learning.items()}
+    jobs.append((
+        folder / "learning_curves",
+        lambda: plot_learning_curves(records, folder / "learning_curves"),
+    ))  # fmt: skip
+    # Seven independent figures: drawn side by side, they were a third of the demo's time.
+    return draw_figures(jobs)
 
 
 def figures_section(shown: str, written: Collection[Path]) -> str:

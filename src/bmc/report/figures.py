@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import traceback
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -18,6 +18,7 @@ from bmc.errors import BmcError
 
 __all__ = [
     "METHOD_STYLE",
+    "draw_figures",
     "plot_bands",
     "plot_conditioning",
     "plot_error_norms",
@@ -26,6 +27,60 @@ __all__ = [
     "plot_tracking",
     "save_figure",
 ]
+
+
+def draw_figures(
+    jobs: Sequence[tuple[Path, Callable[[], list[Path]]]], *, workers: int | None = None
+) -> list[Path]:
+    """Draw figures several at a time, each in a forked process, and return their files.
+
+    Each job draws one figure and saves it with :func:`save_figure` (``stem.png`` and
+    ``stem.svg``); a figure is independent of the others, so they are drawn side by side.
+
+    Parameters
+    ----------
+    jobs : sequence of (pathlib.Path, callable)
+        The figure's path without extension, and what draws and saves it.
+    workers : int, optional
+        Figures drawn at once; the usable cores by default. 1, or an OS that cannot fork, draws
+        them one after another in this process.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the jobs' order.
+
+    Raises
+    ------
+    BmcError
+        If a figure's process failed (its traceback is on stderr).
+    """
+    if workers is None:
+        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    if workers <= 1 or not hasattr(os, "fork"):
+        return [path for _, draw in jobs for path in draw()]
+    running: dict[int, Path] = {}
+    failed = []
+    for stem, draw in jobs:
+        if len(running) >= workers:
+            failed += _reap(running)
+        child = os.fork()
+        if child == 0:
+            _in_child(draw)
+        running[child] = stem
+    while running:
+        failed += _reap(running)
+    if failed:
+        raise BmcError(f"figures: drawing {', '.join(map(str, failed))} failed (see above)")
+    return [Path(stem).with_suffix(suffix) for stem, _ in jobs for suffix in (".png", ".svg")]
+
+
+def _reap(running: dict[int, Path]) -> list[Path]:
+    """Wait for the oldest drawing process (only our own: never another child's exit)."""
+    pid = next(iter(running))
+    _, status = os.waitpid(pid, 0)
+    stem = running.pop(pid)
+    return [] if os.waitstatus_to_exitcode(status) == 0 else [stem]
 
 
 def save_figure(fig, path: str | os.PathLike) -> list[Path]:
@@ -114,7 +169,7 @@ def plot_learning_curves(
                 )  # fmt: skip
             if floors and name in floors:
                 ax.axhline(floors[name][j], color=f"C{j}", ls="--", lw=0.8, label="oracle")
-        backoffs = [r.trial for r in record if "back off" in r.event]
+        backoffs = [r.trial for r in record if r.backed_off]
         for k in backoffs:
             ax.axvline(k, color="0.6", lw=0.6)
         ax.set_title(f"motion {name}", fontsize=9, loc="left", y=_TITLE_Y)
@@ -330,11 +385,15 @@ def _write(fig, final: Path) -> None:
 
 
 def _write_in_child(fig, final: Path) -> None:
-    # A forked copy of this process: write one file, then leave at once (no atexit handlers, no
+    _in_child(lambda: _write(fig, final))
+
+
+def _in_child(action: Callable[[], object]) -> None:
+    # A forked copy of this process: do one thing, then leave at once (no atexit handlers, no
     # flushing of the parent's buffers), saying by the exit code whether it worked.
     code = 1
     try:
-        _write(fig, final)
+        action()
         code = 0
     except BaseException:
         traceback.print_exc()
