@@ -234,9 +234,9 @@ class TrialLog:
 
 
 def quintic_reference(
-    *, scales=(0.8, 1.2), start_deg=(-30.0, 10.0), rate=1.25, phi_deg=80.0, period=2.0, dt=1e-3
+    *, scales=(0.8, 1.2), start_deg=(-30.0, 10.0), slope=1.25, phi_deg=80.0, period=2.0, dt=1e-3
 ) -> Reference:
-    """A quintic motion (eqs. 6, 14) on a linear time scale ``r(t) = rate t``: the test motion.
+    """A quintic motion (eqs. 6, 14) on a linear time scale ``r(t) = slope t``: the test motion.
 
     The defaults are the paper's Case 2, the motion the plants' benchmarks and tests run. It is
     built here in closed form, without the composition code (a plant never imports it).
@@ -247,8 +247,8 @@ def quintic_reference(
         Amplitude scale of the primitive per joint.
     start_deg : array_like, shape (n_joints,)
         Initial joint angles, degrees (as many as ``scales``).
-    rate : float
-        Slope of the time scale: the motion lasts ``rate * period`` s.
+    slope : float
+        Slope of the time scale: the motion lasts ``slope * period`` s.
     phi_deg : float
         Amplitude of the primitive, degrees.
     period : float
@@ -261,7 +261,7 @@ def quintic_reference(
     Reference
         The motion at ``t_k = k dt`` with its exact velocities and accelerations.
     """
-    duration = rate * period
+    duration = slope * period
     n = round(duration / dt) + 1
     t = dt * np.arange(n)
     s = np.clip(t / duration, 0.0, 1.0)  # primitive time / T, since r is linear

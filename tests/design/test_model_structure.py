@@ -131,7 +131,7 @@ def test_model_kernel_agrees_with_worst_case_gain():
             _, violation = env.decode(x := rng.random(env.n_variables))
         bases.append(list(_decoded(env, x)))
     for basis in bases:
-        params = np.array([[(*m.scales, *m.start, m.time_scale.rate) for m in basis]])
+        params = np.array([[(*m.scales, *m.start, m.time_scale.slope) for m in basis]])
         b = population_regressors(env.structure, env.primitive, params, data.t)
         sigma = np.tile(env.basis_error, len(basis))  # the reference has six motions
         kernel = _population_worst(b, data.n1, data.n2, sigma, data.dt)[0]
@@ -308,8 +308,8 @@ def test_envelope_refuses_a_time_scale_only_structure():
     with pytest.raises(BmcError, match="time_scale_only structure fixes the path"):
         Envelope(
             env.primitive, env.start_min, env.start_max, env.scale_min, env.scale_max,
-            env.scale_abs_min, env.joint_min, env.joint_max, env.speed_limit, env.rate_min,
-            env.rate_max, 4, env.targets, structure=TimeScaleOnly(env.targets[1]),
+            env.scale_abs_min, env.joint_min, env.joint_max, env.speed_limit, env.slope_min,
+            env.slope_max, 4, env.targets, structure=TimeScaleOnly(env.targets[1]),
         )  # fmt: skip
 
 

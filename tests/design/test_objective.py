@@ -59,7 +59,7 @@ def test_objective_matches_direct_computation(five):
 
 def _params(basis):
     """The optimiser's parameters of basis motions: one candidate, (1, M, 2 n + 1)."""
-    return np.array([[(*m.scales, *m.start, m.time_scale.rate) for m in basis]])
+    return np.array([[(*m.scales, *m.start, m.time_scale.slope) for m in basis]])
 
 
 def test_optimiser_kernel_agrees_with_worst_case_gain():

@@ -52,7 +52,7 @@ def test_design_respects_every_bound(designed):
         assert env.violations(m) == ""
         # And independently of Envelope.violations, on the motion's 1 kHz control grid:
         assert isinstance(m.time_scale, Linear)
-        assert env.rate_min <= m.time_scale.rate <= env.rate_max
+        assert env.slope_min <= m.time_scale.slope <= env.slope_max
         assert np.all((env.scale_min <= m.scales) & (m.scales <= env.scale_max))
         assert np.all(np.abs(m.scales) >= env.scale_abs_min)
         assert np.all((env.start_min <= m.start) & (m.start <= env.start_max))
@@ -120,7 +120,7 @@ def test_learning_tables_are_copied(tmp_path):
     out = tmp_path / "spec.toml"
     main_design(env_path, out, progress=lambda line: None)
     spec = load_spec(out)
-    assert spec.controller.kv.tolist() == [2.0, 0.5] and spec.rate == 500.0
+    assert spec.controller.kv.tolist() == [2.0, 0.5] and spec.rate_hz == 500.0
     assert spec.learner.settings.max_trials == 7
     assert spec.learner.law.q_filter == load_spec(default_spec_path()).learner.law.q_filter
     for m in spec.motions:  # whole periods at 500 Hz

@@ -120,7 +120,7 @@ def test_designed_spec_round_trip(tmp_path):
     assert text.startswith("# first line\n#\n# a header with\n# a line break, \\u0007 a bell")
     spec = load_spec(path)
     assert [m.name for m in spec.motions] == [NAME, "b"]
-    assert spec.motions[0].time_scale.rate == 1.3385  # written to the designer's 12 digits
+    assert spec.motions[0].time_scale.slope == 1.3385  # written to the designer's 12 digits
     # Degrees to radians and back is exact to a few units in the last place (1 ulp ~ 1.1e-16).
     np.testing.assert_allclose(np.rad2deg(spec.motions[0].start), [2.727, 69.196], rtol=1e-15)
 
@@ -242,7 +242,7 @@ def test_an_integer_may_be_written_with_a_point(tmp_path):
 def test_a_number_takes_an_integer(tmp_path):
     path = tmp_path / "t.toml"
     path.write_text(TARGET.replace("rate = 1.0", "rate = 2"))
-    assert load_target(path, PRIMITIVE).time_scale.rate == 2.0
+    assert load_target(path, PRIMITIVE).time_scale.slope == 2.0
 
 
 def test_boolean_switches_are_booleans(tmp_path):

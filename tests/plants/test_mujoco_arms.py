@@ -85,7 +85,7 @@ def test_model_inertia_guess_is_mujocos_mass_matrix():
 def _reference(n: int) -> Reference:
     scales = (0.8, -1.0, 1.2, 0.6, -0.7, 0.9)[:n]
     starts = (-20.0, 30.0, -10.0, 15.0, -25.0, 5.0)[:n]
-    return quintic_reference(scales=scales, start_deg=starts, rate=1.25)
+    return quintic_reference(scales=scales, start_deg=starts, slope=1.25)
 
 
 @pytest.mark.parametrize("name", list(MODELS))
@@ -148,7 +148,7 @@ def test_model_identification_recovers_base_parameters():
     np.testing.assert_allclose(estimate, truth, rtol=0, atol=1e-3 * np.abs(truth).max())
     target = arm_targets()[0]
     exact = plant.oracle(spec.reference(target))
-    ctm = ctm_torque(ident, target, spec.rate)
+    ctm = ctm_torque(ident, target, spec.rate_hz)
     assert np.max(np.abs(ctm - exact)) < 1e-3 * np.abs(exact).max()
 
 

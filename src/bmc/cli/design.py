@@ -115,7 +115,7 @@ def main_design(
     for m in design.motions:
         progress(
             f"motion {m.name}: scales {np.round(m.scales, 4).tolist()}, start "
-            f"{np.round(np.rad2deg(m.start), 3).tolist()} deg, rate {m.time_scale.rate:g}"
+            f"{np.round(np.rad2deg(m.start), 3).tolist()} deg, rate {m.time_scale.slope:g}"
         )
     progress(
         f"{out_path}: {len(design.motions)} motions; optimiser {design.seconds:.1f} s, "

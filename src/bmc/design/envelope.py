@@ -17,7 +17,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear, TimeScale
 from bmc.structure import PaperTwoLink, Structure, TimeScaleOnly
-from bmc.validation import finite_array, integer, set_fields
+from bmc.validation import finite_array, integer, number, set_fields
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -190,9 +190,10 @@ class Envelope:
         Joint range, rad, that every basis motion and target stays inside.
     speed_limit : array_like, shape (n,)
         Peak real-time speed of a basis motion per joint, rad/s, > 0.
-    rate_min, rate_max : float
+    slope_min, slope_max : float
         Range of the basis motions' linear time-scale rate ``gamma`` (``r(t) = gamma t``, eq. 23),
-        ``0 < rate_min < rate_max``.
+        Bounds of the basis motions' linear time-scale slopes (the file's ``rate_min``,
+        ``rate_max``), ``0 < slope_min < slope_max``.
     n_motions : int
         Basis motions to design, at least ``ceil(n_unknowns / n)`` (4 for eq. 22's 8 unknowns,
         6 for the shipped MJCF's 11 with rotor inertias) and at most 12 (or twice the fewest).
@@ -232,8 +233,8 @@ class Envelope:
     joint_min: np.ndarray
     joint_max: np.ndarray
     speed_limit: np.ndarray
-    rate_min: float
-    rate_max: float
+    slope_min: float
+    slope_max: float
     n_motions: int
     targets: tuple[Motion, ...]
     basis_error: np.ndarray | None = None
@@ -289,12 +290,13 @@ class Envelope:
                 "bounds.scale_abs_min: expected values >= 0 that leave scales in [scale_min, "
                 f"scale_max], got {self.scale_abs_min.tolist()}"
             )
-        for name in ("rate_min", "rate_max"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise BmcError(f"bounds.{name}: expected a number > 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        _pair_bounds("bounds", "rate_min", "rate_max", self.rate_min, self.rate_max, True)
+        # The file's keys: a linear time scale's slope is its `rate` there.
+        set_fields(
+            self,
+            slope_min=number("bounds.rate_min", self.slope_min, low=0.0, low_open=True),
+            slope_max=number("bounds.rate_max", self.slope_max, low=0.0, low_open=True),
+        )
+        _pair_bounds("bounds", "rate_min", "rate_max", self.slope_min, self.slope_max, True)
         least = self.least_motions
         set_fields(
             self,
@@ -369,10 +371,10 @@ class Envelope:
                 f"[joint_min_deg, joint_max_deg] even at scale {s[j]:.4g}"
             )
         need = float(np.max(np.abs(s) * speed / self.speed_limit))
-        if need > self.rate_max:
+        if need > self.slope_max:
             raise BmcError(
-                f"bounds.rate_max: {self.rate_max:g} is too fast for speed_limit_rad_s even at the "
-                f"smallest scales {s.tolist()} (needs rate >= {need:.4g})"
+                f"bounds.rate_max: {self.slope_max:g} is too fast for speed_limit_rad_s even at "
+                f"the smallest scales {s.tolist()} (needs rate >= {need:.4g})"
             )
 
     @property
@@ -504,10 +506,10 @@ class Envelope:
         frac = np.full((*x.shape[:2], n), 0.5)
         frac[..., free] = np.clip(x[..., n:-1], 0.0, 1.0)
         start = np.where(lo <= hi, lo + frac * (hi - lo), 0.5 * (lo + hi))
-        rate_lo = np.maximum(self.rate_min, np.max(np.abs(scales) * speed / self.speed_limit, -1))
-        violation += np.sum(np.maximum(rate_lo - self.rate_max, 0.0), axis=1)
-        rate_lo = np.minimum(rate_lo, self.rate_max)
-        rate = rate_lo * (self.rate_max / rate_lo) ** np.clip(x[..., -1], 0.0, 1.0)
+        rate_lo = np.maximum(self.slope_min, np.max(np.abs(scales) * speed / self.speed_limit, -1))
+        violation += np.sum(np.maximum(rate_lo - self.slope_max, 0.0), axis=1)
+        rate_lo = np.minimum(rate_lo, self.slope_max)
+        rate = rate_lo * (self.slope_max / rate_lo) ** np.clip(x[..., -1], 0.0, 1.0)
         return np.concatenate((scales, start, rate[..., None]), axis=-1), violation
 
     def violations(self, motion: Motion) -> str:
@@ -527,9 +529,9 @@ class Envelope:
             return "its time scale is not linear"
         if motion.n_joints != self.n_joints:
             return f"it has {motion.n_joints} joints, the structure {self.n_joints}"
-        rate = motion.time_scale.rate
-        if not self.rate_min - slack <= rate <= self.rate_max + slack:
-            return f"rate {rate:g} outside [{self.rate_min:g}, {self.rate_max:g}]"
+        rate = motion.time_scale.slope
+        if not self.slope_min - slack <= rate <= self.slope_max + slack:
+            return f"rate {rate:g} outside [{self.slope_min:g}, {self.slope_max:g}]"
         for j in range(self.n_joints):
             s, q0 = motion.scales[j], motion.start[j]
             if not self.scale_min[j] - slack <= s <= self.scale_max[j] + slack:

@@ -98,9 +98,9 @@ def _round_inward(envelope: Envelope, params: np.ndarray) -> list[Motion]:
         hi_deg = np.floor(np.rad2deg(hi) / step_q + 1e-6) * step_q
         start_deg = np.clip(start_deg, lo_deg, hi_deg)
         rate_lo = max(
-            envelope.rate_min, float(np.max(np.abs(scales) * speed / envelope.speed_limit))
+            envelope.slope_min, float(np.max(np.abs(scales) * speed / envelope.speed_limit))
         )
-        high = math.floor(envelope.rate_max / step_r + 1e-6)
+        high = math.floor(envelope.slope_max / step_r + 1e-6)
         steps = min(max(round(rate / step_r), math.ceil(rate_lo / step_r - 1e-6)), high)
         rate = steps * step_r
         out.append(

@@ -178,7 +178,7 @@ def run_arm(
     plant = MujocoPlant(default_model_path(ARM_MODEL), conditions=PlantConditions.noise(seed))
     # Composition's own error, on the arm without frictionloss (the structure holds exactly).
     rigid = MujocoPlant(default_model_path(ARM_MODEL), frictionloss=False)
-    exact = exact_composition_error(rigid, spec.motions, targets, spec.rate, structure)
+    exact = exact_composition_error(rigid, spec.motions, targets, spec.rate_hz, structure)
     progress(
         f"  [{name}] {structure.n_joints} joints, {structure.n_unknowns} unknowns, "
         f"{len(spec.motions)} basis motions; exact basis torques compose the targets to "

@@ -446,12 +446,12 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
     """
     ref, ilc, ilc_log = learned
     comps = {
-        method: compose(getattr(table, "table", table), target, spec.rate)
+        method: compose(getattr(table, "table", table), target, spec.rate_hz)
         for method, table in tables.items()
     }
     feedforwards = {method: comp.tau for method, comp in comps.items()}
     feedforwards |= {
-        "CTM": ctm_torque(identification, ref, spec.rate),
+        "CTM": ctm_torque(identification, ref, spec.rate_hz),
         "ILC": ilc.tau,
         "PD": np.zeros_like(ref.q),
         "oracle": plant.oracle(ref),
@@ -635,7 +635,7 @@ def run(
     targets = table_ii()
     designed = load_spec(designed_spec_path()).motions
     rotor = load_spec(designed_rotor_spec_path())
-    exact = exact_composition_error(TwoLinkArm(), spec.motions, targets, spec.rate)
+    exact = exact_composition_error(TwoLinkArm(), spec.motions, targets, spec.rate_hz)
     progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
     # The rotor-column structure is the arm's own: a user's MJCF brings its kinematics.
     structures = {

@@ -115,8 +115,8 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
             "joint_min": rad(_numbers(bounds, "joint_min_deg", degrees, n)),
             "joint_max": rad(_numbers(bounds, "joint_max_deg", degrees, n)),
             "speed_limit": _numbers(bounds, "speed_limit_rad_s", "rad/s, one per joint", n),
-            "rate_min": bounds.get("rate_min", "number", "linear time-scale rate"),
-            "rate_max": bounds.get("rate_max", "number", "linear time-scale rate"),
+            "slope_min": bounds.get("rate_min", "number", "linear time-scale rate"),
+            "slope_max": bounds.get("rate_max", "number", "linear time-scale rate"),
         }  # fmt: skip
         bounds.done()
         opts = {
@@ -226,7 +226,7 @@ def spec_text(
         if not isinstance(m.time_scale, Linear):
             raise BmcError(f"motion {m.name!r}: expected a linear time scale (eq. 23)")
         table = _motion_table(m, DESIGN_DIGITS)
-        [table["time_scale"]["rate"]] = significant([m.time_scale.rate], DESIGN_DIGITS)
+        [table["time_scale"]["rate"]] = significant([m.time_scale.slope], DESIGN_DIGITS)
         doc["motion"].append(table)
     return _toml_text(doc, header)
 

@@ -35,7 +35,7 @@ def save_target(path: str | os.PathLike, motion: Motion) -> None:
 def _time_scale_table(ts: TimeScale) -> dict:
     """The file form of a linear or polynomial time scale: ``{kind = "linear", rate = 1.2}``."""
     if isinstance(ts, Linear):
-        return {"kind": "linear", "rate": float(ts.rate)}
+        return {"kind": "linear", "rate": float(ts.slope)}
     if isinstance(ts, Polynomial):
         return {"kind": "polynomial", "coefficients": [float(c) for c in ts.coefficients]}
     raise BmcError(

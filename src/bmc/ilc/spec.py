@@ -34,7 +34,7 @@ class IlcSpec:
         The motions to learn; names unique.
     controller : HybridController
         Gains and torque limit of eq. (2).
-    rate : float
+    rate_hz : float
         Control rate, Hz.
     learner : Learner
         Law and settings.
@@ -48,7 +48,7 @@ class IlcSpec:
     primitive: Primitive
     motions: tuple[Motion, ...]
     controller: HybridController
-    rate: float
+    rate_hz: float
     learner: Learner
     source: str = ""
     structure: Structure = field(default_factory=PaperTwoLink)
@@ -71,7 +71,7 @@ class IlcSpec:
                 f"IlcSpec.learner: its law learns {self.learner.n_joints} joints; expected {nj}, "
                 "the controller's"
             )
-        number("IlcSpec.rate", self.rate, low=0.0, low_open=True)
+        number("IlcSpec.rate_hz", self.rate_hz, low=0.0, low_open=True)
         _check_type("IlcSpec", "structure", self.structure, Structure)
         for m in self.motions:
             self.structure.check_motion(m, f"IlcSpec motion {m.name!r}")
@@ -88,8 +88,8 @@ class IlcSpec:
         -------
         Reference
         """
-        traj = motion.sample(self.rate)
-        return Reference(traj.t, traj.q, traj.qd, dt=1.0 / self.rate, qdd=traj.qdd)
+        traj = motion.sample(self.rate_hz)
+        return Reference(traj.t, traj.q, traj.qd, dt=1.0 / self.rate_hz, qdd=traj.qdd)
 
     def motion(self, name: str | None) -> Motion:
         """The motion named ``name``; the only one when ``name`` is ``None``.

@@ -16,7 +16,7 @@ from bmc.errors import BmcError
 from bmc.numerics.compiled import njit
 from bmc.numerics.interp import linear
 from bmc.numerics.poly import NEWTON_ERROR, horner, horner_at, newton_inverse
-from bmc.validation import check_derivatives, finite_array, set_fields
+from bmc.validation import check_derivatives, finite_array, number, set_fields
 
 __all__ = [
     "INVERSE_FAILURE",
@@ -321,20 +321,18 @@ def _check_range(real: np.ndarray, end: float) -> None:
 
 @dataclass(frozen=True)
 class Linear(TimeScale):
-    """A linear time scale ``r(t) = rate * t`` (the basis motions of eq. 23, ``gamma_i t``).
+    """A linear time scale ``r(t) = slope * t`` (the basis motions of eq. 23, ``gamma_i t``).
 
     Parameters
     ----------
-    rate : float
-        ``gamma``, positive.
+    slope : float
+        ``gamma = dr/dt``, dimensionless (s/s), > 0; a file's ``time_scale.rate``.
     """
 
-    rate: float
+    slope: float
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.rate) and self.rate > 0):
-            raise BmcError(f"time_scale.rate: expected a positive number, got {self.rate!r}")
-        set_fields(self, rate=float(self.rate))
+        set_fields(self, slope=number("time_scale.slope", self.slope, low=0.0, low_open=True))
 
     @property
     def is_linear(self) -> bool:
@@ -354,7 +352,7 @@ class Linear(TimeScale):
         -------
         numpy.ndarray, shape (2,)
         """
-        return np.array([0.0, self.rate])
+        return np.array([0.0, self.slope])
 
     def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``rate t``, ``rate`` and ``0`` at primitive times ``t``.
@@ -369,7 +367,7 @@ class Linear(TimeScale):
         r, dr, ddr : numpy.ndarray, shape (N,)
         """
         t = np.asarray(t, dtype=float)
-        return self.rate * t, np.full_like(t, self.rate), np.zeros_like(t)
+        return self.slope * t, np.full_like(t, self.slope), np.zeros_like(t)
 
 
 @dataclass(frozen=True)
