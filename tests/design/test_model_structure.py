@@ -57,7 +57,7 @@ def rotor(tmp_path_factory):
         shutil.copy(DATA / name, folder / name)
     out = folder / "designed_rotor_basis.toml"
     lines: list[str] = []
-    assert main_design(folder / ROTOR_ENVELOPE.name, out, progress=lines.append) == 0
+    assert main_design(folder / ROTOR_ENVELOPE.name, out, log_line=lines.append) == 0
     return load_envelope(ROTOR_ENVELOPE), out, lines
 
 
@@ -240,7 +240,7 @@ def test_three_joint_spec(tmp_path):
     env = load_envelope(path)  # 23 unknowns: eight motions of 3 + 3 + 1 variables
     assert env.least_motions == 8 and env.n_variables == 8 * (3 + 3 + 1)
     out = tmp_path / "spec.toml"
-    assert main_design(path, out, progress=lambda line: None) == 0
+    assert main_design(path, out, log_line=lambda line: None) == 0
     spec = load_spec(out)
     assert len(spec.motions) == 8 and all(m.n_joints == 3 for m in spec.motions)
     assert spec.controller.kv.tolist() == [3.0, 1.2, 0.4]
@@ -323,7 +323,7 @@ def test_model_files_relative_to_the_envelope_are_named_from_the_spec(tmp_path):
     path.write_text(text)
     out = tmp_path / "sub" / "spec.toml"
     out.parent.mkdir()
-    assert main_design(path, out, progress=lambda line: None) == 0
+    assert main_design(path, out, log_line=lambda line: None) == 0
     spec = load_spec(out)  # both files found from the spec's own folder
     assert spec.learner.law.guess.n_joints == 3 and spec.structure.n_joints == 3
     assert out.read_text().count(json.dumps(str((tmp_path / PLANAR3.name).resolve()))) == 2

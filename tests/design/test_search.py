@@ -29,7 +29,7 @@ def designed(tmp_path_factory):
     every test of its output reads this one run."""
     out = tmp_path_factory.mktemp("design") / "designed_basis.toml"
     lines: list[str] = []
-    assert main_design(SHIPPED, out, progress=lines.append) == 0
+    assert main_design(SHIPPED, out, log_line=lines.append) == 0
     return load_envelope(SHIPPED), out, lines
 
 
@@ -118,7 +118,7 @@ def test_learning_tables_are_copied(tmp_path):
     env_path = tmp_path / "env.toml"
     env_path.write_text(text)
     out = tmp_path / "spec.toml"
-    main_design(env_path, out, progress=lambda line: None)
+    main_design(env_path, out, log_line=lambda line: None)
     spec = load_spec(out)
     assert spec.controller.kv.tolist() == [2.0, 0.5] and spec.rate_hz == 500.0
     assert spec.learner.settings.max_trials == 7

@@ -64,7 +64,7 @@ def test_robust_composition_in_the_stribeck_condition():
     from bmc.experiments.demo import run
 
     conditions = ["stribeck", "rotor", "realistic"]
-    metrics = run(None, conditions=conditions, progress=lambda line: None).metrics
+    metrics = run(None, conditions=conditions, log_line=lambda line: None).metrics
     # Issue 6: the predicted 90 % band covers the measured difference to ILC's torque at >= 90 %
     # of samples in every case, also where the paper's structure is wrong (measured seed 0:
     # stribeck 0.962-0.995, rotor 0.964-0.998, realistic 0.918-0.999).

@@ -62,7 +62,7 @@ def _structure_line(structure: Structure) -> list[str]:
 def main_design(
     envelope_path: str | os.PathLike,
     out_path: str | os.PathLike,
-    progress: Callable[[str], object] = print,
+    log_line: Callable[[str], object] = print,
 ) -> int:
     """Run ``bmc design ENVELOPE.toml --out SPEC.toml``: design, write the spec, print the figures.
 
@@ -73,7 +73,7 @@ def main_design(
     out_path : path-like
         The learning spec to write, atomically; :func:`bmc.files.spec.load_spec` reads it and
         ``bmc learn`` runs it.
-    progress : callable, optional
+    log_line : callable, optional
         Receives each line of the summary.
 
     Returns
@@ -82,7 +82,7 @@ def main_design(
         0 on success (errors raise :class:`~bmc.errors.BmcError`).
     """
     envelope = load_envelope(envelope_path)
-    progress(
+    log_line(
         f"designing {envelope.n_motions} basis motions for {len(envelope.targets)} targets "
         f"(seed {envelope.seed}, {envelope.max_iterations} generations)"
     )
@@ -111,13 +111,13 @@ def main_design(
         raise BmcError("design: the spec lost motions")
     atomic_write(out_path, text)
     for line in lines:
-        progress(line)
+        log_line(line)
     for m in design.motions:
-        progress(
+        log_line(
             f"motion {m.name}: scales {np.round(m.scales, 4).tolist()}, start "
             f"{np.round(np.rad2deg(m.start), 3).tolist()} deg, rate {m.time_scale.slope:g}"
         )
-    progress(
+    log_line(
         f"{out_path}: {len(design.motions)} motions; optimiser {design.seconds:.1f} s, "
         f"{design.evaluations} evaluations; run it with `bmc learn {out_path} --out DIR`"
     )

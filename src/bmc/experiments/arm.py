@@ -148,7 +148,7 @@ def run_arm(
     seed: int = 0,
     trials: int = DEMO_TRIALS,
     out: Path | None = None,
-    progress: Callable[[str], None] = print,
+    log_line: Callable[[str], None] = print,
     targets: list[Motion] | None = None,
 ) -> ArmResult:
     """Learn, compose, identify and run the three-joint example (module docstring).
@@ -161,7 +161,7 @@ def run_arm(
         Trial budget of every learning run.
     out : pathlib.Path, optional
         When given, the learned basis set is written to ``out/basis/planar3/``.
-    progress : callable, optional
+    log_line : callable, optional
         Receives one line per stage.
     targets : list of Motion, optional
         The targets; :func:`arm_targets` by default.
@@ -179,14 +179,14 @@ def run_arm(
     # Composition's own error, on the arm without frictionloss (the structure holds exactly).
     rigid = MujocoPlant(default_model_path(ARM_MODEL), frictionloss=False)
     exact = exact_composition_error(rigid, spec.motions, targets, spec.rate_hz, structure)
-    progress(
+    log_line(
         f"  [{name}] {structure.n_joints} joints, {structure.n_unknowns} unknowns, "
         f"{len(spec.motions)} basis motions; exact basis torques compose the targets to "
         f"{exact:.1e} of peak"
     )
     learner = Learner(spec.learner.law, replace(spec.learner.settings, max_trials=trials))
     basis, basis_learning, logs = learn_basis(
-        name, spec.motions, plant, spec, learner, progress, structure=structure
+        name, spec.motions, plant, spec, learner, log_line, structure=structure
     )
     if out is not None:
         save_basis(out / "basis" / name / "basis.toml", basis)
@@ -195,7 +195,7 @@ def run_arm(
     identification = estimate_model(logs, structure)
     tables = {"BMC_plain": table, "BMC": robust}
     target_learning, cases = run_targets(
-        name, targets, plant, spec, learner, tables, identification, progress
+        name, targets, plant, spec, learner, tables, identification, log_line
     )
     return ArmResult(
         spec,

@@ -294,7 +294,7 @@ def condition_plant(name: str, seed: int = 0, model: str | os.PathLike | None = 
     return make_plant(plant, condition, seed, model if plant == "mujoco" else None)
 
 
-def learn_basis(name, motions, plant, spec, learner, progress, label="basis", structure=None):
+def learn_basis(name, motions, plant, spec, learner, log_line, label="basis", structure=None):
     """Learn every motion by ILC: the basis set, each motion's learning result and its log.
 
     Parameters
@@ -309,7 +309,7 @@ def learn_basis(name, motions, plant, spec, learner, progress, label="basis", st
         Controller and rate.
     learner : Learner
         Law and settings (the trial budget).
-    progress : callable
+    log_line : callable
         Receives one line per motion.
     label : str, optional
         What the motions are, for messages.
@@ -338,7 +338,7 @@ def learn_basis(name, motions, plant, spec, learner, progress, label="basis", st
             )
         records.append(BasisMotion(motion, ref.t, result.tau, log.q, error))
         logs.append(log)
-        progress(
+        log_line(
             f"  [{name}] {label} {motion.name}: {result.trials} trials, "
             f"{result.fold:.3g}-fold velocity-error reduction"
         )
@@ -377,7 +377,7 @@ def learned_run(name, motion, plant, spec, learner) -> tuple[Reference, Learning
     return ref, result, plant.run_trial(ref, result.tau, spec.controller, trial=result.best_trial)
 
 
-def run_targets(name, targets, plant, spec, learner, tables, identification, progress):
+def run_targets(name, targets, plant, spec, learner, tables, identification, log_line):
     """Learn each target by ILC, compose it, and run every method on :data:`EVALUATION_TRIAL`.
 
     Parameters
@@ -397,7 +397,7 @@ def run_targets(name, targets, plant, spec, learner, tables, identification, pro
         (robust: its band is the case's) among them.
     identification : Identification or ModelIdentification
         CTM's estimate.
-    progress : callable
+    log_line : callable
         Receives one line per target.
 
     Returns
@@ -412,12 +412,12 @@ def run_targets(name, targets, plant, spec, learner, tables, identification, pro
         learned = learned_run(name, target, plant, spec, learner)
         target_learning[target.name] = learned[1]
         cases[target.name] = evaluate_target(
-            name, target, learned, plant, spec, tables, identification, progress
+            name, target, learned, plant, spec, tables, identification, log_line
         )
     return target_learning, cases
 
 
-def evaluate_target(name, target, learned, plant, spec, tables, identification, progress):
+def evaluate_target(name, target, learned, plant, spec, tables, identification, log_line):
     """Compose one target and run every method on :data:`EVALUATION_TRIAL`.
 
     Parameters
@@ -436,7 +436,7 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
         As for :func:`run_targets`.
     identification : Identification or ModelIdentification
         CTM's estimate.
-    progress : callable
+    log_line : callable
         Receives one line.
 
     Returns
@@ -464,7 +464,7 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
     # The band of the difference to ILC's torque: composition's band and ILC's own error.
     ilc_error = torque_error(spec.learner.law, ref, ilc_log.q, ilc_log.qd)
     half = np.sqrt(band(tables["BMC"].table, comps["BMC"]) ** 2 + (BAND_Z * ilc_error) ** 2)
-    progress(
+    log_line(
         f"  [{name}] target {target.name}: velocity RMS error BMC "
         f"{metrics['BMC']['vel_rms']:.2e} (plain {metrics['BMC_plain']['vel_rms']:.2e}), "
         f"CTM {metrics['CTM']['vel_rms']:.2e}, ILC {metrics['ILC']['vel_rms']:.2e} rad/s"
@@ -496,7 +496,7 @@ _TASKS = ("designed_rotor", "basis", "designed", "targets")
 
 
 def _task(context: _Context, name: str, part: str) -> tuple[dict, list[str], float]:
-    """One learning task of condition ``name``: its outputs, its progress lines, its wall time."""
+    """One learning task of condition ``name``: its outputs, its log_line lines, its wall time."""
     start = time.perf_counter()
     plant, spec, lines = context.plants[name], context.spec, []
     motions = context.motions[part]
@@ -518,7 +518,7 @@ def _task(context: _Context, name: str, part: str) -> tuple[dict, list[str], flo
 
 
 def _condition(
-    name: str, parts: dict, context: _Context, targets: Sequence, progress: Callable
+    name: str, parts: dict, context: _Context, targets: Sequence, log_line: Callable
 ) -> ConditionResult:
     """Compose, identify and evaluate one condition from its learning tasks' outputs."""
     start = time.perf_counter()
@@ -540,7 +540,7 @@ def _condition(
             spec,
             tables,
             basis["identification"],
-            progress,
+            log_line,
         )
         for target in targets
     }
@@ -577,7 +577,7 @@ def run(
     conditions: Sequence[str] = CONDITIONS,
     seed: int = 0,
     trials: int = DEMO_TRIALS,
-    progress: Callable[[str], None] = print,
+    log_line: Callable[[str], None] = print,
     model: str | os.PathLike | None = None,
     *,
     workers: int | None = None,
@@ -599,7 +599,7 @@ def run(
         Seed of the plants' noise and drift.
     trials : int, optional
         Trial budget of every learning run (:data:`DEMO_TRIALS`).
-    progress : callable, optional
+    log_line : callable, optional
         Receives one line per stage.
     model : path-like, optional
         The MJCF of the ``mujoco`` condition; ``None`` for the shipped one.
@@ -636,7 +636,7 @@ def run(
     designed = load_spec(designed_spec_path()).motions
     rotor = load_spec(designed_rotor_spec_path())
     exact = exact_composition_error(TwoLinkArm(), spec.motions, targets, spec.rate_hz)
-    progress(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
+    log_line(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
     # The rotor-column structure is the arm's own: a user's MJCF brings its kinematics.
     structures = {
         name: ModelStructure.from_file(model_file(plant))
@@ -659,7 +659,7 @@ def run(
     with TaskPool(_task, context, _shared(context, targets), workers) as pool:
         futures = {key: pool.submit(*key) for key in keys}
         for i, name in enumerate(conditions, start=1):
-            progress(
+            log_line(
                 f"[2/2] condition {name} ({i}/{len(conditions)}): learn, compose, identify, run"
             )
             parts, task_s = {}, 0.0
@@ -668,8 +668,8 @@ def run(
                 parts[part], lines, seconds = futures[name, part].result()
                 task_s += seconds
                 for line in lines:
-                    progress(line)
-            result = _condition(name, parts, context, targets, progress)
+                    log_line(line)
+            result = _condition(name, parts, context, targets, log_line)
             results[name] = replace(result, learn_s=result.learn_s + task_s)
     metrics = {
         "conditions": {
