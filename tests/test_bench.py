@@ -13,6 +13,7 @@ from bmc import bench
 from bmc.errors import BmcError
 from bmc.experiments.exact import random_targets
 from bmc.motion.paper import PRIMITIVE
+from bmc.plants.c_reference import c_compiler
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +27,10 @@ def _documented_keys() -> set[str]:
 
 
 def test_every_documented_figure_is_reported(figures):
-    assert _documented_keys() == set(figures)
+    documented = _documented_keys()
+    if c_compiler() is None:  # the C reference is left out, said in one line, without a compiler
+        documented -= {"c_trial_ms"}
+    assert documented == set(figures)
 
 
 def test_figures_are_positive_and_finite(figures):
