@@ -81,8 +81,15 @@ def _run(metrics: dict) -> str:
         ["conditions", ", ".join(f"`{name}`" for name in metrics["conditions"])],
         ["exact composition error (relative to peak torque)",
          _number(metrics["exact_composition_error"])],
-        ["run time of `bmc demo`, s", f"{metrics['timing']['total_s']:.0f}"],
+        ["run time of `bmc demo`, s", f"{metrics['timing']['total_s']:.1f}"],
     ]  # fmt: skip
+    timing = metrics["timing"]
+    if timing.get("total_over_c_trial") is not None:
+        rows.append([
+            "the same, in trials of the arm in compiled C timed in the same run "
+            f"({timing['c_trial_ms']:.2f} ms each)",
+            f"{timing['total_over_c_trial']:,.0f}",
+        ])  # fmt: skip
     lead = (
         f"These are the figures of **one seed** (seed {metrics['seed']}): one draw of the noise "
         "and drift. A difference between methods smaller than the spread between seeds is not "
