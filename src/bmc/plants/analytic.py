@@ -552,6 +552,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
         reference: Reference,
         feedforward: np.ndarray,
         controller: HybridController,
+        *,
         trial: int = 0,
     ) -> TrialLog:
         """Run one trial of eq. (2) on eq. (1) from the reference's initial state.
@@ -579,7 +580,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
             On a bad argument, too few substeps for ``reference.dt``, or a state that became
             non-finite (a wildly wrong feedforward without torque limits).
         """
-        args = self.loop_arguments(reference, feedforward, controller, trial)
+        args = self.loop_arguments(reference, feedforward, controller, trial=trial)
         bad = self._run_loop(args)
         if bad >= 0:
             raise BmcError(
@@ -605,6 +606,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
         reference: Reference,
         feedforward: np.ndarray,
         controller: HybridController,
+        *,
         trial: int = 0,
     ) -> tuple:
         """The arguments of the compiled trial loop for one trial, its output arrays last.

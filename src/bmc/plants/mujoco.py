@@ -408,6 +408,7 @@ class MujocoPlant(OracleFromInverseDynamics):
         reference: Reference,
         feedforward: np.ndarray,
         controller: HybridController,
+        *,
         trial: int = 0,
     ) -> TrialLog:
         """Run one trial of eq. (2) on the MuJoCo model from the reference's initial state.
