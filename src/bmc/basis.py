@@ -15,7 +15,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.numerics.interp import stencil
 from bmc.structure import PaperTwoLink, Structure
-from bmc.validation import finite_array
+from bmc.validation import finite_array, integer
 
 __all__ = [
     "DEFAULT_GRID_SAMPLES",
@@ -359,8 +359,7 @@ def basis_coverage(
     motions = list(motions)
     if not motions:
         raise BmcError("basis_coverage: motions: expected at least one motion, got none")
-    if not (isinstance(samples, int) and samples >= 2):
-        raise BmcError(f"basis_coverage: samples: expected an integer >= 2, got {samples!r}")
+    samples = integer("basis_coverage: samples", samples, low=2)
     nu, nj = structure.n_unknowns, structure.n_joints
     required = math.ceil(nu / nj)
     t = np.linspace(0.0, motions[0].primitive.duration, samples)

@@ -22,7 +22,7 @@ from bmc.motion.primitive import Primitive
 from bmc.numerics.compiled import njit
 from bmc.numerics.interp import stencil
 from bmc.structure import Structure
-from bmc.validation import finite_array
+from bmc.validation import finite_array, integer
 
 __all__ = ["Composition", "PTable", "compose", "compose_many", "p_table"]
 
@@ -228,8 +228,7 @@ def p_table(
         names the worst primitive time and its condition number).
     """
     structure = basis.structure
-    if not (isinstance(samples, int) and samples >= 3):
-        raise BmcError(f"samples: expected an integer >= 3, got {samples!r}")
+    samples = integer("samples", samples, low=3)
     rows = len(basis.motions) * structure.n_joints
     if rows < structure.n_unknowns:
         raise DegenerateBasisError(

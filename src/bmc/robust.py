@@ -48,7 +48,7 @@ from bmc.basis import (
 from bmc.compose import PTable
 from bmc.errors import BmcError
 from bmc.numerics.filtering import zero_phase_lowpass
-from bmc.validation import finite_array, set_fields
+from bmc.validation import finite_array, integer, set_fields
 
 __all__ = ["RobustSettings", "RobustTable", "robust_p_table"]
 
@@ -104,9 +104,8 @@ class RobustSettings:
                 f"got {self.prefilter_hz!r}"
             )
         for name in ("samples", "cv_samples"):
-            value = getattr(self, name)
-            if not (isinstance(value, int) and value >= 11):
-                raise BmcError(f"RobustSettings.{name}: expected an integer >= 11, got {value!r}")
+            value = integer(f"RobustSettings.{name}", getattr(self, name), low=11)
+            set_fields(self, **{name: value})
 
 
 @dataclass(frozen=True, eq=False)

@@ -70,7 +70,7 @@ def test_naive_law_is_detected_as_diverging_and_stopped(spec):
     # first trial's. Measured: 11 trials, one back-off.
     assert result.trials < 40
     assert result.backoffs >= 1 and result.gain <= 0.5
-    assert any("back off" in r.event for r in result.record)
+    assert any(r.backed_off for r in result.record)
     # Never a torque from a diverged trial: the best tested one, here the first (zero) torque.
     scores = [r.score for r in result.record]
     assert result.best_trial == int(np.argmin(scores)) == 0

@@ -9,6 +9,7 @@ import time
 from bmc.cli.parser import check_model
 from bmc.errors import BmcError
 from bmc.experiments import demo
+from bmc.experiments.parallel import usable_cores
 from bmc.files.atomic import atomic_write
 from bmc.plants.conditions import ALL_CONDITIONS, DEMO_CONDITIONS, MUJOCO_CONDITION
 from bmc.report import demo as report
@@ -53,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
         print("[arm] three joints under gravity on MuJoCo: learn, compose, identify, run")
         arm = run_arm(seed=args.seed, trials=args.trials, out=args.out)
     print("[report] figures and report")
-    files = report.write_demo_report(result, args.out, arm)
+    files = report.write_demo_report(result, args.out, arm, workers=usable_cores())
     total_s = time.perf_counter() - start
     # The compiled-C trial of the same arm, timed after the demo's clock stops: the yardstick the
     # demo's time is given against (timing.total_over_c_trial).

@@ -191,9 +191,8 @@ class Envelope:
     speed_limit : array_like, shape (n,)
         Peak real-time speed of a basis motion per joint, rad/s, > 0.
     slope_min, slope_max : float
-        Range of the basis motions' linear time-scale rate ``gamma`` (``r(t) = gamma t``, eq. 23),
-        Bounds of the basis motions' linear time-scale slopes (the file's ``rate_min``,
-        ``rate_max``), ``0 < slope_min < slope_max``.
+        Range of the basis motions' linear time-scale slope ``gamma`` (``r(t) = gamma t``,
+        eq. 23; the file's ``rate_min``, ``rate_max``), ``0 < slope_min < slope_max``.
     n_motions : int
         Basis motions to design, at least ``ceil(n_unknowns / n)`` (4 for eq. 22's 8 unknowns,
         6 for the shipped MJCF's 11 with rotor inertias) and at most 12 (or twice the fewest).

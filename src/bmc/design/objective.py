@@ -16,7 +16,7 @@ from bmc.motion.time_scale import Linear
 from bmc.numerics.compiled import njit, prange
 from bmc.structure import PaperTwoLink, Structure
 from bmc.structure.two_link import _stacked as _paper_stacked
-from bmc.validation import finite_array, set_fields
+from bmc.validation import finite_array, integer, set_fields
 
 __all__ = [
     "DEFAULT_SAMPLES",
@@ -174,8 +174,7 @@ def worst_case_gain(
             f"{structure.n_unknowns} unknowns; expected at least "
             f"{math.ceil(structure.n_unknowns / nj)} motions"
         )
-    if not (isinstance(samples, int) and samples >= 3):
-        raise BmcError(f"samples: expected an integer >= 3, got {samples!r}")
+    samples = integer("samples", samples, low=3)
     sigma = np.ones(nj) if basis_error is None else finite_array("basis_error", basis_error, (nj,))
     primitive = basis[0].primitive
     t = np.linspace(0.0, primitive.duration, samples)

@@ -88,11 +88,17 @@ class TaskPool:
         if self._executor is None:
             future = Future()
             try:
-                future.set_result(self._task(self._context, *key))
+                # One BLAS thread, as in a worker: a BLAS splits its sums by thread count, so the
+                # numbers are the same with one worker or many, on any machine.
+                with threadpool_limits(limits=1, user_api="blas"):
+                    future.set_result(self._task(self._context, *key))
             except Exception as exc:  # handed to the caller through result(), as a worker's
                 future.set_exception(exc)
             return future
-        return _Decoded(self._executor.submit(_run_in_worker, key), self._shared)
+        decoded = Future()
+        inner = self._executor.submit(_run_in_worker, key)
+        inner.add_done_callback(lambda done: _settle(decoded, done, self._shared))
+        return decoded
 
     def __enter__(self) -> TaskPool:
         return self
@@ -103,15 +109,12 @@ class TaskPool:
             self._executor.shutdown(wait=True, cancel_futures=exc[0] is not None)
 
 
-class _Decoded(Future):
-    """A worker's future whose result is decoded against the caller's shared objects."""
-
-    def __init__(self, inner: Future, shared: dict) -> None:
-        super().__init__()
-        self._inner, self._shared_objects = inner, shared
-
-    def result(self, timeout=None):
-        return _loads(self._inner.result(timeout), self._shared_objects)
+def _settle(decoded: Future, done: Future, shared: dict) -> None:
+    """Complete the caller's future from a worker's: its result decoded against ``shared``."""
+    try:
+        decoded.set_result(_loads(done.result(), shared))
+    except BaseException as exc:  # the task's own error, or a worker that died
+        decoded.set_exception(exc)
 
 
 def _start_worker(task: Callable, context, shared: dict) -> None:

@@ -8,12 +8,13 @@ reads it instead.
 
 Design:
 
-- **Key.** A SHA-256 over the package version, the solver and its settings (their ``repr``), the
-  structure and primitive (``repr``) and, per basis motion, its parameters and the bytes of its
-  loaded arrays (``t``, ``tau``, ``q``, ``tau_error``). The key is of the *loaded* basis, not of
-  the files' text, so that a manifest edited to the same values still hits, and any change of
-  the data, the solver settings or the code's version misses. The file stores its key; a file
-  whose key differs is stale.
+- **Key.** A SHA-256 over the package version, the source of the modules that compute a table
+  (an edit of the numerics makes every cache stale), the solver and its settings (their
+  ``repr``), the structure and primitive (``repr``) and, per basis motion, its parameters and
+  the bytes of its loaded arrays (``t``, ``tau``, ``q``, ``tau_error``). The key is of the
+  *loaded* basis, not of the files' text, so that a manifest edited to the same values still
+  hits, and any change of the data, the solver settings or the code misses. The file stores its
+  key; a file whose key differs is stale.
 - **Reading.** ``numpy.load`` with ``allow_pickle=False``: the file holds numeric arrays and one
   string array only. A file that cannot be read, lacks a field or has a field of the wrong shape
   is treated as absent (the table is recomputed and the file rewritten), never as an error: a
@@ -29,23 +30,30 @@ The cached table is the computed one, array for array: composing from it gives t
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 
 from bmc import __version__
+from bmc import basis as basis_module
+from bmc import compose as compose_module
+from bmc import robust as robust_module
 from bmc.basis import BasisSet, ErrorModel
 from bmc.compose import PTable, p_table
 from bmc.errors import BmcError
+from bmc.files.atomic import atomic_write
+from bmc.motion import primitive, time_scale
 from bmc.motion.primitive import Quintic
 from bmc.motion.time_scale import Linear, Polynomial
+from bmc.numerics import interp, poly
 from bmc.robust import RobustSettings, RobustTable, robust_p_table
-from bmc.structure import PaperTwoLink, TimeScaleOnly
+from bmc.structure import PaperTwoLink, TimeScaleOnly, two_link
+from bmc.structure import base as structure_base
 
 __all__ = ["cache_path", "cached_p_table", "cached_robust_p_table", "table_key"]
 
@@ -102,7 +110,9 @@ def table_key(basis: BasisSet, solver: str, settings: object = None) -> str | No
     if not _keyable(basis):
         return None
     digest = hashlib.sha256()
-    for part in (_FORMAT, __version__, solver, repr(settings), repr(basis.structure)):
+    for part in (_FORMAT, __version__, _code_digest(), solver, repr(settings)):
+        digest.update(part.encode() + b"\0")
+    for part in (repr(basis.structure),):
         digest.update(part.encode() + b"\0")
     digest.update(repr(basis.primitive).encode() + b"\0")
     for b in basis.motions:
@@ -160,7 +170,8 @@ def cached_robust_p_table(
     found = _read(path, key, basis, robust=True)
     if found is not None:
         table, extra = found
-        return RobustTable(table, float(extra["weight"]), *(extra[f] for f in _ROBUST_FIELDS))
+        fields = {f: extra[f] for f in _ROBUST_FIELDS}
+        return RobustTable(table=table, weight=float(extra["weight"]), **fields)
     robust = robust_p_table(basis, settings)
     extra = {f: getattr(robust, f) for f in _ROBUST_FIELDS}
     _write(path, key, robust.table, {"weight": np.array(robust.weight), **extra})
@@ -196,7 +207,7 @@ def _read(
             return None
         errors = None
         if "sensitivity" in fields:
-            errors = ErrorModel(*(fields.pop(f, None) for f in _ERROR_FIELDS))
+            errors = ErrorModel(**{f: fields.pop(f, None) for f in _ERROR_FIELDS})
             if errors.sensitivity.shape[:2] != (fields["t"].size, basis.structure.n_unknowns):
                 return None
         table = PTable(
@@ -228,18 +239,21 @@ def _write(path: Path, key: str | None, table: PTable, extra: dict) -> None:
     arrays.update(extra)
     buffer = io.BytesIO()
     np.savez(buffer, **arrays)
-    _replace(path, buffer.getvalue())
+    try:
+        atomic_write(path, buffer.getvalue())
+    except OSError:
+        pass  # a folder that cannot be written leaves the composition uncached, nothing else
 
 
-def _replace(path: Path, content: bytes) -> None:
-    """Write ``content`` whole or not at all; an unwritable folder leaves no cache."""
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError:
-        return
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(content)
-        os.replace(tmp, path)
-    except OSError:
-        Path(tmp).unlink(missing_ok=True)
+@functools.cache
+def _code_digest() -> str:
+    """SHA-256 of the source of the code that computes a table: any edit of it makes caches stale.
+
+    The package version alone would not do: a checkout between releases changes the numerics
+    (the solve of eq. 26, the integral, the cross-validation, a default grid) under one version.
+    """
+    digest = hashlib.sha256()
+    modules = (basis_module, compose_module, robust_module, structure_base, two_link)
+    for module in (*modules, time_scale, primitive, interp, poly):
+        digest.update(Path(module.__file__).read_bytes())
+    return digest.hexdigest()

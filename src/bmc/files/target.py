@@ -66,7 +66,10 @@ def _primitive_table(primitive: Primitive, digits: int | None = None) -> dict:
 def _time_scale(table: _Table) -> TimeScale:
     kind = table.get("kind", "string", '"linear" or "polynomial"')
     if kind == "linear":
-        ts: TimeScale = Linear(table.get("rate", "number", "a positive number"))
+        slope = table.get("rate", "number", "a positive number")
+        if not slope > 0:  # the file's name for Linear.slope
+            raise FileFormatError(f"{table.where}.rate: expected a number > 0, got {slope!r}")
+        ts: TimeScale = Linear(slope)
     elif kind == "polynomial":
         ts = Polynomial(tuple(table.get("coefficients", "numbers", "numbers, lowest power first")))
     else:

@@ -332,7 +332,7 @@ class Linear(TimeScale):
     slope: float
 
     def __post_init__(self) -> None:
-        set_fields(self, slope=number("time_scale.slope", self.slope, low=0.0, low_open=True))
+        set_fields(self, slope=number("Linear.slope", self.slope, low=0.0, low_open=True))
 
     @property
     def is_linear(self) -> bool:
@@ -355,7 +355,7 @@ class Linear(TimeScale):
         return np.array([0.0, self.slope])
 
     def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``rate t``, ``rate`` and ``0`` at primitive times ``t``.
+        """Return ``slope t``, ``slope`` and ``0`` at primitive times ``t``.
 
         Parameters
         ----------

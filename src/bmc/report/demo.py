@@ -88,7 +88,9 @@ def report_methods(conditions: Mapping) -> list[str]:
     return [m for m in METHOD_ORDER if m in present]
 
 
-def plot_demo_figures(result, shown: str, folder: str | os.PathLike) -> list[Path]:
+def plot_demo_figures(
+    result, shown: str, folder: str | os.PathLike, *, workers: int = 1
+) -> list[Path]:
     """The figures of :data:`DEMO_FIGURES` (PNG + SVG) that the result has the runs for.
 
     Parameters
@@ -99,6 +101,8 @@ def plot_demo_figures(result, shown: str, folder: str | os.PathLike) -> list[Pat
         The condition Figs. 5-7 and the band, conditioning and learning figures show.
     folder : path-like
         Where the figures go.
+    workers : int, optional
+        Figures drawn at once in forked processes (:func:`~bmc.report.figures.draw_figures`).
 
     Returns
     -------
@@ -172,7 +176,7 @@ def plot_demo_figures(result, shown: str, folder: str | os.PathLike) -> list[Pat
         lambda: plot_learning_curves(records, folder / "learning_curves"),
     ))  # fmt: skip
     # Seven independent figures: drawn side by side, they were a third of the demo's time.
-    return draw_figures(jobs)
+    return draw_figures(jobs, workers=workers)
 
 
 def figures_section(shown: str, written: Collection[Path]) -> str:
@@ -200,7 +204,7 @@ def figures_section(shown: str, written: Collection[Path]) -> str:
     return "\n\n".join(blocks)
 
 
-def write_demo_report(result, out: str | os.PathLike, arm=None) -> list[Path]:
+def write_demo_report(result, out: str | os.PathLike, arm=None, *, workers: int = 1) -> list[Path]:
     """Figures (PNG + SVG) and the report (Markdown + HTML) of :func:`bmc.experiments.demo.run`.
 
     Parameters
@@ -211,6 +215,8 @@ def write_demo_report(result, out: str | os.PathLike, arm=None) -> list[Path]:
         Output folder; figures go to ``out/figures``.
     arm : bmc.experiments.arm.ArmResult, optional
         The three-joint example's result, reported in its own section.
+    workers : int, optional
+        Figures drawn at once in forked processes; 1 draws them here.
 
     Returns
     -------
@@ -225,7 +231,7 @@ def write_demo_report(result, out: str | os.PathLike, arm=None) -> list[Path]:
         shown = FIGURE_CONDITION
     c = result.conditions[shown]
     methods = report_methods(conditions)
-    written = plot_demo_figures(result, shown, figures)
+    written = plot_demo_figures(result, shown, figures, workers=workers)
     sections = [
         introduction(conditions, result.exact_error),
         summary_section(conditions, methods),

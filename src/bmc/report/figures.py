@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -15,6 +16,7 @@ import numpy as np
 
 from bmc.compose import PTable
 from bmc.errors import BmcError
+from bmc.files.atomic import atomic_write
 
 __all__ = [
     "METHOD_STYLE",
@@ -30,7 +32,7 @@ __all__ = [
 
 
 def draw_figures(
-    jobs: Sequence[tuple[Path, Callable[[], list[Path]]]], *, workers: int | None = None
+    jobs: Sequence[tuple[Path, Callable[[], list[Path]]]], *, workers: int = 1
 ) -> list[Path]:
     """Draw figures several at a time, each in a forked process, and return their files.
 
@@ -42,8 +44,9 @@ def draw_figures(
     jobs : sequence of (pathlib.Path, callable)
         The figure's path without extension, and what draws and saves it.
     workers : int, optional
-        Figures drawn at once; the usable cores by default. 1, or an OS that cannot fork, draws
-        them one after another in this process.
+        Figures drawn at once, each in a forked process. 1 (the default), or an OS that cannot
+        fork, draws them one after another in this process: forking is for a caller that knows
+        its process (no threads holding locks), such as ``bmc demo``.
 
     Returns
     -------
@@ -55,8 +58,6 @@ def draw_figures(
     BmcError
         If a figure's process failed (its traceback is on stderr).
     """
-    if workers is None:
-        workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
     if workers <= 1 or not hasattr(os, "fork"):
         return [path for _, draw in jobs for path in draw()]
     running: dict[int, Path] = {}
@@ -86,9 +87,8 @@ def _reap(running: dict[int, Path]) -> list[Path]:
 def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     """Save ``fig`` as PNG and SVG beside each other, atomically, and close it.
 
-    The figure is laid out once, at the PNG's resolution; where the OS can fork, the SVG is
-    written by a child process while this one writes the PNG (each format is a full drawing of
-    the figure), and the call returns when both files are in place.
+    The figure is laid out once, at the PNG's resolution, and both formats are drawn from that
+    layout.
 
     Parameters
     ----------
@@ -101,14 +101,8 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     -------
     list of pathlib.Path
         The files written.
-
-    Raises
-    ------
-    BmcError
-        If the SVG's process failed (its traceback is on stderr).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     png, svg = path.with_suffix(".png"), path.with_suffix(".svg")
     # Lay the figure out once for both formats, at the resolution the PNG is drawn at (the layout
     # depends on it); a constrained layout costs as much as drawing.
@@ -117,17 +111,13 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     if engine is not None:
         engine.execute(fig)  # what drawing does first; the drawings below then keep it
     fig.set_layout_engine("none")
-    child = os.fork() if hasattr(os, "fork") else None
-    if child == 0:
-        _write_in_child(fig, svg)
-    if child is None:
-        _write(fig, svg)
-    _write(fig, png)
-    plt.close(fig)
-    if child is not None:
-        _, status = os.waitpid(child, 0)
-        if os.waitstatus_to_exitcode(status) != 0:
-            raise BmcError(f"figure {svg}: the process writing it failed (see its error above)")
+    try:
+        for final in (svg, png):
+            buffer = io.BytesIO()
+            fig.savefig(buffer, format=final.suffix[1:], dpi=_DPI)
+            atomic_write(final, buffer.getvalue())
+    finally:
+        plt.close(fig)
     return [png, svg]
 
 
@@ -376,16 +366,6 @@ _DPI = 120
 # Panel titles at the top of their axes, where no ticks or labels are: given, matplotlib need not
 # measure every tick label at each drawing to place them (the pixels are the same).
 _TITLE_Y = 1.0
-
-
-def _write(fig, final: Path) -> None:
-    tmp = final.with_name(f".{final.name}.tmp")
-    fig.savefig(tmp, format=final.suffix[1:], dpi=_DPI)
-    os.replace(tmp, final)
-
-
-def _write_in_child(fig, final: Path) -> None:
-    _in_child(lambda: _write(fig, final))
 
 
 def _in_child(action: Callable[[], object]) -> None:
