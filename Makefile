@@ -19,7 +19,7 @@ test: $(STAMP)
 	$(VENV)/bin/ruff format --check src tests docs/hooks
 	$(VENV)/bin/lint-imports
 	$(VENV)/bin/pytest -q
-	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet -d site
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -d site
 
 bench: $(STAMP)
 	$(VENV)/bin/bmc bench --json
