@@ -37,7 +37,9 @@ def draw_figures(
     """Draw figures several at a time, each in a forked process, and return their files.
 
     Each job draws one figure and saves it with :func:`save_figure` (``stem.png`` and
-    ``stem.svg``); a figure is independent of the others, so they are drawn side by side.
+    ``stem.svg``); a figure is independent of the others, so they are drawn side by side, and a
+    figure's two formats by two processes (each builds the figure and renders one format: the
+    rendering is most of the cost, so the load spreads evenly over the cores).
 
     Parameters
     ----------
@@ -60,20 +62,23 @@ def draw_figures(
     """
     if workers <= 1 or not hasattr(os, "fork"):
         return [path for _, draw in jobs for path in draw()]
+    global _ONLY_FORMAT
     running: dict[int, Path] = {}
     failed = []
     for stem, draw in jobs:
-        if len(running) >= workers:
-            failed += _reap(running)
-        child = os.fork()
-        if child == 0:
-            _in_child(draw)
-        running[child] = stem
+        for suffix in _FORMATS:
+            if len(running) >= workers:
+                failed += _reap(running)
+            child = os.fork()
+            if child == 0:
+                _ONLY_FORMAT = suffix  # this process's copy only: its figure in one format
+                _in_child(draw)
+            running[child] = Path(stem).with_suffix(suffix)
     while running:
         failed += _reap(running)
     if failed:
         raise BmcError(f"figures: drawing {', '.join(map(str, failed))} failed (see above)")
-    return [Path(stem).with_suffix(suffix) for stem, _ in jobs for suffix in (".png", ".svg")]
+    return [Path(stem).with_suffix(suffix) for stem, _ in jobs for suffix in _FORMATS]
 
 
 def _reap(running: dict[int, Path]) -> list[Path]:
@@ -113,6 +118,8 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     fig.set_layout_engine("none")
     try:
         for final in (svg, png):
+            if _ONLY_FORMAT not in (None, final.suffix):
+                continue
             buffer = io.BytesIO()
             fig.savefig(buffer, format=final.suffix[1:], dpi=_DPI)
             atomic_write(final, buffer.getvalue())
@@ -361,6 +368,10 @@ def plot_bands(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> li
     return save_figure(fig, path)
 
 
+# The formats every figure is saved in, and the one a drawing process of draw_figures renders
+# (None: both, in this process).
+_FORMATS = (".png", ".svg")
+_ONLY_FORMAT: str | None = None
 # Resolution of the PNG files, dots per inch.
 _DPI = 120
 # Panel titles at the top of their axes, where no ticks or labels are: given, matplotlib need not
