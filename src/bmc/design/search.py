@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +27,7 @@ from bmc.errors import BmcError
 from bmc.motion.motion import Motion
 from bmc.motion.time_scale import Linear
 from bmc.numerics.rounding import significant
+from bmc.progress import progress_bar
 
 __all__ = ["DESIGN_DIGITS", "Design", "design_basis"]
 
@@ -188,16 +188,8 @@ def design_basis(envelope: Envelope, *, progress: TextIO | None = None) -> Desig
         return value[0] if single else value
 
     start = time.perf_counter()
-    tty = progress is not None and getattr(progress, "isatty", lambda: False)()
-    bar = tqdm(
-        total=envelope.max_iterations,
-        desc="design",
-        unit="generation",
-        file=progress or sys.stderr,
-        disable=not tty,
-        leave=False,
-    )
-    with bar:
+    total = envelope.max_iterations
+    with progress_bar(progress, total=total, label="design", unit="generation") as bar:
         result = differential_evolution(
             objective,
             bounds,

@@ -6,15 +6,13 @@ The loop knows nothing of files: a run that must survive being killed passes a
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 from typing import Protocol, TextIO
-
-from tqdm import tqdm
 
 from bmc.control import HybridController
 from bmc.ilc.learner import Learner, LearnerState, LearnerStatus, LearningResult
 from bmc.ilc.record import TrialErrors
+from bmc.progress import progress_bar
 from bmc.trial import Plant, Reference
 
 __all__ = ["Checkpoint", "evaluate", "learn"]
@@ -91,17 +89,8 @@ def learn(
         state = learner.start(reference.n_samples)
         if checkpoint is not None:
             checkpoint.save(state)
-    # A bar only on a terminal: a log file gets the closing line alone.
-    tty = progress is not None and getattr(progress, "isatty", lambda: False)()
-    with tqdm(
-        total=learner.settings.max_trials,
-        initial=state.trial,
-        desc=label,
-        unit="trial",
-        file=progress or sys.stderr,
-        disable=not tty,
-        leave=False,
-    ) as bar:
+    total = learner.settings.max_trials
+    with progress_bar(progress, total=total, label=label, unit="trial", initial=state.trial) as bar:
         while state.status is LearnerStatus.RUNNING:
             log = plant.run_trial(reference, state.tau, controller, trial=state.trial)
             state = learner.advance(
