@@ -11,12 +11,23 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from enum import StrEnum
 from pathlib import Path
 
 from bmc.errors import BmcError
 from bmc.plants.conditions import DEMO_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION, PLANTS
 
-__all__ = ["COMMANDS", "add_design_parser", "build_parser", "check_model"]
+__all__ = ["COMMANDS", "Solver", "add_design_parser", "build_parser", "check_model"]
+
+
+class Solver(StrEnum):
+    """``--solver``: robust composition (:mod:`bmc.robust`), eq. (26)'s plain solve, or the
+    robust one where the structure has a fitted form of ``p`` to regularise toward."""
+
+    AUTO = "auto"
+    ROBUST = "robust"
+    PLAIN = "plain"
+
 
 #: The subcommands; ``bmc.cli.<name>.run(args)`` runs each.
 COMMANDS = ("compose", "check", "design", "bench", "demo", "learn", "ilc")
@@ -195,8 +206,8 @@ def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
 def _solver_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--solver",
-        choices=("auto", "robust", "plain"),
-        default="auto",
+        choices=[s.value for s in Solver],
+        default=Solver.AUTO.value,
         help="robust composition (bmc.robust) or the plain solve of eq. (26); auto: robust where "
         "the structure allows it (default)",
     )

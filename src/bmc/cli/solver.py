@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bmc.cli.parser import Solver
 from bmc.compose import PTable
 
 if TYPE_CHECKING:
@@ -17,7 +18,7 @@ __all__ = ["solver_table"]
 
 
 def solver_table(
-    basis: BasisSet, solver: str, manifest: str | os.PathLike
+    basis: BasisSet, solver: Solver, manifest: str | os.PathLike
 ) -> tuple[PTable, RobustTable | None]:
     """The p-table ``--solver`` asks for, and the robust table when robust composition made it.
 
@@ -28,7 +29,7 @@ def solver_table(
     ----------
     basis : BasisSet
         The learned basis set.
-    solver : {"auto", "robust", "plain"}
+    solver : Solver or str
         ``robust``: :func:`bmc.robust.robust_p_table`; ``plain``: eq. (26)'s
         :func:`bmc.compose.p_table`; ``auto``: robust where the structure has a fitted form of
         p (eq. 22) and the basis more than one motion to cross-validate, plain otherwise.
@@ -45,7 +46,9 @@ def solver_table(
     from bmc.files.ptable_cache import cached_p_table, cached_robust_p_table
 
     has_form = basis.structure.shapes(basis.primitive, np.zeros(1)) is not None
-    if solver == "robust" or (solver == "auto" and has_form and len(basis.motions) > 1):
+    solver = Solver(solver)  # the parser's choices are its values
+    auto = solver is Solver.AUTO and has_form and len(basis.motions) > 1
+    if solver is Solver.ROBUST or auto:
         robust = cached_robust_p_table(basis, manifest)
         return robust.table, robust
     return cached_p_table(basis, manifest), None
