@@ -45,7 +45,7 @@ def test_table_ii_is_exact(arm, paper_table, case):
 def test_tst_only(arm, paper_table):
     # Same path as basis motion (b), another (nonlinear) time scale: the TST special case.
     target = Motion.from_degrees(
-        PRIMITIVE, (1.0, 1.0), (-50.0, 5.0), Polynomial((0.0, 0.8, 0.3, -0.05)), "tst"
+        PRIMITIVE, (1.0, 1.0), (-50.0, 5.0), Polynomial((0.0, 0.8, 0.3, -0.05)), name="tst"
     )
     comp = compose(paper_table, target)
     assert relative_error(comp.tau, exact_torque(arm, target)[1]) < EXACT
@@ -53,7 +53,7 @@ def test_tst_only(arm, paper_table):
 
 def test_mst_only(arm, paper_table):
     # Same time scale as basis motion (b), other scales and start: the MST special case.
-    target = Motion.from_degrees(PRIMITIVE, (-0.7, 1.3), (20.0, -30.0), Linear(1.0), "mst")
+    target = Motion.from_degrees(PRIMITIVE, (-0.7, 1.3), (20.0, -30.0), Linear(1.0), name="mst")
     comp = compose(paper_table, target)
     assert relative_error(comp.tau, exact_torque(arm, target)[1]) < EXACT
 

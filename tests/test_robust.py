@@ -78,7 +78,7 @@ def test_weights_follow_the_torque_error(arm):
     """Weighted least squares: a fifth, much noisier motion hurts less once its error is given."""
     motions = [
         *table_i(),
-        Motion.from_degrees(PRIMITIVE, (0.7, 1.3), (-20.0, 15.0), Linear(1.3), "e"),
+        Motion.from_degrees(PRIMITIVE, (0.7, 1.3), (-20.0, 15.0), Linear(1.3), name="e"),
     ]
     exact = exact_basis(arm, motions)
     noisy = noisy_basis(exact, 0.002, seed=5, smooth_hz=5.0, known=False)

@@ -56,7 +56,7 @@ def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> f
 
 
 def einsum_eq27_operands(
-    samples: int, n_joints: int, n_columns: int, seed: int = 0
+    samples: int, n_joints: int, n_columns: int, *, seed: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:
     """Random operands of eq. (27)'s product at one target's size, for the einsum reference.
 
@@ -120,7 +120,7 @@ def _model_regressors_s(repeats: int) -> float:
     from bmc.structure import ModelStructure
 
     structure = ModelStructure(pinocchio.buildSampleModelManipulator())
-    motion = random_targets(np.random.default_rng(0), PRIMITIVE, 1, 6)[0]
+    motion = random_targets(np.random.default_rng(0), PRIMITIVE, 1, n_joints=6)[0]
     t = np.linspace(0.0, PRIMITIVE.duration, 2001)
     return median_seconds(lambda: structure.stacked_regressors(motion, t), repeats)
 

@@ -87,6 +87,7 @@ class PTable:
         t,
         p,
         condition,
+        *,
         errors: ErrorModel | None = None,
     ) -> PTable:
         """A p-table from ``p(t)``: its running integral by composite Simpson.
@@ -239,7 +240,7 @@ def p_table(
     p, pinv, cond = _solve(*basis_system(basis, t))
     check_conditioning(t, cond, max_condition)
     errors = ErrorModel(pinv, row_errors(basis))
-    return PTable.from_p(structure, basis.primitive, t, p, cond, errors)
+    return PTable.from_p(structure, basis.primitive, t, p, cond, errors=errors)
 
 
 def _check_target(table: PTable, target: Motion) -> None:

@@ -340,5 +340,5 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         model_error=model_error,
         form_misfit=p - shapes * c,
     )
-    table = PTable.from_p(structure, basis.primitive, t, p, cond, errors)
+    table = PTable.from_p(structure, basis.primitive, t, p, cond, errors=errors)
     return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)

@@ -40,7 +40,9 @@ def _direct(basis, target, t):
 def test_objective_matches_direct_computation(five):
     basis = table_i()
     if five:  # more motions than the minimum: the least-squares pseudo-inverse
-        basis.append(Motion.from_degrees(PRIMITIVE, (-0.7, 0.5), (20.0, -40.0), Linear(1.7), "e"))
+        basis.append(
+            Motion.from_degrees(PRIMITIVE, (-0.7, 0.5), (20.0, -40.0), Linear(1.7), name="e")
+        )
     amp = worst_case_gain(basis, table_ii())
     for k, target in enumerate(table_ii()):
         for i in (0, 26, 65, 100):  # t = 0, 0.52, 1.3, 2 s on the 101-sample grid
@@ -93,14 +95,16 @@ def test_only_joint_2_start_is_designed_under_eq_20():
 def _random_basis_motion(rng, i):
     scales = rng.uniform(0.3, 1.0, 2) * rng.choice([-1.0, 1.0], 2)
     start = rng.uniform(-20.0, 20.0, 2)
-    return Motion.from_degrees(PRIMITIVE, scales, start, Linear(rng.uniform(0.6, 2.0)), f"r{i}")
+    return Motion.from_degrees(
+        PRIMITIVE, scales, start, Linear(rng.uniform(0.6, 2.0)), name=f"r{i}"
+    )
 
 
 def test_worst_case_gain_refuses_bad_bases():
     with pytest.raises(BmcError, match="at least 4 motions"):
         worst_case_gain(table_i()[:3], table_ii())
     curved = Motion.from_degrees(
-        PRIMITIVE, (1.0, 1.0), (0.0, 0.0), Polynomial((0.0, 1.0, 0.1)), "curved"
+        PRIMITIVE, (1.0, 1.0), (0.0, 0.0), Polynomial((0.0, 1.0, 0.1)), name="curved"
     )
     with pytest.raises(BmcError, match="beta = 0"):
         worst_case_gain([*table_i()[:3], curved], table_ii())

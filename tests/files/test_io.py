@@ -61,7 +61,7 @@ def _spec_doc(name: str = NAME) -> dict:
     "time_scale", [Linear(1.2345678901234567), Polynomial((0.0, 0.9, 0.05))], ids=str
 )
 def test_target_round_trip(tmp_path, time_scale):
-    motion = Motion.from_degrees(PRIMITIVE, [0.8, -1.2], [-30.0, 12.5], time_scale, NAME)
+    motion = Motion.from_degrees(PRIMITIVE, [0.8, -1.2], [-30.0, 12.5], time_scale, name=NAME)
     save_target(tmp_path / "t.toml", motion)
     back = load_target(tmp_path / "t.toml", PRIMITIVE)
     assert back == motion  # every number exact: start_deg keeps 15 digits of a whole degree
@@ -110,12 +110,14 @@ def test_designed_spec_round_trip(tmp_path):
     envelope = load_envelope(DATA / "design_envelope.toml")
     rate = 1.3385000000000002  # the optimiser's grid product: noise past the 12th digit
     motions = [
-        Motion.from_degrees(PRIMITIVE, [-0.2557, -1.3565], [2.727, 69.196], Linear(rate), NAME),
-        Motion.from_degrees(PRIMITIVE, [0.9167, 0.6845], [-44.166, 65.24], Linear(0.618), "b"),
+        Motion.from_degrees(
+            PRIMITIVE, [-0.2557, -1.3565], [2.727, 69.196], Linear(rate), name=NAME
+        ),
+        Motion.from_degrees(PRIMITIVE, [0.9167, 0.6845], [-44.166, 65.24], Linear(0.618), name="b"),
     ]
     header = ["first line", "", "a header with\na line break, \x07 a bell and a target 'x\"'"]
     path = tmp_path / "spec.toml"
-    path.write_text(spec_text(envelope, motions, header, path), encoding="utf-8")
+    path.write_text(spec_text(envelope, motions, header=header, path=path), encoding="utf-8")
     text = path.read_text(encoding="utf-8")
     assert text.startswith("# first line\n#\n# a header with\n# a line break, \\u0007 a bell")
     spec = load_spec(path)
@@ -142,7 +144,7 @@ def test_learner_state_round_trip(tmp_path):
         message=f"stopped at {NAME}",
     )
     meta = {"motion": NAME, "seed": 3}
-    save_state(tmp_path, state, reference.t, meta)
+    save_state(tmp_path, state, reference.t, meta=meta)
     back, back_meta = load_state(tmp_path, reference.t, reference.n_joints)
     assert back_meta == meta and back.message == state.message
     np.testing.assert_array_equal(back.tau, state.tau)

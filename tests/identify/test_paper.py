@@ -267,7 +267,7 @@ def test_ctm_torque_takes_an_estimation_result(paper_estimate):
 
 def _still_joint2_log():
     """A trial of the default arm in which joint 2 is held still and joint 1 moves."""
-    motion = Motion.from_degrees(PRIMITIVE, (1.0, 0.0), (-50.0, 5.0), Linear(1.0), "still2")
+    motion = Motion.from_degrees(PRIMITIVE, (1.0, 0.0), (-50.0, 5.0), Linear(1.0), name="still2")
     plant = demo_plant("paper")
     ref = _reference(motion)
     return plant.run_trial(ref, plant.oracle(ref), HybridController(KV, KP))

@@ -103,7 +103,7 @@ TWO_LINK_BASIS = (
 
 def two_link_basis() -> list[Motion]:
     return [
-        Motion.from_degrees(PRIMITIVE, scales, start, Linear(rate), name)
+        Motion.from_degrees(PRIMITIVE, scales, start, Linear(rate), name=name)
         for name, scales, start, rate in TWO_LINK_BASIS
     ]
 
@@ -210,7 +210,7 @@ def test_eq19_reproduces_rnea(n_joints, gravity):
     arm = PinocchioArm(model, viscous, coulomb)
     s = ModelStructure(model)
     t = np.linspace(0.0, PRIMITIVE.duration, 4001)
-    for target in random_targets(np.random.default_rng(10), PRIMITIVE, 2, n_joints):
+    for target in random_targets(np.random.default_rng(10), PRIMITIVE, 2, n_joints=n_joints):
         n1, n2 = s.regressors(target, t)
         assert np.any(n2 != 0.0)
         p = s.constants(viscous=viscous, coulomb=coulomb) * s.shapes(PRIMITIVE, t)
@@ -291,7 +291,7 @@ def test_exact_on_n_joint_arms(n_joints, gravity):
     # and Simpson's rule stay near 1e-11 of peak.
     table = p_table(exact_basis(arm, motions, structure=s), samples=1001)
     assert np.all(np.isfinite(table.condition)) and table.condition.max() < 1e4
-    for target in random_targets(np.random.default_rng(7), PRIMITIVE, 3, n_joints):
+    for target in random_targets(np.random.default_rng(7), PRIMITIVE, 3, n_joints=n_joints):
         assert relative_error(compose(table, target).tau, exact_torque(arm, target)[1]) < EXACT
 
 
@@ -368,7 +368,7 @@ def test_unbounded_revolute_joints():
     bounded = ModelStructure(pin.buildModelFromUrdf(str(PLANAR3)))
     unbounded = ModelStructure(model)
     assert unbounded.unknowns == bounded.unknowns
-    target = random_targets(np.random.default_rng(2), PRIMITIVE, 1, 3)[0]
+    target = random_targets(np.random.default_rng(2), PRIMITIVE, 1, n_joints=3)[0]
     t = np.linspace(0.0, PRIMITIVE.duration, 51)
     np.testing.assert_allclose(
         unbounded.stacked_regressors(target, t), bounded.stacked_regressors(target, t), atol=1e-12
@@ -388,7 +388,7 @@ def three_joint_files(tmp_path_factory):
     model.armature = np.array([0.3, 0.2, 0.1])
     arm = PinocchioArm(model, (2.0, 1.0, 0.5), (1.5, 1.0, 0.4))
     save_basis(root / "basis.toml", exact_basis(arm, random_basis(3, 11, 3), structure=s))
-    targets = random_targets(np.random.default_rng(1), PRIMITIVE, 2, 3)
+    targets = random_targets(np.random.default_rng(1), PRIMITIVE, 2, n_joints=3)
     for target in targets:
         save_target(root / f"{target.name}.toml", target)
     return root, arm, targets
@@ -512,7 +512,7 @@ def test_robust_composition_on_three_joints():
     basis = BasisSet(tuple(noisy), s)
     plain, robust = p_table(basis, samples=1001), robust_p_table(basis)
     worst = {"plain": 0.0, "robust": 0.0}
-    for target in random_targets(np.random.default_rng(7), PRIMITIVE, 3, 3):
+    for target in random_targets(np.random.default_rng(7), PRIMITIVE, 3, n_joints=3):
         truth = exact_torque(arm, target)[1]
         worst["plain"] = max(worst["plain"], relative_error(compose(plain, target).tau, truth))
         worst["robust"] = max(

@@ -104,7 +104,7 @@ def main_design(
         "||N_x2 (integral of B^+ S)|| (see bmc.design).",
         "",
     ]
-    text = spec_text(envelope, design.motions, header, out_path)
+    text = spec_text(envelope, design.motions, header=header, path=out_path)
     # The written file must load (its model files relative to its folder): fail before writing.
     spec = _load_spec_text(text, Path(out_path).parent)
     if len(spec.motions) != len(design.motions):  # pragma: no cover - spec_text writes them all

@@ -109,7 +109,7 @@ def _round_inward(envelope: Envelope, params: np.ndarray) -> list[Motion]:
                 significant(scales, DESIGN_DIGITS),
                 significant(start_deg, DESIGN_DIGITS),
                 Linear(*significant([rate], DESIGN_DIGITS)),
-                chr(ord("a") + i),
+                name=chr(ord("a") + i),
             )
         )
     return out

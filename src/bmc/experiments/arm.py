@@ -72,11 +72,11 @@ def arm_targets() -> list[Motion]:
     """
     return [
         Motion.from_degrees(PRIMITIVE, (0.8, -1.0, 1.2), (-20.0, 30.0, -10.0),
-                            Polynomial((0.0, 1.1, -0.475, 0.275)), "1"),
+                            Polynomial((0.0, 1.1, -0.475, 0.275)), name="1"),
         Motion.from_degrees(PRIMITIVE, (0.8, -1.0, 1.2), (-20.0, 30.0, -10.0),
-                            Polynomial((0.0, 2.5, -1.175, 0.275)), "2"),
+                            Polynomial((0.0, 2.5, -1.175, 0.275)), name="2"),
         Motion.from_degrees(PRIMITIVE, (-0.9, 1.1, -0.7), (40.0, -40.0, 20.0),
-                            Polynomial((0.0, 0.9, -0.075, 0.025)), "3"),
+                            Polynomial((0.0, 0.9, -0.075, 0.025)), name="3"),
     ]  # fmt: skip
 
 
@@ -145,6 +145,7 @@ class ArmResult:
 
 
 def run_arm(
+    *,
     seed: int = 0,
     trials: int = DEMO_TRIALS,
     out: Path | None = None,
@@ -178,7 +179,9 @@ def run_arm(
     plant = MujocoPlant(default_model_path(ARM_MODEL), conditions=PlantConditions.noise(seed))
     # Composition's own error, on the arm without frictionloss (the structure holds exactly).
     rigid = MujocoPlant(default_model_path(ARM_MODEL), frictionloss=False)
-    exact = exact_composition_error(rigid, spec.motions, targets, spec.rate_hz, structure)
+    exact = exact_composition_error(
+        rigid, spec.motions, targets, rate_hz=spec.rate_hz, structure=structure
+    )
     log_line(
         f"  [{name}] {structure.n_joints} joints, {structure.n_unknowns} unknowns, "
         f"{len(spec.motions)} basis motions; exact basis torques compose the targets to "

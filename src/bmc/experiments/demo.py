@@ -294,7 +294,7 @@ def condition_plant(name: str, seed: int = 0, model: str | os.PathLike | None = 
     return make_plant(plant, condition, seed, model if plant == "mujoco" else None)
 
 
-def learn_basis(name, motions, plant, spec, learner, log_line, label="basis", structure=None):
+def learn_basis(name, motions, plant, spec, learner, log_line, *, label="basis", structure=None):
     """Learn every motion by ILC: the basis set, each motion's learning result and its log.
 
     Parameters
@@ -506,7 +506,14 @@ def _task(context: _Context, name: str, part: str) -> tuple[dict, list[str], flo
     structure = context.structures[name] if part == "designed_rotor" else None
     label = _BASES[part]
     basis, learning, logs = learn_basis(
-        name, motions, plant, spec, context.learner(), lines.append, label, structure
+        name,
+        motions,
+        plant,
+        spec,
+        context.learner(),
+        lines.append,
+        label=label,
+        structure=structure,
     )
     if context.out is not None:
         folder = name if part == "basis" else f"{name}_{part}"
@@ -635,7 +642,7 @@ def run(
     targets = table_ii()
     designed = load_spec(designed_spec_path()).motions
     rotor = load_spec(designed_rotor_spec_path())
-    exact = exact_composition_error(TwoLinkArm(), spec.motions, targets, spec.rate_hz)
+    exact = exact_composition_error(TwoLinkArm(), spec.motions, targets, rate_hz=spec.rate_hz)
     log_line(f"[1/2] exact basis torques compose every Table II target to {exact:.1e} of peak")
     # The rotor-column structure is the arm's own: a user's MJCF brings its kinematics.
     structures = {

@@ -48,6 +48,7 @@ def exact_torque(arm: TwoLinkArm, motion: Motion, rate_hz: float = 1000.0):
 def exact_basis(
     arm: TwoLinkArm,
     motions: Sequence[Motion],
+    *,
     rate_hz: float = 1000.0,
     structure: Structure | None = None,
 ) -> BasisSet:
@@ -79,6 +80,7 @@ def exact_composition_error(
     arm,
     motions: Sequence[Motion],
     targets: Sequence[Motion],
+    *,
     rate_hz: float = 1000.0,
     structure: Structure | None = None,
 ) -> float:
@@ -103,7 +105,7 @@ def exact_composition_error(
         The largest error of any target's composed torque (eq. 27, plain solve) against its exact
         torque, relative to that target's peak torque.
     """
-    table = p_table(exact_basis(arm, motions, rate_hz, structure))
+    table = p_table(exact_basis(arm, motions, rate_hz=rate_hz, structure=structure))
     worst = 0.0
     for target in targets:
         exact = exact_torque(arm, target, rate_hz)[1]
@@ -116,6 +118,7 @@ def random_targets(
     rng: np.random.Generator,
     primitive: Primitive,
     count: int,
+    *,
     n_joints: int = 2,
 ) -> list[Motion]:
     """Random targets of the paper's class: scales in ±[0.5, 1.3], starts in ±40°, cubic ``r(t)``.

@@ -48,6 +48,7 @@ def save_state(
     folder: str | os.PathLike,
     state: LearnerState,
     t,
+    *,
     meta: dict | None = None,
     prune: bool = True,
 ) -> None:
@@ -218,7 +219,7 @@ class StateFolder:
         state : LearnerState
             The state after a finished trial.
         """
-        save_state(self.folder, state, self.t, self.meta)
+        save_state(self.folder, state, self.t, meta=self.meta)
 
 
 def _diff(saved: dict, meta: dict) -> str:

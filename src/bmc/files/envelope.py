@@ -181,6 +181,7 @@ def _learning_tables(envelope: Envelope) -> dict:
 def spec_text(
     envelope: Envelope,
     motions: Sequence[Motion],
+    *,
     header: Sequence[str] = (),
     path: str | os.PathLike = "spec.toml",
 ) -> str:

@@ -105,7 +105,7 @@ def init_session(
     state = spec.learner.start(ref.n_samples)
     folder = str(Path(spec_path).resolve().parent)
     meta = _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name, folder)
-    save_state(state_dir, state, ref.t, meta, prune=False)
+    save_state(state_dir, state, ref.t, meta=meta, prune=False)
     return state_dir / _ff_name(0)
 
 
@@ -232,7 +232,7 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
         )
     q, qd = _read_log(Path(log_path), ref, spec.learner.settings.max_error_rad)
     new = spec.learner.advance(state, ref, q, qd)
-    save_state(state_dir, new, ref.t, meta, prune=False)
+    save_state(state_dir, new, ref.t, meta=meta, prune=False)
     _errors_csv(state_dir / _ERRORS, new.record)
     nxt = state_dir / _ff_name(new.trial)
     if new.status != "running":

@@ -102,7 +102,7 @@ def _motion(table: _Table, primitive: Primitive, where: str, name: str = "") -> 
         )
     ts = _time_scale(table.get("time_scale", "table"))
     try:
-        return Motion.from_degrees(primitive, scales, start, ts, name)
+        return Motion.from_degrees(primitive, scales, start, ts, name=name)
     except BmcError as exc:
         if isinstance(exc, FileFormatError):
             raise

@@ -87,7 +87,7 @@ class QFilter:
         x = np.asarray(x, dtype=float)
         if self.cutoff_hz is None:
             return x
-        return zero_phase_lowpass(x, dt, self.cutoff_hz, self.order, "QFilter.cutoff_hz")
+        return zero_phase_lowpass(x, dt, self.cutoff_hz, order=self.order, what="QFilter.cutoff_hz")
 
 
 def measured_velocity(q, dt: float) -> np.ndarray:

@@ -149,6 +149,7 @@ class Motion:
         scales,
         start_deg,
         time_scale: TimeScale,
+        *,
         name: str = "",
     ) -> Motion:
         """Build a motion whose start posture is given in degrees (the paper's tables).

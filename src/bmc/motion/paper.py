@@ -27,7 +27,7 @@ def table_i() -> list[Motion]:
     """
     rows = [("a", 1.0, 1.0, 1.4), ("b", 1.0, 1.0, 1.0), ("c", 1.2, 1.0, 1.0), ("d", 1.5, 1.0, 1.0)]
     return [
-        Motion.from_degrees(PRIMITIVE, (m, n), (-50.0, 5.0), Linear(rate), name)
+        Motion.from_degrees(PRIMITIVE, (m, n), (-50.0, 5.0), Linear(rate), name=name)
         for name, rate, m, n in rows
     ]
 
@@ -48,5 +48,6 @@ def table_ii() -> list[Motion]:
         ("5", Polynomial((0.0, 0.9, -0.075, 0.025)), (-0.8, -1.2), (30.0, -10.0)),
     ]
     return [
-        Motion.from_degrees(PRIMITIVE, scales, start, ts, name) for name, ts, scales, start in rows
+        Motion.from_degrees(PRIMITIVE, scales, start, ts, name=name)
+        for name, ts, scales, start in rows
     ]

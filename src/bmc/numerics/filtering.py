@@ -24,7 +24,7 @@ def _butter(order: int, cutoff_hz: float, fs: float) -> tuple[np.ndarray, np.nda
 
 
 def zero_phase_lowpass(
-    x, dt: float, cutoff_hz: float, order: int = 4, what: str = "cutoff_hz"
+    x, dt: float, cutoff_hz: float, *, order: int = 4, what: str = "cutoff_hz"
 ) -> np.ndarray:
     """Butterworth low-pass run forward and backward: no phase lag, magnitude squared.
 

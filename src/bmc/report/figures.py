@@ -267,7 +267,7 @@ def plot_torque_split(log, path: str | os.PathLike, title: str) -> list[Path]:
 
 
 def plot_error_norms(
-    panels: Sequence[tuple], path: str | os.PathLike, title: str, log_scale: bool = True
+    panels: Sequence[tuple], path: str | os.PathLike, title: str, *, log_scale: bool = True
 ) -> list[Path]:
     """Fig. 8: the norm of the velocity error over time, a line per method, a panel per condition.
 

@@ -41,7 +41,7 @@ _INTRODUCTION = (
 )
 
 
-def comparison_sentence(cases: Mapping, method: str, baseline: str, key: str = "vel_rms") -> str:
+def comparison_sentence(cases: Mapping, method: str, baseline: str, *, key: str = "vel_rms") -> str:
     """One plain sentence: in which cases ``method`` beats ``baseline`` and by how much.
 
     Parameters
@@ -87,7 +87,7 @@ def worst_error(cases: Mapping, method: str, key: str = "vel_rms") -> float:
     return max(row[method][key] for row in cases.values())
 
 
-def worst_ratio(cases: Mapping, method: str, reference: str, key: str = "vel_rms") -> float:
+def worst_ratio(cases: Mapping, method: str, reference: str, *, key: str = "vel_rms") -> float:
     """The largest ratio, over the cases, of ``method``'s error to ``reference``'s.
 
     Parameters
