@@ -11,18 +11,6 @@ from bmc.errors import BmcError
 __all__ = ["PaperParameters"]
 
 
-def _pair(name: str, value, *, positive: bool = True) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise BmcError(f"{name}: expected 2 finite values, got {value!r}") from None
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
-        raise BmcError(f"{name}: expected 2 finite values, got {value!r}")
-    if positive and np.any(arr < 0):
-        raise BmcError(f"{name}: expected values >= 0, got {value!r}")
-    return arr
-
-
 @dataclass(frozen=True)
 class PaperParameters:
     """The unknown constants of eq. (5): inertia ``a11, a22, a``, friction ``d1, d2, rho1, rho2``.

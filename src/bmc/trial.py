@@ -9,7 +9,7 @@ import numpy as np
 
 from bmc.control import HybridController
 from bmc.errors import BmcError
-from bmc.validation import integer, number, set_fields
+from bmc.validation import integer, number, set_fields, time_series
 
 __all__ = ["Plant", "Reference", "TrialLog", "check_trial", "quintic_reference"]
 
@@ -17,28 +17,6 @@ __all__ = ["Plant", "Reference", "TrialLog", "check_trial", "quintic_reference"]
 # Control instants must lie on the grid k·dt to this fraction of dt: loose enough for a grid built
 # with linspace (errors ~1e-16·t), tight enough to reject a time base in ms or a wrong rate.
 _GRID_TOLERANCE = 1e-6
-
-
-def _series(owner: str, name: str, value, n: int | None, n_joints: int | None) -> np.ndarray:
-    """Return ``value`` as a finite float array of shape ``(n, n_joints)``, or raise naming it.
-
-    ``None`` for ``n`` or ``n_joints`` accepts any number of rows or (>= 1) columns.
-    """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise BmcError(f"{owner}.{name}: expected an array of numbers, got {value!r:.60}") from None
-    rows_ok = n is None or (arr.ndim == 2 and arr.shape[0] == n)
-    cols_ok = arr.ndim == 2 and arr.shape[1] >= 1 and n_joints in (None, arr.shape[1])
-    if arr.ndim != 2 or not rows_ok or not cols_ok:
-        rows = "N" if n is None else n
-        cols = "n_joints" if n_joints is None else n_joints
-        raise BmcError(f"{owner}.{name}: expected shape ({rows}, {cols}), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        row = int(np.argwhere(~np.isfinite(arr))[0, 0])
-        raise BmcError(f"{owner}.{name}: expected finite values, got a non-finite one at row {row}")
-    arr.setflags(write=False)
-    return arr
 
 
 def _time(owner: str, value, dt: float | None) -> np.ndarray:
@@ -125,11 +103,11 @@ class Reference:
         set_fields(self, dt=float(dt))
         t = _time("Reference", self.t, self.dt)
         set_fields(self, t=t)
-        q = _series("Reference", "q", self.q, t.size, None)
+        q = time_series("Reference", "q", self.q, t.size, None)
         set_fields(self, q=q)
-        set_fields(self, qd=_series("Reference", "qd", self.qd, t.size, q.shape[1]))
+        set_fields(self, qd=time_series("Reference", "qd", self.qd, t.size, q.shape[1]))
         if self.qdd is not None:
-            qdd = _series("Reference", "qdd", self.qdd, t.size, q.shape[1])
+            qdd = time_series("Reference", "qdd", self.qdd, t.size, q.shape[1])
             set_fields(self, qdd=qdd)
 
     @classmethod
@@ -213,7 +191,7 @@ class TrialLog:
         set_fields(self, t=t)
         nj = None
         for name in ("q", "qd", "q_true", "qd_true", "torque", "feedforward", "feedback"):
-            value = _series("TrialLog", name, getattr(self, name), t.size, nj)
+            value = time_series("TrialLog", name, getattr(self, name), t.size, nj)
             nj = value.shape[1]
             object.__setattr__(self, name, value)
         if isinstance(self.trial, bool) or not isinstance(self.trial, int | np.integer):

@@ -15,7 +15,15 @@ import numpy as np
 
 from bmc.errors import BmcError
 
-__all__ = ["check_derivatives", "finite_array", "integer", "number", "per_joint", "set_fields"]
+__all__ = [
+    "check_derivatives",
+    "finite_array",
+    "integer",
+    "number",
+    "per_joint",
+    "set_fields",
+    "time_series",
+]
 
 _REAL = (int, float, np.integer, np.floating)
 
@@ -178,6 +186,43 @@ def per_joint(name: str, value, n: int | None = None, *, allow_zero: bool = Fals
         sign = ">= 0" if allow_zero else "> 0"
         count = "one per joint" if n is None else f"{n} (one per joint)"
         raise BmcError(f"{name}: expected finite values {sign}, {count}, got {value!r}")
+    arr.setflags(write=False)
+    return arr
+
+
+def time_series(owner: str, name: str, value, n: int | None, n_joints: int | None) -> np.ndarray:
+    """Return ``value`` as a finite, read-only float array of shape ``(n, n_joints)``.
+
+    Time-major, one row per sample, one column per joint (a trial's angles, torques, ...).
+
+    Parameters
+    ----------
+    owner, name : str
+        The value's owner and field, for the message (``"TrialLog"``, ``"q"``).
+    value : array_like, shape (n, n_joints)
+        The series.
+    n : int or None
+        Rows expected; any number when ``None``.
+    n_joints : int or None
+        Columns expected; any number >= 1 when ``None``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, n_joints)
+    """
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise BmcError(f"{owner}.{name}: expected an array of numbers, got {value!r:.60}") from None
+    rows_ok = n is None or (arr.ndim == 2 and arr.shape[0] == n)
+    cols_ok = arr.ndim == 2 and arr.shape[1] >= 1 and n_joints in (None, arr.shape[1])
+    if arr.ndim != 2 or not rows_ok or not cols_ok:
+        rows = "N" if n is None else n
+        cols = "n_joints" if n_joints is None else n_joints
+        raise BmcError(f"{owner}.{name}: expected shape ({rows}, {cols}), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        row = int(np.argwhere(~np.isfinite(arr))[0, 0])
+        raise BmcError(f"{owner}.{name}: expected finite values, got a non-finite one at row {row}")
     arr.setflags(write=False)
     return arr
 

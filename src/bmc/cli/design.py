@@ -20,8 +20,8 @@ from bmc.design.search import design_basis
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
 from bmc.files.envelope import (
-    _load_spec_text,
     load_envelope,
+    load_spec_text,
     spec_text,
 )
 from bmc.structure import ModelStructure, PaperTwoLink, Structure
@@ -106,7 +106,7 @@ def main_design(
     ]
     text = spec_text(envelope, design.motions, header=header, path=out_path)
     # The written file must load (its model files relative to its folder): fail before writing.
-    spec = _load_spec_text(text, Path(out_path).parent)
+    spec = load_spec_text(text, Path(out_path).parent)
     if len(spec.motions) != len(design.motions):  # pragma: no cover - spec_text writes them all
         raise BmcError("design: the spec lost motions")
     atomic_write(out_path, text)

@@ -3,6 +3,8 @@
 from bmc.design.envelope import (
     DEFAULT_CONTROL_RATE_HZ,
     DEFAULT_SCALE_ABS_MIN,
+    LEARNING_TABLES,
+    POLISH_EVALUATIONS,
     Envelope,
     TargetRange,
     paper_basis,
@@ -26,6 +28,8 @@ __all__ = [
     "DEFAULT_SAMPLES",
     "DEFAULT_SCALE_ABS_MIN",
     "DESIGN_DIGITS",
+    "LEARNING_TABLES",
+    "POLISH_EVALUATIONS",
     "START_RTOL",
     "Design",
     "Envelope",

@@ -22,15 +22,18 @@ from bmc.validation import finite_array, integer, number, set_fields
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
     "DEFAULT_SCALE_ABS_MIN",
+    "LEARNING_TABLES",
+    "POLISH_EVALUATIONS",
     "Envelope",
     "TargetRange",
     "paper_basis",
 ]
 
-_LEARNING_TABLES = ("controller", "law", "learning")
+#: The learning spec's tables an envelope may carry into the spec ``bmc design`` writes.
+LEARNING_TABLES = ("controller", "law", "learning")
 
-# Objective evaluations of the Nelder-Mead refinement after differential evolution, by default.
-_POLISH_EVALUATIONS = 4000
+#: Objective evaluations of the Nelder-Mead refinement after differential evolution, by default.
+POLISH_EVALUATIONS = 4000
 #: The shipped learning spec's control rate, Hz (``[controller] rate_Hz``).
 DEFAULT_CONTROL_RATE_HZ = 1000.0
 
@@ -244,7 +247,7 @@ class Envelope:
     learning: dict = field(default_factory=dict)
     structure: Structure = field(default_factory=PaperTwoLink)
     reference: tuple[Motion, ...] = ()
-    polish_evaluations: int = _POLISH_EVALUATIONS
+    polish_evaluations: int = POLISH_EVALUATIONS
 
     @property
     def control_rate_hz(self) -> float:
@@ -343,9 +346,9 @@ class Envelope:
                 f"expected at least {least}"
             )
         set_fields(self, reference=reference)
-        unknown = sorted(set(self.learning) - set(_LEARNING_TABLES))
+        unknown = sorted(set(self.learning) - set(LEARNING_TABLES))
         if unknown:
-            raise BmcError(f"learning: unknown table {unknown[0]!r}; expected {_LEARNING_TABLES}")
+            raise BmcError(f"learning: unknown table {unknown[0]!r}; expected {LEARNING_TABLES}")
         self._check_feasible()
 
     def _check_motion(self, motion, label: str) -> None:

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from bmc.design.envelope import (
-    _LEARNING_TABLES,
-    _POLISH_EVALUATIONS,
     DEFAULT_SCALE_ABS_MIN,
+    LEARNING_TABLES,
+    POLISH_EVALUATIONS,
     Envelope,
     TargetRange,
     _pair_bounds,
@@ -31,7 +31,11 @@ from bmc.motion.time_scale import Linear
 from bmc.numerics.rounding import significant
 from bmc.structure import Structure
 
-__all__ = ["load_envelope", "spec_text"]
+__all__ = [
+    "load_envelope",
+    "load_spec_text",
+    "spec_text",
+]
 
 
 def _numbers(table: _Table, key: str, what: str, n: int, required=True, default=None):
@@ -88,7 +92,7 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
         reference_tables = doc.get("reference", "tables", required=False)
         range_table = doc.get("target_range", "table", required=False)
         learning = {}
-        for name in _LEARNING_TABLES:
+        for name in LEARNING_TABLES:
             table = doc.get(name, "table", required=False)
             if table is not None:
                 learning[name] = dict(table.data)
@@ -125,7 +129,7 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
             "max_iterations": design.get("max_iterations", "integer", default=100, required=False),
             "population": design.get("population", "integer", default=10, required=False),
             "polish_evaluations": design.get(
-                "polish_evaluations", "integer", default=_POLISH_EVALUATIONS, required=False
+                "polish_evaluations", "integer", default=POLISH_EVALUATIONS, required=False
             ),
             "samples": design.get("samples", "integer", default=DEFAULT_SAMPLES, required=False),
             "basis_error": _numbers(
@@ -175,7 +179,7 @@ def _learning_tables(envelope: Envelope) -> dict:
     from bmc.files.spec import default_spec_path
 
     default = _load_toml(default_spec_path())
-    return {name: envelope.learning.get(name, default.get(name)) for name in _LEARNING_TABLES}
+    return {name: envelope.learning.get(name, default.get(name)) for name in LEARNING_TABLES}
 
 
 def spec_text(
@@ -232,8 +236,28 @@ def spec_text(
     return _toml_text(doc, header)
 
 
-def _load_spec_text(text: str, folder: Path):
-    """Load spec text as a spec in ``folder`` would load (its model files relative to it)."""
+def load_spec_text(text: str, folder: str | os.PathLike):
+    """Load a learning spec's text as the spec file in ``folder`` would load.
+
+    ``bmc design`` checks the spec it is about to write this way, before writing it.
+
+    Parameters
+    ----------
+    text : str
+        The spec's TOML text.
+    folder : path-like
+        The folder the spec would be written to: its model files are named relative to it.
+
+    Returns
+    -------
+    IlcSpec
+        The spec, as :func:`bmc.files.spec.load_spec` reads it.
+
+    Raises
+    ------
+    BmcError
+        If the text is not a valid spec (the message names the field, not a scratch file).
+    """
     from bmc.files.spec import load_spec
 
     with tempfile.TemporaryDirectory(prefix="bmc-design-") as scratch:
@@ -254,4 +278,4 @@ def _validate_learning(envelope: Envelope, path: Path) -> None:
     """
     x = envelope.targets[0]
     probe = Motion(envelope.primitive, x.scales, x.start, Linear(1.0), "probe")
-    _load_spec_text(spec_text(envelope, [probe], path=path), path.parent)
+    load_spec_text(spec_text(envelope, [probe], path=path), path.parent)

@@ -16,10 +16,10 @@ from bmc.ilc.laws import (
     ArimotoLaw,
     InertiaGuess,
     InverseModelLaw,
+    LearningLaw,
     ModelInertiaGuess,
     NaiveLaw,
     QFilter,
-    _Law,
 )
 from bmc.ilc.learner import Learner, LearnerSettings
 from bmc.ilc.spec import IlcSpec
@@ -116,7 +116,7 @@ _SETTINGS_KEYS = (
 )
 
 
-def _law(table: _Table, controller: HybridController, folder: Path) -> _Law:
+def _law(table: _Table, controller: HybridController, folder: Path) -> LearningLaw:
     kind = table.get("kind", "string", '"inverse_model", "arimoto" or "naive"')
     cutoff = table.get("cutoff_Hz", "number", "Hz", required=False)
     order = table.get("filter_order", "integer", "Butterworth order", default=4, required=False)
@@ -137,7 +137,7 @@ def _law(table: _Table, controller: HybridController, folder: Path) -> _Law:
         else:
             guess = ModelInertiaGuess(folder / model)
         scale = table.get("guess_scale", "number", default=0.5, required=False)
-        law: _Law = InverseModelLaw(guess, scale, controller, q_filter)
+        law: LearningLaw = InverseModelLaw(guess, scale, controller, q_filter)
     elif kind == "arimoto":
         law = ArimotoLaw(
             table.get("phi", "numbers", "Φ, N·m·s/rad"),

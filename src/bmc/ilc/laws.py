@@ -19,6 +19,7 @@ __all__ = [
     "ArimotoLaw",
     "InertiaGuess",
     "InverseModelLaw",
+    "LearningLaw",
     "ModelInertiaGuess",
     "NaiveLaw",
     "QFilter",
@@ -439,7 +440,11 @@ class InverseModelLaw(_Law):
         return inertial - self.controller.feedback(q, qd, reference.q, reference.qd)
 
 
-def torque_error(law: _Law, reference: Reference, q, qd) -> np.ndarray:
+#: A learning law: one of the three (what a :class:`~bmc.ilc.learner.Learner` runs).
+LearningLaw = NaiveLaw | ArimotoLaw | InverseModelLaw
+
+
+def torque_error(law: LearningLaw, reference: Reference, q, qd) -> np.ndarray:
     """Estimated RMS error of the feedforward a trial ran with: what the law would still correct.
 
     The law's correction at gain 1 (for the inverse-model law with the full guess, not the

@@ -10,8 +10,8 @@ import numpy as np
 
 from bmc.errors import BmcError
 from bmc.ilc.laws import (
+    LearningLaw,
     _check_type,
-    _Law,
     measured_velocity,
 )
 from bmc.ilc.record import BACKOFF, TrialErrors
@@ -270,11 +270,11 @@ class Learner:
         Budget, convergence, divergence and torque limit.
     """
 
-    law: _Law
+    law: LearningLaw
     settings: LearnerSettings = field(default_factory=LearnerSettings)
 
     def __post_init__(self) -> None:
-        _check_type("Learner", "law", self.law, _Law)
+        _check_type("Learner", "law", self.law, LearningLaw)
         _check_type("Learner", "settings", self.settings, LearnerSettings)
         limit = self.settings.torque_limit
         if limit is not None and limit.size != self.law.n_joints:

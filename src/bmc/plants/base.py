@@ -8,9 +8,9 @@ from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.trial import (
     Reference,
-    _series,
     check_trial,
 )
+from bmc.validation import time_series
 
 __all__ = ["OracleFromInverseDynamics", "trial_arguments"]
 
@@ -86,5 +86,5 @@ def trial_arguments(
             f"got {controller.n_joints}"
         )
     trial = check_trial(trial)
-    ff = _series("run_trial", "feedforward", feedforward, reference.n_samples, n_joints)
+    ff = time_series("run_trial", "feedforward", feedforward, reference.n_samples, n_joints)
     return np.ascontiguousarray(ff), trial

@@ -51,7 +51,8 @@ from bmc.numerics.compiled import njit
 from bmc.plants.analytic import PlantConditions
 from bmc.plants.base import OracleFromInverseDynamics, trial_arguments
 from bmc.plants.measure import drift_factors, measure, velocity_noise
-from bmc.trial import Reference, TrialLog, _series, check_trial
+from bmc.trial import Reference, TrialLog, check_trial
+from bmc.validation import time_series
 
 __all__ = [
     "DEFAULT_MODEL",
@@ -383,7 +384,7 @@ class MujocoPlant(OracleFromInverseDynamics):
         q, qd, qdd = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
         n = q.shape[0]
         for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
-            _series("inverse_dynamics", name, x, n, self.n_joints)
+            time_series("inverse_dynamics", name, x, n, self.n_joints)
         nominal = np.ones((2, self.n_joints))
         factors = nominal if trial is None else self.friction_factors(trial)
         model = self.model

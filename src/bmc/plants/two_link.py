@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bmc.parameters import PaperParameters, _pair
+from bmc.parameters import PaperParameters
+from bmc.validation import per_joint, set_fields
 
 __all__ = ["TwoLinkArm"]
 
@@ -56,7 +57,8 @@ class TwoLinkArm:
             "viscous",
             "coulomb",
         ):
-            object.__setattr__(self, name, _pair(f"TwoLinkArm.{name}", getattr(self, name)))
+            value = per_joint(f"TwoLinkArm.{name}", getattr(self, name), 2, allow_zero=True)
+            set_fields(self, **{name: value})
 
     @property
     def paper_parameters(self) -> PaperParameters:
