@@ -99,3 +99,15 @@ def test_callable_inverse():
     back = ts.primitive_time(real, 2.0)
     # Same accuracy requirement as for polynomials.
     assert np.max(np.abs(ts.derivatives(back)[0] - real)) < 1e-9
+
+
+def test_linear_time_scale_whose_end_overflows_is_refused():
+    # Its closed form meets (9)(i)-(iii) for any slope > 0; only r(T) = slope T can overflow.
+    from bmc.errors import BmcError
+    from bmc.motion.motion import Motion
+    from bmc.motion.paper import PRIMITIVE
+    from bmc.motion.time_scale import Linear
+
+    with pytest.raises(BmcError, match=r"condition \(9\)\(iii\).*overflows"):
+        Motion(PRIMITIVE, [0.5, 0.5], [0.0, 0.0], Linear(1e308), "x")
+    Motion(PRIMITIVE, [0.5, 0.5], [0.0, 0.0], Linear(1e300), "fine")  # r(T) = 2e300: finite

@@ -7,6 +7,7 @@ and the inverse map from real time back to primitive time.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -353,6 +354,16 @@ class Linear(TimeScale):
         numpy.ndarray, shape (2,)
         """
         return np.array([0.0, self.slope])
+
+    def _validate(self, duration: float, what: str) -> None:
+        # r(t) = slope t meets (9)(i)-(iii) for any finite slope > 0 (checked on construction):
+        # only r(T) can overflow. Sampling it as the general check does would cost a basis
+        # design thousands of evaluations for nothing.
+        if not math.isfinite(self.slope * duration):
+            raise BmcError(
+                f"{what}: condition (9)(iii) dr/dt < inf fails near t = {duration:.6g} s "
+                "(r, dr/dt or d²r/dt² overflows)"
+            )
 
     def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``slope t``, ``slope`` and ``0`` at primitive times ``t``.
