@@ -9,6 +9,7 @@ basis or the target is not composable.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 from bmc.cli.parser import build_parser
@@ -31,6 +32,10 @@ def main(argv: list[str] | None = None) -> int:
         Exit status: 0 success, 1 not composable (``check``), 2 error.
     """
     args = build_parser().parse_args(argv)
+    # numba's parallel loops (the design's search) leave their OpenMP threads spinning between
+    # calls: a quarter of `bmc design`'s CPU time for the same result and wall time (measured).
+    # Read once, when the first parallel loop starts; a user's own setting wins.
+    os.environ.setdefault("OMP_WAIT_POLICY", "passive")
     try:
         # Inside the try: a command module that reads a file as it loads fails as one line too.
         command = importlib.import_module(f"bmc.cli.{args.command}")
