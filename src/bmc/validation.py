@@ -20,6 +20,7 @@ __all__ = [
     "finite_array",
     "integer",
     "number",
+    "ordered_bounds",
     "per_joint",
     "set_fields",
     "time_series",
@@ -225,6 +226,35 @@ def time_series(owner: str, name: str, value, n: int | None, n_joints: int | Non
         raise BmcError(f"{owner}.{name}: expected finite values, got a non-finite one at row {row}")
     arr.setflags(write=False)
     return arr
+
+
+def ordered_bounds(owner: str, low_name: str, high_name: str, low, high, *, strict: bool) -> None:
+    """Check that lower bounds lie below (``strict``) or at most at their upper bounds.
+
+    Parameters
+    ----------
+    owner : str
+        The table or value the bounds belong to, for the message (``"bounds"``).
+    low_name, high_name : str
+        The two fields' names.
+    low, high : float or array_like
+        The bounds, element by element.
+    strict : bool
+        Require ``low < high``; else ``low <= high``.
+
+    Raises
+    ------
+    BmcError
+        Naming both fields and their values.
+    """
+    bad = np.asarray(low) >= np.asarray(high) if strict else np.asarray(low) > np.asarray(high)
+    if np.any(bad):
+        relation = "below" if strict else "at most"
+        high_values, low_values = np.round(high, 12).tolist(), np.round(low, 12).tolist()
+        raise BmcError(
+            f"{owner}.{low_name}: expected values {relation} {owner}.{high_name} "
+            f"{high_values}, got {low_values}"
+        )
 
 
 def check_derivatives(

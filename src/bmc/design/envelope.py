@@ -17,7 +17,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear, TimeScale
 from bmc.structure import PaperTwoLink, Structure, TimeScaleOnly
-from bmc.validation import finite_array, integer, number, set_fields
+from bmc.validation import finite_array, integer, number, ordered_bounds, set_fields
 
 __all__ = [
     "DEFAULT_CONTROL_RATE_HZ",
@@ -78,17 +78,6 @@ def _outside_joint_range(motion: Motion, joint_min, joint_max) -> str:
     return ""
 
 
-def _pair_bounds(owner: str, low_name: str, high_name: str, low, high, strict: bool) -> None:
-    bad = np.asarray(low) >= np.asarray(high) if strict else np.asarray(low) > np.asarray(high)
-    if np.any(bad):
-        relation = "below" if strict else "at most"
-        high_values, low_values = np.round(high, 12).tolist(), np.round(low, 12).tolist()
-        raise BmcError(
-            f"{owner}.{low_name}: expected values {relation} {owner}.{high_name} "
-            f"{high_values}, got {low_values}"
-        )
-
-
 @dataclass(frozen=True, eq=False)
 class TargetRange:
     """Random targets: scales and starts drawn uniformly, time scales taken in turn.
@@ -123,10 +112,12 @@ class TargetRange:
             value = finite_array(f"{owner}.{name}", getattr(self, name), (n,))
             n = value.size
             object.__setattr__(self, name, value)
-        _pair_bounds(owner, "scale_min", "scale_max", self.scale_min, self.scale_max, False)
-        _pair_bounds(
+        ordered_bounds(
+            owner, "scale_min", "scale_max", self.scale_min, self.scale_max, strict=False
+        )
+        ordered_bounds(
             owner, "start_deg_min", "start_deg_max",
-            np.rad2deg(self.start_min), np.rad2deg(self.start_max), False,
+            np.rad2deg(self.start_min), np.rad2deg(self.start_max), strict=False,
         )  # fmt: skip
         ts = tuple(self.time_scales)
         if not ts or not all(isinstance(x, TimeScale) for x in ts):
@@ -282,11 +273,13 @@ class Envelope:
                 f"{self.speed_limit.tolist()}"
             )
         d = np.rad2deg
-        _pair_bounds("bounds", "joint_min_deg", "joint_max_deg",
-                     d(self.joint_min), d(self.joint_max), True)  # fmt: skip
-        _pair_bounds("bounds", "start_deg_min", "start_deg_max",
-                     d(self.start_min), d(self.start_max), False)  # fmt: skip
-        _pair_bounds("bounds", "scale_min", "scale_max", self.scale_min, self.scale_max, True)
+        ordered_bounds("bounds", "joint_min_deg", "joint_max_deg",
+                     d(self.joint_min), d(self.joint_max), strict=True)  # fmt: skip
+        ordered_bounds("bounds", "start_deg_min", "start_deg_max",
+                     d(self.start_min), d(self.start_max), strict=False)  # fmt: skip
+        ordered_bounds(
+            "bounds", "scale_min", "scale_max", self.scale_min, self.scale_max, strict=True
+        )
         if np.any(self.scale_abs_min < 0) or np.any(self._scale_pieces()[4] <= 0):
             raise BmcError(
                 "bounds.scale_abs_min: expected values >= 0 that leave scales in [scale_min, "
@@ -298,7 +291,9 @@ class Envelope:
             slope_min=number("bounds.rate_min", self.slope_min, low=0.0, low_open=True),
             slope_max=number("bounds.rate_max", self.slope_max, low=0.0, low_open=True),
         )
-        _pair_bounds("bounds", "rate_min", "rate_max", self.slope_min, self.slope_max, True)
+        ordered_bounds(
+            "bounds", "rate_min", "rate_max", self.slope_min, self.slope_max, strict=True
+        )
         least = self.least_motions
         set_fields(
             self,

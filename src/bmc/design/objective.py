@@ -15,7 +15,7 @@ from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear
 from bmc.numerics.compiled import njit, prange
 from bmc.structure import PaperTwoLink, Structure
-from bmc.structure.two_link import _stacked as _paper_stacked
+from bmc.structure.two_link import stacked_entries
 from bmc.validation import finite_array, integer, set_fields
 
 __all__ = [
@@ -255,7 +255,7 @@ def _paper_rows(params, eta):  # pragma: no cover - compiled
     for p in prange(size):
         for i in range(nm):
             sm, sn, q02, al = params[p, i, 0], params[p, i, 1], params[p, i, 2], params[p, i, 3]
-            rows = _paper_stacked(sm, sn, sn * eta + q02, np.full(n_t, al), zero)
+            rows = stacked_entries(sm, sn, sn * eta + q02, np.full(n_t, al), zero)
             out[p, :, 2 * i : 2 * i + 2, :] = rows[:, :, :8]
     return out
 

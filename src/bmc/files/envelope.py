@@ -15,7 +15,6 @@ from bmc.design.envelope import (
     POLISH_EVALUATIONS,
     Envelope,
     TargetRange,
-    _pair_bounds,
 )
 from bmc.design.objective import (
     DEFAULT_SAMPLES,
@@ -30,6 +29,7 @@ from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear
 from bmc.numerics.rounding import significant
 from bmc.structure import Structure
+from bmc.validation import ordered_bounds
 
 __all__ = [
     "load_envelope",
@@ -142,8 +142,8 @@ def load_envelope(path: str | os.PathLike) -> Envelope:
         reference = _motions(reference_tables, primitive, "reference")
         if range_table is not None:
             # The draws need a sound joint range; the Envelope checks the rest below.
-            _pair_bounds("bounds", "joint_min_deg", "joint_max_deg",
-                         np.rad2deg(b["joint_min"]), np.rad2deg(b["joint_max"]), True)  # fmt: skip
+            low, high = np.rad2deg(b["joint_min"]), np.rad2deg(b["joint_max"])
+            ordered_bounds("bounds", "joint_min_deg", "joint_max_deg", low, high, strict=True)
             r = range_table
             spec = TargetRange(
                 _numbers(r, "scale_min", per_joint, n),

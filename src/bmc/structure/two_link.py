@@ -58,7 +58,7 @@ def _regressor_row(sm, sn, q2, alpha, beta, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _stacked(sm, sn, q2, alpha, beta):  # pragma: no cover - compiled
+def stacked_entries(sm, sn, q2, alpha, beta):  # pragma: no cover - compiled
     out = np.zeros((q2.size, 2, 16))
     for i in range(q2.size):
         _regressor_row(sm, sn, q2[i], alpha[i], beta[i], out[i])
@@ -166,7 +166,7 @@ class PaperTwoLink(Structure):
         m, n = motion.scales
         alpha, beta = motion.time_scale.alpha_beta(t)
         q2 = n * motion.primitive.derivatives(t)[0] + motion.start[1]
-        return _stacked(float(m), float(n), q2, alpha, beta)
+        return stacked_entries(float(m), float(n), q2, alpha, beta)
 
     def fused_eq27(
         self, motion: Motion, real: np.ndarray, *, grid_t: np.ndarray, series, condition
