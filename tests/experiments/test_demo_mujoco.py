@@ -74,7 +74,7 @@ def test_condition_plants():
     assert not (c.drift or c.quantisation or c.velocity_noise or c.saturation or c.stribeck)
     for name in CONDITIONS:
         assert isinstance(condition_plant(name), AnalyticPlant), name
-    noisy = make_plant("mujoco", "noise", seed=4).conditions
+    noisy = make_plant("mujoco", condition="noise", seed=4).conditions
     assert noisy.drift and noisy.quantisation and noisy.velocity_noise and noisy.seed == 4
 
 

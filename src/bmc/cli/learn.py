@@ -34,9 +34,9 @@ def run(args: argparse.Namespace) -> int:
     result = learn.run(
         args.out,
         args.spec,
-        args.plant_condition,
-        args.seed,
-        args.trials,
+        condition=args.plant_condition,
+        seed=args.seed,
+        trials=args.trials,
         progress=sys.stderr,
         plant=args.plant,
         model=args.model,

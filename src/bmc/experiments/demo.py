@@ -291,7 +291,8 @@ def condition_plant(name: str, seed: int = 0, model: str | os.PathLike | None = 
     if name not in _CONDITION_PLANTS:
         raise BmcError(f"demo condition: expected one of {', '.join(ALL_CONDITIONS)}, got {name!r}")
     plant, condition = _CONDITION_PLANTS[name]
-    return make_plant(plant, condition, seed, model if plant == "mujoco" else None)
+    model = model if plant == "mujoco" else None
+    return make_plant(plant, condition=condition, seed=seed, model=model)
 
 
 def learn_basis(name, motions, plant, spec, learner, log_line, *, label="basis", structure=None):

@@ -90,6 +90,7 @@ def _mean(records, name: str) -> list[float] | None:
 
 def make_plant(
     plant: str = "analytic",
+    *,
     condition: str = "paper",
     seed: int = 0,
     model: str | os.PathLike | None = None,
@@ -199,6 +200,7 @@ def check_joints(spec: IlcSpec, plant: Plant, where) -> None:
 def run(
     out: str | os.PathLike,
     spec_path: str | os.PathLike | None = None,
+    *,
     condition: str = "paper",
     seed: int = 0,
     trials: int | None = None,
@@ -243,7 +245,7 @@ def run(
     learner = spec.learner
     if trials is not None:
         learner = Learner(learner.law, replace(learner.settings, max_trials=trials))
-    simulated = make_plant(plant, condition, seed, model)
+    simulated = make_plant(plant, condition=condition, seed=seed, model=model)
     mjcf = model_file(simulated)
     check_joints(spec, simulated, spec_path)
     # One trial and one update before any checkpoint is written: a plant that cannot run the
