@@ -9,8 +9,8 @@ import time
 from bmc.cli.parser import check_model
 from bmc.errors import BmcError
 from bmc.experiments import demo
-from bmc.experiments.parallel import usable_cores
 from bmc.files.atomic import atomic_write
+from bmc.parallel import usable_cores
 from bmc.plants.conditions import ALL_CONDITIONS, DEMO_CONDITIONS, MUJOCO_CONDITION
 from bmc.report import demo as report
 

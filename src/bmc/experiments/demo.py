@@ -54,7 +54,6 @@ from bmc.compose import PTable, compose, p_table
 from bmc.errors import BmcError
 from bmc.experiments.exact import exact_composition_error
 from bmc.experiments.learn import check_joints, make_plant, model_file
-from bmc.experiments.parallel import TaskPool, usable_cores
 from bmc.files.basis import save_basis
 from bmc.files.spec import default_spec_path, load_spec
 from bmc.identify.ctm import ctm_torque
@@ -64,6 +63,7 @@ from bmc.ilc.learner import Learner, LearningResult
 from bmc.ilc.loop import learn
 from bmc.ilc.spec import IlcSpec
 from bmc.motion.paper import table_ii
+from bmc.parallel import TaskPool, usable_cores
 from bmc.plants.conditions import ALL_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION
 from bmc.plants.conditions import DEMO_CONDITIONS as CONDITIONS
 from bmc.plants.two_link import TwoLinkArm
@@ -593,7 +593,7 @@ def run(
     """Run the paper's experiment on the default arm for every condition.
 
     The learning runs of the conditions are independent: they run in ``workers`` forked
-    processes (:mod:`bmc.experiments.parallel`), with the numbers of a serial run, bit for bit.
+    processes (:mod:`bmc.parallel`), with the numbers of a serial run, bit for bit.
 
     Parameters
     ----------

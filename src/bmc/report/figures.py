@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import os
-import traceback
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -15,8 +14,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from bmc.compose import PTable
-from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
+from bmc.parallel import TaskPool
 
 __all__ = [
     "METHOD_STYLE",
@@ -34,59 +33,43 @@ __all__ = [
 def draw_figures(
     jobs: Sequence[tuple[Path, Callable[[], list[Path]]]], *, workers: int = 1
 ) -> list[Path]:
-    """Draw figures several at a time, each in a forked process, and return their files.
+    """Draw figures several at a time in forked worker processes, and return their files.
 
     Each job draws one figure and saves it with :func:`save_figure` (``stem.png`` and
-    ``stem.svg``); a figure is independent of the others, so they are drawn side by side, and a
-    figure's two formats by two processes (each builds the figure and renders one format: the
-    rendering is most of the cost, so the load spreads evenly over the cores).
+    ``stem.svg``). Figures are independent of one another, and so are a figure's two formats:
+    each task builds one figure and renders one format (the rendering is most of the cost, so
+    the load spreads evenly over the workers; :class:`bmc.parallel.TaskPool`).
 
     Parameters
     ----------
     jobs : sequence of (pathlib.Path, callable)
         The figure's path without extension, and what draws and saves it.
     workers : int, optional
-        Figures drawn at once, each in a forked process. 1 (the default), or an OS that cannot
-        fork, draws them one after another in this process: forking is for a caller that knows
-        its process (no threads holding locks), such as ``bmc demo``.
+        Worker processes. 1 (the default), or an OS that cannot fork, draws the figures one after
+        another in this process: forking is for a caller that knows its process (no threads
+        holding locks), such as ``bmc demo``.
 
     Returns
     -------
     list of pathlib.Path
         The files written, in the jobs' order.
-
-    Raises
-    ------
-    BmcError
-        If a figure's process failed (its traceback is on stderr).
     """
-    if workers <= 1 or not hasattr(os, "fork"):
+    if workers <= 1:
         return [path for _, draw in jobs for path in draw()]
+    with TaskPool(_draw_format, list(jobs), (), workers) as pool:
+        tasks = [pool.submit(i, suffix) for i in range(len(jobs)) for suffix in _FORMATS]
+        return [path for task in tasks for path in task.result()]
+
+
+def _draw_format(jobs: list, index: int, suffix: str) -> list[Path]:
+    """One task of :func:`draw_figures`: job ``index``'s figure in one format."""
     global _ONLY_FORMAT
-    running: dict[int, Path] = {}
-    failed = []
-    for stem, draw in jobs:
-        for suffix in _FORMATS:
-            if len(running) >= workers:
-                failed += _reap(running)
-            child = os.fork()
-            if child == 0:
-                _ONLY_FORMAT = suffix  # this process's copy only: its figure in one format
-                _in_child(draw)
-            running[child] = Path(stem).with_suffix(suffix)
-    while running:
-        failed += _reap(running)
-    if failed:
-        raise BmcError(f"figures: drawing {', '.join(map(str, failed))} failed (see above)")
-    return [Path(stem).with_suffix(suffix) for stem, _ in jobs for suffix in _FORMATS]
-
-
-def _reap(running: dict[int, Path]) -> list[Path]:
-    """Wait for the oldest drawing process (only our own: never another child's exit)."""
-    pid = next(iter(running))
-    _, status = os.waitpid(pid, 0)
-    stem = running.pop(pid)
-    return [] if os.waitstatus_to_exitcode(status) == 0 else [stem]
+    _ONLY_FORMAT = suffix  # read by save_figure; a worker runs one task at a time
+    try:
+        jobs[index][1]()
+    finally:
+        _ONLY_FORMAT = None
+    return [Path(jobs[index][0]).with_suffix(suffix)]
 
 
 def save_figure(fig, path: str | os.PathLike) -> list[Path]:
@@ -377,16 +360,3 @@ _DPI = 120
 # Panel titles at the top of their axes, where no ticks or labels are: given, matplotlib need not
 # measure every tick label at each drawing to place them (the pixels are the same).
 _TITLE_Y = 1.0
-
-
-def _in_child(action: Callable[[], object]) -> None:
-    # A forked copy of this process: do one thing, then leave at once (no atexit handlers, no
-    # flushing of the parent's buffers), saying by the exit code whether it worked.
-    code = 1
-    try:
-        action()
-        code = 0
-    except BaseException:
-        traceback.print_exc()
-    finally:
-        os._exit(code)

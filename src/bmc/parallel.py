@@ -1,6 +1,7 @@
-"""Independent tasks of an experiment in forked worker processes, their results as a serial run's.
+"""Independent tasks in forked worker processes, their results as a serial run's (the demo's
+learning runs, the report's figures).
 
-A task is a module-level function of a *context* (the experiment's plants, specs, motions) and a
+A task is a module-level function of a *context* (an experiment's plants, specs, motions) and a
 small key. The workers are forked after the context exists, so they inherit it instead of
 receiving a pickled copy (a :class:`~bmc.structure.ModelStructure` holds Pinocchio objects that
 cannot be pickled). A result travels back pickled, except the objects of ``shared`` (the
