@@ -10,7 +10,6 @@ import numpy as np
 
 from bmc.compose import compose, compose_many, p_table
 from bmc.control import HybridController
-from bmc.errors import BmcError
 from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets
 from bmc.experiments.exact import exact_basis, random_targets
 from bmc.files.spec import load_spec
@@ -20,6 +19,7 @@ from bmc.plants.c_reference import compile_trial_loop
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.trial import quintic_reference
+from bmc.validation import integer
 
 __all__ = ["c_trial_ms", "demo_timing", "einsum_eq27_operands", "median_seconds", "run"]
 
@@ -43,8 +43,7 @@ def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> f
     -------
     float
     """
-    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
-        raise BmcError(f"median_seconds: repeats: expected an integer >= 1, got {repeats!r}")
+    repeats = integer("median_seconds: repeats", repeats, low=1)
     for _ in range(warmup):
         fn()
     times = []
