@@ -28,6 +28,8 @@ __all__ = [
     "basis_coverage",
     "basis_system",
     "check_conditioning",
+    "fit_friction",
+    "friction_system",
     "row_errors",
 ]
 
@@ -265,6 +267,75 @@ def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
         blocks.append(n1)
         torques.append(b.torque_at_primitive_time(t))
     return np.concatenate(blocks, axis=1), np.concatenate(torques, axis=1)
+
+
+def friction_system(basis: BasisSet, t: np.ndarray) -> np.ndarray:
+    """The friction columns ``F_i(t)`` of every basis motion, stacked as ``B(t)`` (eq. 25).
+
+    Parameters
+    ----------
+    basis : BasisSet
+        A basis set whose structure has a friction dictionary.
+    t : numpy.ndarray, shape (N,)
+        Primitive times, s.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, n_motions n_joints, n_joints n_functions)
+    """
+    friction = basis.structure.friction
+    return np.concatenate([friction.columns(b.motion, t) for b in basis.motions], axis=1)
+
+
+def fit_friction(b: np.ndarray, y: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, int]:
+    """The friction constants ``θ`` of ``tau_BM(t) = B(t) p(t) + F(t) θ`` at every instant.
+
+    ``p(t)`` is free at each instant and ``θ`` is shared by all: for any ``θ`` the best ``p(t)``
+    is ``B(t)^+ (tau_BM − F θ)``, which leaves the residual ``(I − B B^+)(tau_BM − F θ)``.
+    ``θ`` minimises its sum of squares over all instants: only the equations beyond those that
+    determine ``p(t)`` (rows beyond its unknowns) tell friction apart. Directions of ``θ`` the
+    basis does not sample (a speed no basis motion passes through) get the minimum norm.
+
+    Parameters
+    ----------
+    b : numpy.ndarray, shape (N, n_rows, n_unknowns)
+        ``B(t)`` (eq. 25).
+    y : numpy.ndarray, shape (N, n_rows)
+        ``tau_BM(t)``, N·m.
+    f : numpy.ndarray, shape (N, n_rows, n_constants)
+        ``F(t)`` (:func:`friction_system`).
+
+    Returns
+    -------
+    theta : numpy.ndarray, shape (n_constants,)
+        N·m.
+    rank : int
+        How many combinations of ``θ`` the basis determines (the identifiable set's size).
+
+    Raises
+    ------
+    DegenerateBasisError
+        If ``B(t)`` has no more rows than unknowns anywhere: then ``p(t)`` absorbs any friction.
+    """
+    u, s, _ = np.linalg.svd(b, full_matrices=False)
+    # Directions of B's range, numerically: singular values above rounding of the largest.
+    kept = s > s[:, :1] * (max(b.shape[1:]) * np.finfo(float).eps)
+    u = u * kept[:, None, :]
+    if not np.any(b.shape[1] - kept.sum(axis=1) > 0):
+        raise DegenerateBasisError(
+            f"basis set: friction columns need more equations than unknowns at some instant; "
+            f"the basis gives {b.shape[1]} for {b.shape[2]} unknowns of p(t); add basis motions"
+        )
+
+    def residual(a):
+        return a - u @ (np.swapaxes(u, 1, 2) @ a)
+
+    lhs = residual(f).reshape(-1, f.shape[2])
+    rhs = residual(y[:, :, None]).reshape(-1)
+    # 1e-10: the dictionary's functions overlap (condition ~1e3 on the default speeds); below
+    # this a direction is rounding, and the minimum-norm solution leaves it out.
+    theta, _, rank, _ = np.linalg.lstsq(lhs, rhs, rcond=1e-10)
+    return theta, int(rank)
 
 
 def check_conditioning(t: np.ndarray, condition: np.ndarray, max_condition: float = MAX_CONDITION):

@@ -14,6 +14,8 @@ from bmc.basis import (
     ErrorModel,
     basis_system,
     check_conditioning,
+    fit_friction,
+    friction_system,
     row_errors,
 )
 from bmc.errors import BmcError, DegenerateBasisError, OutsideClassError
@@ -51,6 +53,9 @@ class PTable:
         Condition number of ``B(t)`` (2-norm).
     errors : ErrorModel, optional
         How basis-torque errors reach ``p``; :func:`bmc.uncertainty.band` needs it.
+    friction_coefficients : numpy.ndarray, shape (n_joints, n_functions), optional
+        The constants ``θ`` of the structure's friction columns (:mod:`bmc.structure.friction`),
+        N·m; given exactly when the structure has them.
     """
 
     structure: Structure
@@ -59,6 +64,7 @@ class PTable:
     series: np.ndarray
     condition: np.ndarray
     errors: ErrorModel | None = None
+    friction_coefficients: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = finite_array("p-table t", self.t, (None,))
@@ -73,6 +79,19 @@ class PTable:
         if cond.shape != t.shape:
             raise BmcError(f"p-table condition: expected shape ({t.size},), got {cond.shape}")
         object.__setattr__(self, "condition", cond)
+        friction = self.structure.friction
+        if (friction is None) != (self.friction_coefficients is None):
+            raise BmcError(
+                "p-table friction_coefficients: expected them exactly when the structure has "
+                "friction columns"
+            )
+        if friction is not None:
+            shape = (self.structure.n_joints, friction.n_functions)
+            object.__setattr__(
+                self,
+                "friction_coefficients",
+                finite_array("p-table friction_coefficients", self.friction_coefficients, shape),
+            )
         step = (t[-1] - t[0]) / (t.size - 1)
         ideal = t[0] + step * np.arange(t.size)
         object.__setattr__(
@@ -89,6 +108,7 @@ class PTable:
         condition,
         *,
         errors: ErrorModel | None = None,
+        friction_coefficients: np.ndarray | None = None,
     ) -> PTable:
         """A p-table from ``p(t)``: its running integral by composite Simpson.
 
@@ -106,6 +126,8 @@ class PTable:
             Condition number of ``B(t)``.
         errors : ErrorModel, optional
             How basis-torque errors reach ``p``.
+        friction_coefficients : numpy.ndarray, shape (n_joints, n_functions), optional
+            As for :class:`PTable`.
 
         Returns
         -------
@@ -115,7 +137,8 @@ class PTable:
         from scipy.integrate import cumulative_simpson
 
         integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
-        return cls(structure, primitive, t, np.hstack((p, integral)), condition, errors)
+        series = np.hstack((p, integral))
+        return cls(structure, primitive, t, series, condition, errors, friction_coefficients)
 
     @property
     def p(self) -> np.ndarray:
@@ -218,6 +241,9 @@ def p_table(
     max_condition : float, optional
         Largest acceptable condition number of ``B(t)``; see :data:`MAX_CONDITION`.
 
+    With friction columns in the structure, their constants ``θ`` are fitted first
+    (:func:`bmc.basis.fit_friction`) and eq. (26) solves ``B(t) p(t) = tau_BM(t) − F(t) θ``.
+
     Returns
     -------
     PTable
@@ -230,17 +256,26 @@ def p_table(
     """
     structure = basis.structure
     samples = integer("samples", samples, low=3)
-    rows = len(basis.motions) * structure.n_joints
+    nj = structure.n_joints
+    rows = len(basis.motions) * nj
     if rows < structure.n_unknowns:
         raise DegenerateBasisError(
             f"basis set: {len(basis.motions)} motions give {rows} equations per instant for "
             f"{structure.n_unknowns} unknowns of the {structure.kind} structure; add basis motions"
         )
     t = np.linspace(0.0, basis.primitive.duration, samples)
-    p, pinv, cond = _solve(*basis_system(basis, t))
+    b, y = basis_system(basis, t)
+    theta = None
+    if structure.friction is not None:
+        theta, _ = fit_friction(b, y, f := friction_system(basis, t))
+        y = y - f @ theta
+        theta = theta.reshape(nj, -1)
+    p, pinv, cond = _solve(b, y)
     check_conditioning(t, cond, max_condition)
     errors = ErrorModel(pinv, row_errors(basis))
-    return PTable.from_p(structure, basis.primitive, t, p, cond, errors=errors)
+    return PTable.from_p(
+        structure, basis.primitive, t, p, cond, errors=errors, friction_coefficients=theta
+    )
 
 
 def _check_target(table: PTable, target: Motion) -> None:
@@ -291,6 +326,9 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
         tau, condition = _eq27(at.index, at.weight, table.series, table.condition, stacked)
     else:
         prim, tau, condition = fused
+    if table.structure.friction is not None:
+        qd = target.at_primitive_time(prim).qd
+        tau = tau + table.structure.friction.torque(table.friction_coefficients, qd)
     return Composition(target, real, prim, tau, condition)
 
 

@@ -43,6 +43,8 @@ from bmc.basis import (
     ErrorModel,
     basis_system,
     check_conditioning,
+    fit_friction,
+    friction_system,
     row_errors,
 )
 from bmc.compose import PTable
@@ -194,9 +196,11 @@ def _ridge(b, y, shapes, w, c, scale, weight, rows, sensitivities=False):
     return p, dp_dy, dp_dc
 
 
-def _system(basis: BasisSet, samples: int, settings: RobustSettings):
+def _system(basis: BasisSet, samples: int, settings: RobustSettings, theta):
     t = np.linspace(0.0, basis.primitive.duration, samples)
     b, y = basis_system(basis, t)
+    if theta is not None:
+        y = y - friction_system(basis, t) @ theta
     shapes = basis.structure.shapes(basis.primitive, t)
     sigma = row_errors(basis)
     rw = np.repeat(_row_weights(sigma if settings.weigh_rows else 0 * sigma)[None], t.size, axis=0)
@@ -298,16 +302,22 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     nj = structure.n_joints
     every = np.arange(len(basis.motions) * nj)
     t = np.linspace(0.0, basis.primitive.duration, settings.samples)
-    s = np.linalg.svd(basis_system(basis, t)[0], compute_uv=False)
+    b, y = basis_system(basis, t)
+    s = np.linalg.svd(b, compute_uv=False)
     with np.errstate(divide="ignore"):
         cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
     # Regularisation would solve a degenerate B(t) by inventing p from the prior: refuse it.
     check_conditioning(t, cond, settings.max_condition)
+    # Friction constants from the plain redundancy of the whole basis, once: they are shared by
+    # every instant and motion, and a basis with one motion to spare has none to spare when one
+    # is left out, so cross-validation keeps them fixed.
+    friction = structure.friction
+    theta = None if friction is None else fit_friction(b, y, friction_system(basis, t))[0]
 
     # Leave one motion out: compose it from the others and compare with its own torque.
     sigma = row_errors(basis)
     rw = _row_weights(sigma if settings.weigh_rows else 0 * sigma)
-    t_cv, b, y, shapes, w = _system(basis, settings.cv_samples, settings)
+    t_cv, b, y, shapes, w = _system(basis, settings.cv_samples, settings, theta)
     sq = np.zeros(len(settings.weights))
     residuals = np.zeros((len(settings.weights), t_cv.size, every.size))
     for i in range(len(basis.motions)):
@@ -327,7 +337,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
 
     model_error = _unexplained(residuals[best], sigma, nj)
 
-    t, b, y, shapes, w = _system(basis, settings.samples, settings)
+    t, b, y, shapes, w = _system(basis, settings.samples, settings, theta)
     c = _fit(b, y, shapes, w, every)
     scale = _scale(c, shapes)
     p, dp_dyw, dp_dc = _ridge(b, y, shapes, w, c, scale, settings.weights[best], every, True)
@@ -340,5 +350,8 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         model_error=model_error,
         form_misfit=p - shapes * c,
     )
-    table = PTable.from_p(structure, basis.primitive, t, p, cond, errors=errors)
+    coefficients = None if theta is None else theta.reshape(nj, -1)
+    table = PTable.from_p(
+        structure, basis.primitive, t, p, cond, errors=errors, friction_coefficients=coefficients
+    )
     return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)

@@ -22,7 +22,13 @@ from bmc.files.target import _motion, _motion_table, _primitive, _primitive_tabl
 from bmc.files.toml import _FILE_DIGITS, _load_toml, _Table, _toml_text
 from bmc.motion.motion import Motion
 from bmc.numerics.rounding import significant
-from bmc.structure import ModelStructure, PaperTwoLink, Structure, TimeScaleOnly
+from bmc.structure import (
+    FrictionDictionary,
+    ModelStructure,
+    PaperTwoLink,
+    Structure,
+    TimeScaleOnly,
+)
 
 __all__ = ["file_reference", "load_basis", "save_basis"]
 
@@ -113,7 +119,7 @@ def file_reference(source: str | os.PathLike, written_at: str | os.PathLike) -> 
 
 def _structure_table(structure: Structure, written_at: Path) -> dict | None:
     """The ``[structure]`` table of a manifest or spec (none for the default paper structure)."""
-    if isinstance(structure, PaperTwoLink):
+    if structure == PaperTwoLink():
         return None
     table: dict = {"kind": structure.kind}
     if isinstance(structure, ModelStructure):
@@ -124,6 +130,9 @@ def _structure_table(structure: Structure, written_at: Path) -> dict | None:
             )
         table["model"] = file_reference(structure.source, written_at)
         table.update({k: bool(getattr(structure, k)) for k in _MODEL_SWITCHES})
+    if structure.friction is not None:
+        table["friction_columns"] = True
+        table["friction_speeds_rad_s"] = list(structure.friction.speeds_rad_s)
     return table
 
 
@@ -138,7 +147,9 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         ``"time_scale_only"``, or ``"model"`` with ``model = "arm.urdf"`` (a URDF, or an MJCF
         ``.xml``, relative to the manifest; see :class:`~bmc.structure.ModelStructure`) and the
         optional switches ``rotor_inertia``, ``viscous``, ``coulomb``, ``gravity`` (true or
-        false, each true when absent).
+        false, each true when absent). ``paper_two_link`` and ``model`` take
+        ``friction_columns = true`` (friction beyond viscous and Coulomb,
+        :mod:`bmc.structure.friction`) with optional ``friction_speeds_rad_s``.
 
     Returns
     -------
@@ -194,6 +205,7 @@ def _structure(
     kind = table.get("kind", "string", kinds)
     if kind not in ("paper_two_link", "time_scale_only", "model"):
         raise FileFormatError(f"{path} structure.kind: expected {kinds}, got {kind!r}")
+    friction = _friction(table, path, kind)
     if kind == "model":
         model = table.get("model", "string", "a .urdf or .xml (MJCF) file relative to the manifest")
         switches = {
@@ -201,10 +213,33 @@ def _structure(
         }
         table.done()
         try:
-            return ModelStructure.from_file((folder or path.parent) / model, **switches)
+            return ModelStructure.from_file(
+                (folder or path.parent) / model, **switches, friction=friction
+            )
         except BmcError as exc:
             raise FileFormatError(f"{path}: {exc}") from None
     table.done()
     if kind == "paper_two_link":
-        return PaperTwoLink()
+        return PaperTwoLink(friction)
     return TimeScaleOnly(motions[0])
+
+
+def _friction(table: _Table, path: Path, kind: str) -> FrictionDictionary | None:
+    """The friction columns a ``[structure]`` table asks for (``friction_columns``)."""
+    on = table.get("friction_columns", "boolean", default=False, required=False)
+    speeds = table.get("friction_speeds_rad_s", "numbers", required=False)
+    if not on:
+        if speeds is not None:
+            raise FileFormatError(
+                f"{path} structure.friction_speeds_rad_s: given without friction_columns = true"
+            )
+        return None
+    if kind == "time_scale_only":
+        raise FileFormatError(
+            f"{path} structure.friction_columns: expected false for time_scale_only (its series "
+            "C_j(t) already hold each joint's whole friction on the path)"
+        )
+    try:
+        return FrictionDictionary() if speeds is None else FrictionDictionary(tuple(speeds))
+    except BmcError as exc:
+        raise FileFormatError(f"{path} structure.{exc}") from None

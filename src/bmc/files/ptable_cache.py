@@ -52,7 +52,7 @@ from bmc.motion.primitive import Quintic
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.numerics import interp, poly
 from bmc.robust import RobustSettings, RobustTable, robust_p_table
-from bmc.structure import PaperTwoLink, TimeScaleOnly, two_link
+from bmc.structure import PaperTwoLink, TimeScaleOnly, friction, two_link
 from bmc.structure import base as structure_base
 
 __all__ = ["cache_path", "cached_p_table", "cached_robust_p_table", "table_key"]
@@ -217,6 +217,7 @@ def _read(
             fields.pop("series"),
             fields.pop("condition"),
             errors,
+            fields.pop("friction_coefficients", None),
         )
         if robust and not all(f in fields for f in ("weight", *_ROBUST_FIELDS)):
             return None
@@ -231,6 +232,8 @@ def _write(path: Path, key: str | None, table: PTable, extra: dict) -> None:
         return
     arrays = {"key": np.array(key), "t": table.t, "series": table.series}
     arrays["condition"] = table.condition
+    if table.friction_coefficients is not None:
+        arrays["friction_coefficients"] = table.friction_coefficients
     if table.errors is not None:
         for f in _ERROR_FIELDS:
             value = getattr(table.errors, f)
@@ -253,7 +256,7 @@ def _code_digest() -> str:
     (the solve of eq. 26, the integral, the cross-validation, a default grid) under one version.
     """
     digest = hashlib.sha256()
-    modules = (basis_module, compose_module, robust_module, structure_base, two_link)
+    modules = (basis_module, compose_module, robust_module, structure_base, two_link, friction)
     for module in (*modules, time_scale, primitive, interp, poly):
         digest.update(Path(module.__file__).read_bytes())
     return digest.hexdigest()

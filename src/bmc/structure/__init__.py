@@ -6,11 +6,13 @@ A structure says how a motion's torque depends on the unknown time series ``p(t)
 """
 
 from bmc.structure.base import Structure
+from bmc.structure.friction import FrictionDictionary
 from bmc.structure.model import ModelStructure
 from bmc.structure.time_scale_only import TimeScaleOnly
 from bmc.structure.two_link import PaperTwoLink
 
 __all__ = [
+    "FrictionDictionary",
     "ModelStructure",
     "PaperTwoLink",
     "Structure",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bmc.motion.motion import Motion
+from bmc.structure.friction import FrictionDictionary
 
 __all__ = ["Structure"]
 
@@ -20,11 +21,15 @@ class Structure:
         Number of joints.
     unknowns : tuple of str
         Names of the entries of ``p(t)``, in order.
+    friction : FrictionDictionary or None
+        Friction columns beyond the structure's own terms (:mod:`bmc.structure.friction`),
+        constants fitted with ``p(t)``; ``None`` (the default) for none.
     """
 
     kind: str
     n_joints: int
     unknowns: tuple[str, ...]
+    friction: FrictionDictionary | None = None
 
     @property
     def n_unknowns(self) -> int:

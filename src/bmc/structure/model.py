@@ -60,6 +60,7 @@ import numpy as np
 from bmc.errors import BmcError, OutsideClassError
 from bmc.motion.motion import Motion
 from bmc.structure.base import Structure
+from bmc.structure.friction import FrictionDictionary, check_friction
 from bmc.validation import set_fields
 
 __all__ = [
@@ -224,6 +225,8 @@ class ModelStructure(Structure):
         entries either way.
     source : str, optional
         The file the model was read from, for :func:`bmc.files.basis.save_basis`.
+    friction : FrictionDictionary, optional
+        Friction columns beyond the viscous and Coulomb entries (:mod:`bmc.structure.friction`).
 
     Notes
     -----
@@ -237,9 +240,11 @@ class ModelStructure(Structure):
     coulomb: bool = True
     gravity: bool = True
     source: str | None = None
+    friction: FrictionDictionary | None = None
     kind = "model"
 
     def __post_init__(self) -> None:
+        check_friction("ModelStructure", self.friction)
         pin = _pinocchio()
         if not isinstance(self.model, pin.Model):
             raise BmcError(
@@ -612,6 +617,7 @@ class ModelStructure(Structure):
         viscous: bool = True,
         coulomb: bool = True,
         gravity: bool = True,
+        friction: FrictionDictionary | None = None,
     ) -> ModelStructure:
         """The structure of the arm in a URDF (``.urdf``) or MJCF (``.xml``) file.
 
@@ -621,6 +627,8 @@ class ModelStructure(Structure):
             The model file (see :func:`load_model`).
         rotor_inertia, viscous, coulomb, gravity : bool, optional
             The switches of :class:`ModelStructure`.
+        friction : FrictionDictionary, optional
+            Its friction columns.
 
         Returns
         -------
@@ -634,4 +642,5 @@ class ModelStructure(Structure):
             coulomb,
             gravity,
             source=str(Path(path).resolve()),
+            friction=friction,
         )

@@ -18,6 +18,7 @@ from bmc.numerics.compiled import njit
 from bmc.numerics.interp import uniform_stencil_at
 from bmc.numerics.poly import horner_at, horner_into
 from bmc.structure.base import Structure
+from bmc.structure.friction import FrictionDictionary, check_friction
 
 __all__ = ["PaperTwoLink"]
 
@@ -133,8 +134,15 @@ class PaperTwoLink(Structure):
     """Eqs. (20)–(22): two joints in a horizontal plane, ``H`` of eq. (4), viscous and Coulomb.
 
     Any motion of the paper's class with two joints is in its class.
+
+    Parameters
+    ----------
+    friction : FrictionDictionary, optional
+        Friction columns beyond eq. (5)'s viscous and Coulomb terms
+        (:mod:`bmc.structure.friction`); none by default, the paper's structure.
     """
 
+    friction: FrictionDictionary | None = None
     kind = "paper_two_link"
     n_joints = 2
     unknowns = (
@@ -147,6 +155,9 @@ class PaperTwoLink(Structure):
         "rho1*sgn(eta_dot)",
         "rho2*sgn(eta_dot)",
     )
+
+    def __post_init__(self) -> None:
+        check_friction("PaperTwoLink", self.friction)
 
     def stacked_regressors(self, motion: Motion, t: np.ndarray) -> np.ndarray:
         """Return ``[N_x1 | N_x2]``: eq. (20) in columns 0–7, eq. (21) in columns 8–15.
