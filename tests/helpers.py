@@ -10,9 +10,13 @@ import numpy as np
 import bmc
 from bmc.basis import BasisMotion, BasisSet
 from bmc.files.spec import default_spec_path
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE
+from bmc.motion.time_scale import Linear
 from bmc.numerics.filtering import zero_phase_lowpass
 
 __all__ = [
+    "EXTRA_MOTIONS",
     "PACKAGE_DATA",
     "SHIPPED_ENVELOPE",
     "SRC",
@@ -35,6 +39,12 @@ PACKAGE_DATA = Path(bmc.__file__).resolve().parent / "data"
 TEST_DATA = Path(__file__).resolve().parent / "data"
 #: The shipped design envelope of the paper's structure.
 SHIPPED_ENVELOPE = PACKAGE_DATA / "design_envelope.toml"
+
+#: Two basis motions beyond Table I: friction columns need equations beyond p(t)'s unknowns.
+EXTRA_MOTIONS = (
+    Motion.from_degrees(PRIMITIVE, (0.6, 1.3), (-50.0, 5.0), Linear(1.3), name="e"),
+    Motion.from_degrees(PRIMITIVE, (1.3, 0.6), (-50.0, 5.0), Linear(0.8), name="f"),
+)
 
 
 def relative_error(composed: np.ndarray, exact: np.ndarray, trim: int = 1) -> float:

@@ -338,3 +338,35 @@ def test_non_finite_json_is_refused(tmp_path):
 
 def test_missing_file(tmp_path):
     _refused(lambda: load_target(tmp_path / "none.toml", PRIMITIVE), "none.toml: file not found")
+
+
+def test_friction_columns_round_trip_through_a_manifest(tmp_path, paper_basis):
+    from bmc.structure import FrictionDictionary, PaperTwoLink
+
+    structure = PaperTwoLink(FrictionDictionary((0.003, 0.03, 0.3)))
+    save_basis(tmp_path / "basis.toml", dataclasses.replace(paper_basis, structure=structure))
+    text = (tmp_path / "basis.toml").read_text()
+    assert "friction_columns = true" in text
+    assert load_basis(tmp_path / "basis.toml").structure == structure
+    # Without the columns the default structure writes no [structure] table at all, as before.
+    save_basis(tmp_path / "plain" / "basis.toml", paper_basis)
+    assert "[structure]" not in (tmp_path / "plain" / "basis.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    "table, fields",
+    [
+        ('kind = "paper_two_link"\nfriction_speeds_rad_s = [0.1]', ["friction_speeds_rad_s"]),
+        ('kind = "paper_two_link"\nfriction_columns = 1', ["friction_columns", "true or false"]),
+        (
+            'kind = "paper_two_link"\nfriction_columns = true\nfriction_speeds_rad_s = [0.2, 0.1]',
+            ["friction_speeds_rad_s", "strictly increasing"],
+        ),
+        ('kind = "time_scale_only"\nfriction_columns = true', ["friction_columns", "false"]),
+    ],
+)
+def test_friction_keys_are_refused_when_wrong(tmp_path, paper_basis, table, fields):
+    save_basis(tmp_path / "basis.toml", paper_basis)
+    manifest = tmp_path / "basis.toml"
+    manifest.write_text(manifest.read_text() + f"\n[structure]\n{table}\n")
+    _refused(lambda: load_basis(manifest), "structure", *fields)

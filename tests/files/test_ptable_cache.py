@@ -98,3 +98,23 @@ def test_wrong_shapes_under_the_right_key_are_recomputed(tmp_path, paper_basis, 
     key = table_key(paper_basis, "robust", RobustSettings())
     np.savez(cache_path(manifest, "robust"), key=np.array(key), t=np.arange(3.0))
     _assert_same(cached_robust_p_table(paper_basis, manifest), computed)
+
+
+def test_friction_constants_are_cached(tmp_path, monkeypatch):
+    """A table with friction columns reads back with its constants, and composes the same."""
+    from bmc.experiments.exact import exact_basis
+    from bmc.motion.paper import table_i
+    from bmc.plants.analytic import AnalyticPlant, PlantConditions
+    from bmc.structure import FrictionDictionary, PaperTwoLink
+    from helpers import EXTRA_MOTIONS
+
+    plant = AnalyticPlant(conditions=PlantConditions(stribeck=True))
+    structure = PaperTwoLink(FrictionDictionary())
+    basis = exact_basis(plant, [*table_i(), *EXTRA_MOTIONS], structure=structure)
+    manifest = tmp_path / "basis.toml"
+    first = cached_p_table(basis, manifest)
+    _refuse_to_compute(monkeypatch)
+    again = cached_p_table(basis, manifest)
+    np.testing.assert_array_equal(again.friction_coefficients, first.friction_coefficients)
+    target = table_ii()[2]
+    np.testing.assert_array_equal(compose(again, target).tau, compose(first, target).tau)
