@@ -31,6 +31,7 @@ __all__ = [
     "fit_friction",
     "friction_system",
     "row_errors",
+    "sampled_speeds",
 ]
 
 
@@ -336,6 +337,29 @@ def fit_friction(b: np.ndarray, y: np.ndarray, f: np.ndarray) -> tuple[np.ndarra
     # this a direction is rounding, and the minimum-norm solution leaves it out.
     theta, _, rank, _ = np.linalg.lstsq(lhs, rhs, rcond=1e-10)
     return theta, int(rank)
+
+
+def sampled_speeds(motions: Sequence[Motion], *, samples: int = 401) -> np.ndarray:
+    """The largest joint speed ``|q̇_j|`` each joint reaches over ``motions``, rad/s.
+
+    Friction columns are fitted where the basis motions move; a target whose joints go faster
+    leaves that range, where the fitted friction law is an extrapolation. Every motion of the
+    class starts and ends at rest, so the range is ``[0, max]`` per joint.
+
+    Parameters
+    ----------
+    motions : sequence of Motion
+        Motions sharing one primitive.
+    samples : int, optional
+        Primitive times on ``[0, T]``; 401 (5 ms for ``T = 2 s``) finds a smooth peak to ~1e-5.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_joints,)
+    """
+    motions = list(motions)
+    t = np.linspace(0.0, motions[0].primitive.duration, samples)
+    return np.max([np.abs(m.at_primitive_time(t).qd).max(axis=0) for m in motions], axis=0)
 
 
 def check_conditioning(t: np.ndarray, condition: np.ndarray, max_condition: float = MAX_CONDITION):

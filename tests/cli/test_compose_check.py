@@ -331,3 +331,32 @@ def test_binary_target_is_a_format_error(tmp_path, files, capsys):
     target.write_bytes(b"\xff\xfe\x00 scales")
     out = tmp_path / "tau.csv"
     _compose_fails(capsys, files / "basis" / "basis.toml", target, out, "not a UTF-8 TOML file")
+
+
+def test_check_reports_friction_columns_and_flags_a_faster_target(tmp_path, capsys):
+    import dataclasses
+
+    from bmc.experiments.exact import exact_basis
+    from bmc.motion.paper import table_i
+    from bmc.plants.analytic import AnalyticPlant, PlantConditions
+    from bmc.structure import FrictionDictionary, PaperTwoLink
+    from helpers import EXTRA_MOTIONS
+
+    plant = AnalyticPlant(conditions=PlantConditions(stribeck=True))
+    structure = PaperTwoLink(FrictionDictionary())
+    basis = exact_basis(plant, [*table_i(), *EXTRA_MOTIONS], structure=structure)
+    manifest = tmp_path / "basis" / "basis.toml"
+    save_basis(manifest, basis)
+    slow = table_ii()[1]
+    fast = dataclasses.replace(slow, scales=tuple(2.0 * x for x in slow.scales), name="fast")
+    save_target(tmp_path / "slow.toml", slow)
+    save_target(tmp_path / "fast.toml", fast)
+    check = ("check", "--basis", manifest, "--solver", "plain", "--target")
+    code, out, _ = _run(capsys, *check, tmp_path / "slow.toml")
+    assert code == 0
+    assert "friction columns: 40 constants (20 per joint)" in out
+    assert "within the sampled range" in out
+    code, out, _ = _run(capsys, *check, tmp_path / "fast.toml")
+    assert code == 0 and "warning: target joint" in out and "extrapolated" in out
+    code, out, _ = _run(capsys, *check, tmp_path / "fast.toml", "--strict")
+    assert code == 1

@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from bmc.basis import MAX_CONDITION
+from bmc.basis import MAX_CONDITION, basis_system, fit_friction, friction_system, sampled_speeds
 from bmc.cli.solver import solver_table
 from bmc.compose import compose, p_table
 from bmc.errors import BmcError
@@ -28,7 +28,8 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 when the basis (and the target, if given) is composable, 1 when not.
+        0 when the basis (and the target, if given) is composable, 1 when not, and 1 under
+        ``--strict`` when the target's joint speeds leave the range the friction columns sampled.
     """
     basis = load_basis(args.basis)
     table = p_table(basis, max_condition=np.inf)
@@ -41,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
         f"{s.n_joints} joints: needs at least {need} motions), "
         f"primitive T = {basis.primitive.duration:g} s"
     )
+    if s.friction is not None:
+        _friction_line(basis, table.t)
     print(
         f"cond B(t) over [0, {table.t[-1]:g}] s: min {cond.min():.4g}, "
         f"median {np.median(cond):.4g}, "
@@ -83,6 +86,9 @@ def run(args: argparse.Namespace) -> int:
             f"target {target.name!r}: composable; duration {target.duration:.6g} s, "
             f"max cond B along it {plain.condition.max():.4g}"
         )
+        outside = s.friction is not None and not _speeds_inside(basis, target)
+        if outside and args.strict:
+            return 1
         tables = [("plain eq. (26)", table)]
         if robust is not None:
             tables.append(("robust", solved))
@@ -100,3 +106,37 @@ def run(args: argparse.Namespace) -> int:
                 line += f"; 90 % band median {np.median(half):.3g} N·m, max {half.max():.3g} N·m"
             print(line)
     return 0 if ok else 1
+
+
+def _friction_line(basis, t: np.ndarray) -> None:
+    """The friction columns' constants and how many of their combinations the basis determines."""
+    nj, k = basis.structure.n_joints, basis.structure.friction.n_functions
+    grid = t[:: max(1, t.size // 400)]
+    try:
+        _, rank = fit_friction(*basis_system(basis, grid), friction_system(basis, grid))
+        found = f"the basis determines {rank} combinations of them"
+    except BmcError as exc:
+        found = f"the basis determines none ({exc})"
+    print(f"friction columns: {nj * k} constants ({k} per joint) beside p(t); {found}")
+
+
+def _speeds_inside(basis, target) -> bool:
+    """Print the joint speeds the basis samples against the target's; whether all lie inside."""
+    sampled = sampled_speeds([b.motion for b in basis.motions])
+    reached = sampled_speeds([target])
+    inside = True
+    for j, (have, need) in enumerate(zip(sampled, reached, strict=True), start=1):
+        # 1e-9 relative: a target on a basis motion's own path reaches its speed to rounding.
+        if need > have * (1.0 + 1e-9):
+            inside = False
+            print(
+                f"warning: target joint {j} reaches {need:.4g} rad/s, beyond the {have:.4g} "
+                f"rad/s the basis samples ({need / have:.3g}x): its friction there is "
+                "extrapolated"
+            )
+    if inside:
+        print(
+            "target joint speeds within the sampled range: "
+            + ", ".join(f"{n:.3g} <= {h:.3g} rad/s" for n, h in zip(reached, sampled, strict=True))
+        )
+    return inside

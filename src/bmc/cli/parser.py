@@ -128,6 +128,11 @@ def _add_check(sub) -> None:
     p = sub.add_parser("check", help="conditioning of B(t) and whether a target is composable")
     p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
     p.add_argument("--target", type=Path, help="target motion (TOML)")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 1 when the target's joint speeds leave the range the friction columns sampled",
+    )
     _solver_argument(p)
 
 
