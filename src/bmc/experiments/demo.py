@@ -18,6 +18,11 @@ the five Table II targets are then run with these feedforwards, each evaluated o
     basis motions designed for it (``src/bmc/data/designed_rotor_basis.toml``, written by
     ``bmc design`` from ``design_envelope_rotor.toml``): the columns that mend the ``rotor`` and
     ``realistic`` conditions;
+``BMC_friction``
+    the same seven learned torques under the same structure with friction columns as well
+    (:mod:`bmc.structure.friction`: Stribeck-type functions of each joint's velocity, 40
+    constants fitted once from the basis' three spare equations per instant): the columns that
+    mend the ``stribeck``, ``friction`` and ``mujoco`` conditions' friction;
 ``CTM``
     the computed-torque method, eq. (5) with constants identified by least squares from the
     basis-motion trial logs — the very trials whose torques BMC composes, so both see the same data;
@@ -68,7 +73,7 @@ from bmc.plants.conditions import ALL_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION
 from bmc.plants.conditions import DEMO_CONDITIONS as CONDITIONS
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
-from bmc.structure import ModelStructure
+from bmc.structure import FrictionDictionary, ModelStructure
 from bmc.trial import Plant, Reference, TrialLog
 from bmc.uncertainty import band
 
@@ -102,7 +107,8 @@ _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
 
 #: Feedforwards compared on every target.
 METHODS = (
-    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle"
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "ILC", "PD",
+    "oracle",
 )  # fmt: skip
 
 #: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
@@ -211,6 +217,8 @@ class ConditionResult:
         The robust p-table of the designed basis (``bmc design``'s shipped spec).
     designed_rotor : RobustTable
         The robust p-table of the basis designed for the structure with rotor columns.
+    friction : RobustTable
+        The same basis under the same structure with friction columns.
     basis_learning : dict of str to LearningResult
         ILC on each basis motion.
     designed_learning : dict of str to LearningResult
@@ -233,6 +241,7 @@ class ConditionResult:
     robust: RobustTable
     designed: RobustTable
     designed_rotor: RobustTable
+    friction: RobustTable
     basis_learning: dict[str, LearningResult]
     designed_learning: dict[str, LearningResult]
     designed_rotor_learning: dict[str, LearningResult]
@@ -481,6 +490,7 @@ class _Context:
     plants: dict[str, Plant]
     motions: dict[str, Sequence]
     structures: dict[str, object]
+    friction_structures: dict[str, object]
     trials: int
     out: Path | None
 
@@ -520,6 +530,9 @@ def _task(context: _Context, name: str, part: str) -> tuple[dict, list[str], flo
         folder = name if part == "basis" else f"{name}_{part}"
         save_basis(context.out / "basis" / folder / "basis.toml", basis)
     done = {"learning": learning, "robust": robust_p_table(basis)}
+    if part == "designed_rotor":
+        with_friction = context.friction_structures[name]
+        done["friction"] = robust_p_table(replace(basis, structure=with_friction))
     if part == "basis":
         done |= {"table": p_table(basis), "identification": estimate(logs)}
     return done, lines, time.perf_counter() - start
@@ -536,6 +549,7 @@ def _condition(
         "BMC": basis["robust"],
         "BMC_designed": designed["robust"],
         "BMC_designed_rotor": rotor["robust"],
+        "BMC_friction": rotor["friction"],
     }
     plant, spec = context.plants[name], context.spec
     learned = dict(zip((t.name for t in targets), parts["targets"]["runs"], strict=True))
@@ -558,6 +572,7 @@ def _condition(
         basis["robust"],
         designed["robust"],
         rotor["robust"],
+        rotor["friction"],
         basis["learning"],
         designed["learning"],
         rotor["learning"],
@@ -574,6 +589,7 @@ def _shared(context: _Context, targets: Sequence) -> list:
     return [
         context.spec.structure,
         *context.structures.values(),
+        *context.friction_structures.values(),
         *motions,
         *(m.primitive for m in motions),
     ]
@@ -658,7 +674,11 @@ def run(
         "designed_rotor": rotor.motions,
         "targets": targets,
     }
-    context = _Context(spec, plants, motions, structures, trials, out)
+    # The same structures with friction columns; built here, so the workers share them.
+    friction_structures = {
+        name: replace(s, friction=FrictionDictionary()) for name, s in structures.items()
+    }
+    context = _Context(spec, plants, motions, structures, friction_structures, trials, out)
     keys = [(name, part) for name in conditions for part in _TASKS]
     workers = min(usable_cores(), len(keys)) if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:

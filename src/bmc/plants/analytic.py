@@ -380,6 +380,24 @@ class PlantConditions:
         return cls(stribeck=True, drift=True, quantisation=True, velocity_noise=True, seed=seed)
 
     @classmethod
+    def friction(cls, seed: int = 0) -> PlantConditions:
+        """Stribeck friction with encoder quantisation only: no velocity noise, no drift.
+
+        What the paper's structure lacks shows here undisguised: no noise for a structure
+        error to hide behind, and the quantised encoder of a real arm.
+
+        Parameters
+        ----------
+        seed : int
+            Seed (unused while noise and drift are off; kept for symmetry).
+
+        Returns
+        -------
+        PlantConditions
+        """
+        return cls(stribeck=True, quantisation=True, seed=seed)
+
+    @classmethod
     def realistic(cls, seed: int = 0) -> PlantConditions:
         """Every switch on (use it with ``TwoLinkArm(joint2_rotor=True)``).
 
@@ -685,8 +703,9 @@ def demo_plant(name: str, seed: int = 0, substeps: int = 3) -> AnalyticPlant:
     name : str
         One of :data:`DEMO_CONDITIONS`: ``paper`` (all off: eq. 5's structure), ``noise`` (encoder
         quantisation, velocity noise, friction drift), ``stribeck`` (``noise`` plus Stribeck
-        friction), ``rotor`` (``paper`` plus joint 2's rotor inertia, which breaks eq. 4's
-        structure), ``realistic`` (everything, with torque saturation).
+        friction), ``friction`` (Stribeck friction and encoder quantisation, nothing else),
+        ``rotor`` (``paper`` plus joint 2's rotor inertia, which breaks eq. 4's structure),
+        ``realistic`` (everything, with torque saturation).
     seed : int
         Seed of the noise and drift, >= 0.
     substeps : int
@@ -705,6 +724,7 @@ def demo_plant(name: str, seed: int = 0, substeps: int = 3) -> AnalyticPlant:
         "paper": (False, PlantConditions.paper),
         "noise": (False, PlantConditions.noise),
         "stribeck": (False, PlantConditions.stribeck_noise),
+        "friction": (False, PlantConditions.friction),
         "rotor": (True, PlantConditions.paper),
         "realistic": (True, PlantConditions.realistic),
     }

@@ -14,7 +14,7 @@ PLANTS = ("analytic", "mujoco")
 
 #: The named conditions of the analytic arm (:func:`bmc.plants.analytic.demo_plant`): the
 #: robustness matrix of the default ``bmc demo``.
-DEMO_CONDITIONS = ("paper", "noise", "stribeck", "rotor", "realistic")
+DEMO_CONDITIONS = ("paper", "noise", "stribeck", "friction", "rotor", "realistic")
 
 #: The demo's MuJoCo condition: the MJCF with frictionloss and armature on, no noise
 #: (``--plant mujoco``).

@@ -52,7 +52,8 @@ FIGURE_FOLDER = "figures"
 
 #: The order of the methods in the report's tables.
 METHOD_ORDER = (
-    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle"
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "ILC", "PD",
+    "oracle",
 )  # fmt: skip
 
 #: The demo's figures: file stem and caption, in the report's order.
@@ -69,7 +70,7 @@ DEMO_FIGURES = (
 _TITLE = "bmc demo: the paper's experiment in simulation"
 
 # The methods Fig. 8 compares.
-_FIG8_METHODS = ("BMC_plain", "BMC", "BMC_designed", "CTM", "ILC")
+_FIG8_METHODS = ("BMC_plain", "BMC", "BMC_designed", "BMC_friction", "CTM", "ILC")
 
 
 def report_methods(conditions: Mapping) -> list[str]:

@@ -218,6 +218,12 @@ def _condition_paragraph(name: str, cases: Mapping, methods: Sequence[str]) -> s
             f"{worst_ratio(cases, 'BMC_designed', 'ILC'):.2g}x of ILC in every case; "
             + comparison_sentence(cases, "BMC_designed", "BMC")
         )
+    if "BMC_friction" in methods:
+        text += (
+            " With friction columns as well (BMC_friction), composition is within "
+            f"{worst_ratio(cases, 'BMC_friction', 'ILC'):.2g}x of ILC in every case; "
+            + comparison_sentence(cases, "BMC_friction", "CTM")
+        )
     return text
 
 
