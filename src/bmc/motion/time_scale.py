@@ -16,7 +16,7 @@ import numpy as np
 from bmc.errors import BmcError
 from bmc.numerics.compiled import njit
 from bmc.numerics.interp import linear
-from bmc.numerics.poly import NEWTON_ERROR, horner, horner_at, newton_inverse
+from bmc.numerics.poly import NEWTON_ERROR, horner, horner_at
 from bmc.validation import check_derivatives, finite_array, number, set_fields
 
 __all__ = [
@@ -41,7 +41,7 @@ _INVERSE_TABLE_SAMPLES = 257
 
 
 @njit(cache=True, error_model="numpy")
-def refine_inverse(coefficients, real, t, end, duration, work):  # pragma: no cover - compiled
+def refine_inverse(coefficients, real, t, end, duration):  # pragma: no cover - compiled
     """Primitive times at which a polynomial time scale ``r(t)`` equals real times, from guesses.
 
     A linear ``r`` (two coefficients) is inverted exactly; a higher degree by Newton's method
@@ -50,8 +50,9 @@ def refine_inverse(coefficients, real, t, end, duration, work):  # pragma: no co
 
     Parameters
     ----------
-    coefficients : numpy.ndarray, shape (K,)
-        ``r``'s coefficients, lowest power first, ``K >= 2``, increasing on ``[0, T]``.
+    coefficients : numpy.ndarray, shape (K,), or tuple of K floats
+        ``r``'s coefficients, lowest power first, ``K >= 2``, increasing on ``[0, T]``. As a
+        tuple, the degree is compiled in and each Newton step is one vectorised pass.
     real : numpy.ndarray, shape (M,)
         Real times in ``[0, r(T)]``, s.
     t : numpy.ndarray, shape (M,)
@@ -60,20 +61,32 @@ def refine_inverse(coefficients, real, t, end, duration, work):  # pragma: no co
         ``r(T)``, s.
     duration : float
         The primitive's duration ``T``, s.
-    work : numpy.ndarray, shape (4, >= M)
-        Scratch space for Newton's method.
 
     Returns
     -------
     bool
-        Whether Newton's method converged at every real time (always, for a linear ``r``).
+        Whether Newton's method converged at every real time (always, for a linear ``r``): the
+        estimated next step error ``|r''/(2r')| step²`` fell below 1e-14 s everywhere.
     """
-    if coefficients.size == 2:
-        for i in range(real.size):
+    n = real.size
+    if len(coefficients) == 2:
+        for i in range(n):
             t[i] = min(max((real[i] - coefficients[0]) / coefficients[1], 0.0), duration)
         return True
-    converged = newton_inverse(coefficients, real, t, duration, _NEWTON_STEPS, work)
-    for i in range(real.size):
+    converged = False
+    for _ in range(_NEWTON_STEPS):
+        # Every point steps until all have converged; the test is an OR over the pass, without
+        # branches, so that the pass vectorises. A NaN error fails it.
+        pending = False
+        for i in range(n):
+            value, first, second = horner_at(coefficients, t[i])
+            step = (value - real[i]) / first
+            t[i] = min(max(t[i] - step, 0.0), duration)
+            pending |= not (abs(second / first) * step * step < NEWTON_ERROR)
+        if not pending:
+            converged = True
+            break
+    for i in range(n):
         t[i] = snapped(real[i], t[i], end, duration)
     return converged
 
@@ -102,7 +115,7 @@ def invert_polynomial(coefficients, real, duration):  # pragma: no cover - compi
     # Linear interpolation of the inverse table starts Newton within ~1e-5 s of the root.
     t = linear(horner(coefficients, grid)[0], grid, real)
     end = horner_at(coefficients, duration)[0]
-    converged = refine_inverse(coefficients, real, t, end, duration, np.empty((4, real.size)))
+    converged = refine_inverse(coefficients, real, t, end, duration)
     return t, converged
 
 

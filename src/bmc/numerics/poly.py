@@ -25,8 +25,9 @@ def horner_at(coefficients, x):  # pragma: no cover - compiled
 
     Parameters
     ----------
-    coefficients : numpy.ndarray, shape (K,)
-        Lowest power first.
+    coefficients : numpy.ndarray, shape (K,), or tuple of K floats
+        Lowest power first. A tuple has its length in its type: the loop unrolls, and a loop
+        over points that calls this vectorises.
     x : float
         The point.
 
@@ -35,7 +36,7 @@ def horner_at(coefficients, x):  # pragma: no cover - compiled
     value, first, second : float
     """
     value, first, second = 0.0, 0.0, 0.0
-    for k in range(coefficients.size - 1, -1, -1):
+    for k in range(len(coefficients) - 1, -1, -1):
         value, first, second = _step(coefficients[k], x, value, first, second)
     return value, first, second
 

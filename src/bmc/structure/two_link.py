@@ -16,7 +16,7 @@ from bmc.motion.primitive import Quintic, quintic_at
 from bmc.motion.time_scale import INVERSE_FAILURE, refine_inverse
 from bmc.numerics.compiled import njit
 from bmc.numerics.interp import uniform_stencil_at
-from bmc.numerics.poly import horner_at, horner_into
+from bmc.numerics.poly import horner_at
 from bmc.structure.base import Structure
 
 __all__ = ["PaperTwoLink"]
@@ -28,41 +28,172 @@ _USED_COLUMNS = 11
 # Newton steps), from a Taylor step off the previous block; its values stay in the L1 cache.
 _BLOCK = 32
 
+# The columns of rows 0 and 1 of [N_x1 | N_x2] that can be non-zero, in _entries' order.
+_ROW0 = (0, 1, 2, 3, 4, 6, 8, 9, 10)
+_ROW1 = (1, 2, 3, 5, 7, 9, 10)
+
+
+# Cody-Waite split of pi/2 (fdlibm's): the first two parts have 33 significant bits, so that
+# j * part is exact for the few quadrants of a joint angle and each subtraction loses nothing.
+_PIO2_1 = 1.57079632673412561417e00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624871116645580e-21
+_TWO_OVER_PI = 6.36619772367581382433e-01
+
 
 @njit(cache=True)
-def _regressor_row(sm, sn, q2, alpha, beta, out):  # pragma: no cover - compiled
-    """Write the non-zero entries of ``[N_x1 | N_x2]`` at one instant into ``out`` (2, 16).
+def _sincos(x):  # pragma: no cover - compiled
+    """``cos x`` and ``sin x`` for a joint angle ``|x| < 1e5`` rad, within ~1 ulp of libm's.
 
-    The one copy of eqs. (20) and (21): the array path and the fused composition call it. The
-    entries it does not write are zero, whatever the instant.
+    numba's ``np.cos``/``np.sin`` call libm one value at a time (no SVML here), which keeps a
+    loop over samples scalar; this pass is arithmetic and selects only, so the loop vectorises.
+    fdlibm's kernels: minimax polynomials on ``[-pi/4, pi/4]`` after reduction by quadrant.
     """
-    c2, s2 = np.cos(q2), np.sin(q2)
+    j = np.floor(x * _TWO_OVER_PI + 0.5)
+    r = ((x - j * _PIO2_1) - j * _PIO2_2) - j * _PIO2_3
+    z = r * r
+    sin_r = r + r * z * (
+        -1.66666666666666324348e-01
+        + z
+        * (
+            8.33333333332248946124e-03
+            + z
+            * (
+                -1.98412698298579493134e-04
+                + z
+                * (
+                    2.75573137070700676789e-06
+                    + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)
+                )
+            )
+        )
+    )
+    cos_r = (1.0 - 0.5 * z) + z * z * (
+        4.16666666666666019037e-02
+        + z
+        * (
+            -1.38888888888741095749e-03
+            + z
+            * (
+                2.48015872894767294178e-05
+                + z
+                * (
+                    -2.75573143513906633035e-07
+                    + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)
+                )
+            )
+        )
+    )
+    # Quadrant q = j mod 4: (cos, sin) is (c, s), (-s, c), (-c, -s) or (s, -c).
+    q = np.int64(j) & 3
+    odd = (q & 1) == 1
+    cos_sign = 1.0 - 2.0 * ((q + 1) >> 1 & 1)
+    sin_sign = 1.0 - 2.0 * (q >> 1)
+    return cos_sign * (sin_r if odd else cos_r), sin_sign * (cos_r if odd else sin_r)
+
+
+@njit(cache=True)
+def _entries(sm, sn, sign_m, sign_n, c2, s2, alpha, beta):  # pragma: no cover - compiled
+    """The non-zero entries of ``[N_x1 | N_x2]`` at one instant: the one copy of eqs. (20), (21).
+
+    ``sign_m, sign_n`` are ``sgn m, sgn n``: eq. (20)'s ``sgn(m alpha)`` and ``sgn(n alpha)``, as
+    ``alpha = 1 / (dr/dt) > 0`` by condition (9)(iii); taken once per motion, they keep the
+    per-sample work free of branches. Returns row 0's columns 0, 1, 2, 3, 4, 6, 8, 9, 10 and row
+    1's columns 1, 2, 3, 5, 7, 9, 10 (the others are zero whatever the instant).
+    """
     a2 = alpha * alpha
     # eq. (20)
-    out[0, 0] = sm * a2
-    out[0, 1] = (2.0 * sm + sn) * a2 * c2
-    out[0, 2] = sn * a2
-    out[0, 3] = -(2.0 * sm * sn + sn * sn) * a2 * s2
-    out[0, 4] = sm * alpha
-    out[0, 6] = np.sign(sm * alpha)
-    out[1, 1] = sm * a2 * c2
-    out[1, 2] = (sm + sn) * a2
-    out[1, 3] = sm * sm * a2 * s2
-    out[1, 5] = sn * alpha
-    out[1, 7] = np.sign(sn * alpha)
+    e00 = sm * a2
+    e01 = (2.0 * sm + sn) * a2 * c2
+    e02 = sn * a2
+    e03 = -(2.0 * sm * sn + sn * sn) * a2 * s2
+    e11 = sm * a2 * c2
+    e12 = (sm + sn) * a2
+    e13 = sm * sm * a2 * s2
     # eq. (21), columns 8-10: -alpha³ beta times eq. (20)'s inertial columns without alpha².
     k = -alpha * beta
-    for j in range(2):
-        for u in range(3):
-            out[j, 8 + u] = k * out[j, u]
+    return (
+        (e00, e01, e02, e03, sm * alpha, sign_m, k * e00, k * e01, k * e02),
+        (e11, e12, e13, sn * alpha, sign_n, k * e11, k * e12),
+    )
 
 
 @njit(cache=True)
 def stacked_entries(sm, sn, q2, alpha, beta):  # pragma: no cover - compiled
+    """``[N_x1 | N_x2]`` of eqs. (20), (21) at each instant, shape ``(N, 2, 16)``.
+
+    Parameters
+    ----------
+    sm, sn : float
+        The motion's scales ``m, n``.
+    q2 : numpy.ndarray, shape (N,)
+        Joint 2's angle, rad.
+    alpha, beta : numpy.ndarray, shape (N,)
+        Eq. (16)'s ``alpha > 0`` and ``beta``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (N, 2, 16)
+    """
     out = np.zeros((q2.size, 2, 16))
+    sign_m, sign_n = np.sign(sm), np.sign(sn)
     for i in range(q2.size):
-        _regressor_row(sm, sn, q2[i], alpha[i], beta[i], out[i])
+        row0, row1 = _entries(
+            sm, sn, sign_m, sign_n, np.cos(q2[i]), np.sin(q2[i]), alpha[i], beta[i]
+        )
+        for u in range(9):
+            out[i, 0, _ROW0[u]] = row0[u]
+        for u in range(7):
+            out[i, 1, _ROW1[u]] = row1[u]
     return out
+
+
+# Reassociation and FMA contraction only: the values are finite (the p-table is checked), so
+# no NaN or infinity semantics are given up; rounding differs from the array path at 1e-16.
+@njit(cache=True, fastmath={"reassoc", "contract", "nsz"})
+def _apply_block(first, weight, entry, series, condition, n, tau, cond):  # pragma: no cover
+    """Eq. (27) at a block's samples from their stencils and regressor entries (struct of arrays).
+
+    The eleven columns are interpolated into scalars, not an array: numba leaves LLVM's SLP
+    vectoriser off, and a store-and-reload per column costs more than the arithmetic.
+    """
+    for i in range(n):
+        r = first[i]
+        w0, w1, w2, w3 = weight[0, i], weight[1, i], weight[2, i], weight[3, i]
+        s0, s1, s2, s3 = series[r], series[r + 1], series[r + 2], series[r + 3]
+        v0 = w0 * s0[0] + w1 * s1[0] + w2 * s2[0] + w3 * s3[0]
+        v1 = w0 * s0[1] + w1 * s1[1] + w2 * s2[1] + w3 * s3[1]
+        v2 = w0 * s0[2] + w1 * s1[2] + w2 * s2[2] + w3 * s3[2]
+        v3 = w0 * s0[3] + w1 * s1[3] + w2 * s2[3] + w3 * s3[3]
+        v4 = w0 * s0[4] + w1 * s1[4] + w2 * s2[4] + w3 * s3[4]
+        v5 = w0 * s0[5] + w1 * s1[5] + w2 * s2[5] + w3 * s3[5]
+        v6 = w0 * s0[6] + w1 * s1[6] + w2 * s2[6] + w3 * s3[6]
+        v7 = w0 * s0[7] + w1 * s1[7] + w2 * s2[7] + w3 * s3[7]
+        v8 = w0 * s0[8] + w1 * s1[8] + w2 * s2[8] + w3 * s3[8]
+        v9 = w0 * s0[9] + w1 * s1[9] + w2 * s2[9] + w3 * s3[9]
+        v10 = w0 * s0[10] + w1 * s1[10] + w2 * s2[10] + w3 * s3[10]
+        # Columns _ROW0 and _ROW1, written out.
+        e = entry[:, i]
+        tau[i, 0] = (
+            e[0] * v0
+            + e[1] * v1
+            + e[2] * v2
+            + e[3] * v3
+            + e[4] * v4
+            + e[5] * v6
+            + e[6] * v8
+            + e[7] * v9
+            + e[8] * v10
+        )
+        tau[i, 1] = (
+            e[9] * v1 + e[10] * v2 + e[11] * v3 + e[12] * v5 + e[13] * v7 + e[14] * v9 + e[15] * v10
+        )
+        cond[i] = (
+            w0 * condition[r]
+            + w1 * condition[r + 1]
+            + w2 * condition[r + 2]
+            + w3 * condition[r + 3]
+        )
 
 
 @njit(cache=True, error_model="numpy")
@@ -77,14 +208,15 @@ def _fused(shape, motion, real, grid, series, condition):  # pragma: no cover - 
     first_sample, last_sample, inverse_step = grid
     size = series.shape[0]
     end = horner_at(coefficients, big_t)[0]
+    sign_m, sign_n = np.sign(sm), np.sign(sn)
     m = real.size
     prim = np.empty(m)
     tau = np.empty((m, 2))
     cond = np.empty(m)
-    row = np.zeros((2, 16))
-    value = np.empty(_USED_COLUMNS)
-    work = np.empty((4, _BLOCK))
-    rate = np.empty((2, _BLOCK))
+    # The block's samples, struct of arrays: stencils and regressor entries.
+    first = np.empty(_BLOCK, dtype=np.int64)
+    weight = np.empty((4, _BLOCK))
+    entry = np.empty((16, _BLOCK))
     converged = True
     # The previous block's last sample: its real and primitive times, dr/dt and d²r/dt² there.
     anchor_real, anchor_t = 0.0, 0.0
@@ -97,34 +229,27 @@ def _fused(shape, motion, real, grid, series, condition):  # pragma: no cover - 
         for i in range(n):
             move = (block_real[i] - anchor_real) / anchor_dr
             block_t[i] = anchor_t + move - 0.5 * anchor_ddr * move * move / anchor_dr
-        ok = refine_inverse(coefficients, block_real, block_t, end, big_t, work)
+        ok = refine_inverse(coefficients, block_real, block_t, end, big_t)
         converged = converged and ok
-        horner_into(coefficients, block_t, work[0], rate[0], rate[1])
-        anchor_real, anchor_t = block_real[n - 1], block_t[n - 1]
-        anchor_dr, anchor_ddr = rate[0, n - 1], rate[1, n - 1]
+        # Everything of a sample but the table's values: branch-free, one vectorised pass.
         for i in range(n):
             t = block_t[i]
-            q2 = sn * quintic_at(phi, big_t, t)[0] + start2
-            _regressor_row(sm, sn, q2, 1.0 / rate[0, i], rate[1, i], row)
-            r, w0, w1, w2, w3 = uniform_stencil_at(first_sample, last_sample, inverse_step, size, t)
-            for c in range(_USED_COLUMNS):
-                value[c] = (
-                    w0 * series[r, c]
-                    + w1 * series[r + 1, c]
-                    + w2 * series[r + 2, c]
-                    + w3 * series[r + 3, c]
-                )
-            for j in range(2):
-                acc = 0.0
-                for c in range(_USED_COLUMNS):
-                    acc += row[j, c] * value[c]
-                tau[b + i, j] = acc
-            cond[b + i] = (
-                w0 * condition[r]
-                + w1 * condition[r + 1]
-                + w2 * condition[r + 2]
-                + w3 * condition[r + 3]
-            )
+            dr, ddr = horner_at(coefficients, t)[1:]
+            c2, s2 = _sincos(sn * quintic_at(phi, big_t, t)[0] + start2)
+            row0, row1 = _entries(sm, sn, sign_m, sign_n, c2, s2, 1.0 / dr, ddr)
+            for u in range(9):
+                entry[u, i] = row0[u]
+            for u in range(7):
+                entry[9 + u, i] = row1[u]
+            f, w0, w1, w2, w3 = uniform_stencil_at(first_sample, last_sample, inverse_step, size, t)
+            first[i] = f
+            weight[0, i] = w0
+            weight[1, i] = w1
+            weight[2, i] = w2
+            weight[3, i] = w3
+        anchor_real, anchor_t = block_real[n - 1], block_t[n - 1]
+        anchor_dr, anchor_ddr = horner_at(coefficients, anchor_t)[1:]
+        _apply_block(first, weight, entry, series, condition, n, tau[b : b + n], cond[b : b + n])
     return prim, tau, cond, converged
 
 
@@ -203,7 +328,8 @@ class PaperTwoLink(Structure):
         first, last = grid_t[0], grid_t[-1]
         prim, tau, cond, converged = _fused(
             (primitive.amplitude, primitive.duration),
-            ((m, n, motion.start[1]), coefficients),
+            # A tuple: the time scale's degree is compiled in (see refine_inverse).
+            ((m, n, motion.start[1]), tuple(coefficients.tolist())),
             real,
             (first, last, (grid_t.size - 1) / (last - first)),
             series,
