@@ -6,7 +6,7 @@ import numpy as np
 
 from bmc.numerics.compiled import njit
 
-__all__ = ["NEWTON_ERROR", "horner", "horner_at", "horner_into", "newton_inverse"]
+__all__ = ["NEWTON_ERROR", "horner", "horner_at", "horner_into"]
 
 #: Newton's next error is about ``|p'' / (2 p')| step²``; once ``|p''/p'| step²`` is below this
 #: everywhere (1e-14 in x's unit, seconds for a time scale) the roots are found.
@@ -83,43 +83,3 @@ def horner(coefficients, x):  # pragma: no cover - compiled
     value, first, second = np.empty_like(x), np.empty_like(x), np.empty_like(x)
     horner_into(coefficients, x, value, first, second)
     return value, first, second
-
-
-@njit(cache=True, error_model="numpy")
-def newton_inverse(coefficients, y, x, upper, max_iterations, work):  # pragma: no cover
-    """Solve ``p(x) = y`` for increasing ``p`` on ``[0, upper]`` by Newton's method from ``x``.
-
-    Parameters
-    ----------
-    coefficients : numpy.ndarray, shape (K,)
-        ``p``, lowest power first.
-    y : numpy.ndarray, shape (N,)
-        Values to invert.
-    x : numpy.ndarray, shape (N,)
-        Starting points; overwritten by the roots, each clipped to ``[0, upper]``.
-    upper : float
-        Upper end of the domain.
-    max_iterations : int
-        Iterations at most.
-    work : numpy.ndarray, shape (4, >= N)
-        Scratch space (a caller inverting in blocks allocates it once).
-
-    Returns
-    -------
-    bool
-        Whether every point converged: the estimated next step error ``|p''/(2p')| step²`` fell
-        below 1e-14 everywhere.
-    """
-    n = x.size
-    value, first, second, error = work[0], work[1], work[2], work[3]
-    for _ in range(max_iterations):
-        horner_into(coefficients, x, value, first, second)
-        # Branch-free, so that the pass vectorises; the reduction follows.
-        for i in range(n):
-            step = (value[i] - y[i]) / first[i]
-            x[i] = min(max(x[i] - step, 0.0), upper)
-            error[i] = abs(second[i] / first[i]) * step * step
-        # np.max propagates NaN, which then fails the test, as in numpy.
-        if n == 0 or np.max(error[:n]) < NEWTON_ERROR:
-            return True
-    return False
