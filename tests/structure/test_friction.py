@@ -131,9 +131,13 @@ def test_fit_refuses_a_basis_with_no_equation_to_spare():
         p_table(basis)
 
 
-def test_stribeck_arm_composes_to_the_bound_only_with_friction_columns():
-    """PlantConditions(stribeck=True): 1-3 % without friction columns, <= 1e-3 with them."""
-    plant = AnalyticPlant(conditions=PlantConditions(stribeck=True))
+@pytest.mark.parametrize(
+    "conditions", [PlantConditions(stribeck=True), PlantConditions.friction()], ids=str
+)
+def test_stribeck_arm_composes_to_the_bound_only_with_friction_columns(conditions):
+    """Stribeck friction (the demo's stribeck and friction plants have the same law): 1-3 %
+    without friction columns, <= 1e-3 with them."""
+    plant = AnalyticPlant(conditions=conditions)
     motions = [*table_i(), *EXTRA_MOTIONS]
     without = _worst_error(plant, p_table(_basis(plant, motions, PaperTwoLink())))
     structure = PaperTwoLink(FrictionDictionary())
@@ -161,5 +165,20 @@ def test_random_stribeck_laws_compose_exactly(seed):
     plant = _stribeck_plant(np.random.default_rng(100 + seed))
     structure = PaperTwoLink(FrictionDictionary())
     basis = _basis(plant, [*table_i(), *EXTRA_MOTIONS], structure)
+    assert _worst_error(plant, p_table(basis)) <= EXACT_BOUND
+    assert _worst_error(plant, robust_p_table(basis).table) <= EXACT_BOUND
+
+
+@pytest.mark.parametrize("rotor", [False, True])
+def test_rotor_basis_with_friction_columns_composes_exactly(rotor):
+    """The demo's BMC_friction: the seven designed rotor-column motions under the arm's model
+    structure with friction columns, on the Stribeck arm with and without joint 2's rotor."""
+    from bmc.experiments.demo import designed_rotor_spec_path
+    from bmc.files.spec import load_spec
+
+    spec = load_spec(designed_rotor_spec_path())
+    structure = dataclasses.replace(spec.structure, friction=FrictionDictionary())
+    plant = AnalyticPlant(TwoLinkArm(joint2_rotor=rotor), PlantConditions.friction())
+    basis = _basis(plant, spec.motions, structure)
     assert _worst_error(plant, p_table(basis)) <= EXACT_BOUND
     assert _worst_error(plant, robust_p_table(basis).table) <= EXACT_BOUND
