@@ -8,12 +8,14 @@ end sample takes that sample. The stencil is computed once and applied to any nu
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from bmc.errors import BmcError
 from bmc.numerics.compiled import njit
 
-__all__ = ["Stencil", "linear", "stencil", "uniform_stencil_at"]
+__all__ = ["Stencil", "linear", "mid_period", "stencil", "uniform_stencil_at"]
 
 
 @njit(cache=True)
@@ -215,3 +217,52 @@ def linear(xp, fp, xq):  # pragma: no cover - compiled
             slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
             out[i] = slope * (q - xp[j]) + fp[j]
     return out
+
+
+def mid_period(q, qd, qdd, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The state at mid-period ``t_k + dt/2``, where a torque held over ``[t_k, t_k + dt)`` acts.
+
+    A torque held constant over a control period acts, to second order in ``dt``, as the
+    continuous torque at the period's middle: its mean over the period is the torque at
+    ``t_k + dt/2`` plus ``dt²/24`` times its second derivative. Between two samples the state is
+    the quintic Hermite interpolant of the samples' angles, velocities and accelerations (exact
+    for a quintic, error ``O(dt⁶ q⁽⁶⁾)`` in the angle, ``O(dt⁴ q⁽⁶⁾)`` in the acceleration); at
+    the midpoint its weights are::
+
+        q(h/2)   = (q0 + q1)/2 + 5h/32 (q̇0 − q̇1) + h²/64 (q̈0 + q̈1)
+        q̇(h/2)   = 15/(8h) (q1 − q0) − 7/16 (q̇0 + q̇1) + h/32 (q̈1 − q̈0)
+        q̈(h/2)   = 3/(2h) (q̇1 − q̇0) − (q̈0 + q̈1)/4
+
+    The last sample's period begins at the end of the series: its state is the last sample's
+    (the state at rest, for a motion that ends at rest).
+
+    Parameters
+    ----------
+    q, qd, qdd : numpy.ndarray, shape (N, n)
+        Angles (rad), velocities (rad/s) and accelerations (rad/s²) at ``t_k = k dt``, N >= 1.
+    dt : float
+        Sample period, s, > 0.
+
+    Returns
+    -------
+    q, qd, qdd : numpy.ndarray, shape (N, n)
+        The state at ``t_k + dt/2`` for ``k < N - 1``, the last sample's state at ``k = N - 1``.
+    """
+    q, qd, qdd = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
+    if q.ndim != 2 or q.shape[0] < 1 or qd.shape != q.shape or qdd.shape != q.shape:
+        raise BmcError(
+            f"mid_period: expected q, qd, qdd of one shape (N, n), got {q.shape}, {qd.shape}, "
+            f"{qdd.shape}"
+        )
+    if not (math.isfinite(dt) and dt > 0):
+        raise BmcError(f"mid_period: dt: expected a number of s > 0, got {dt!r}")
+    h = float(dt)
+    q0, q1, d0, d1, a0, a1 = q[:-1], q[1:], qd[:-1], qd[1:], qdd[:-1], qdd[1:]
+    q_mid = 0.5 * (q0 + q1) + (5.0 * h / 32.0) * (d0 - d1) + (h * h / 64.0) * (a0 + a1)
+    qd_mid = (15.0 / (8.0 * h)) * (q1 - q0) - (7.0 / 16.0) * (d0 + d1) + (h / 32.0) * (a1 - a0)
+    qdd_mid = (1.5 / h) * (d1 - d0) - 0.25 * (a0 + a1)
+    return (
+        np.vstack((q_mid, q[-1:])),
+        np.vstack((qd_mid, qd[-1:])),
+        np.vstack((qdd_mid, qdd[-1:])),
+    )

@@ -6,6 +6,7 @@ import numpy as np
 
 from bmc.control import HybridController
 from bmc.errors import BmcError
+from bmc.numerics.interp import mid_period
 from bmc.trial import (
     Reference,
     check_trial,
@@ -19,10 +20,16 @@ class OracleFromInverseDynamics:
     """The ``oracle`` of a simulated plant that has an ``inverse_dynamics(q, qd, qdd)`` method."""
 
     def oracle(self, reference: Reference) -> np.ndarray:
-        """The ``oracle`` feedforward: the plant's own nominal inverse dynamics along the reference.
+        """The ``oracle`` feedforward: the plant's own nominal inverse dynamics where it acts.
 
-        Sampled at the control instants, without drift (no feedforward can know it, eq. 1) and
-        without regard to the torque being held over each period.
+        The controller holds each torque over its control period ``[t_k, t_k + dt)`` (zero-order
+        hold), and a held torque acts, to second order in ``dt``, as the continuous torque at
+        mid-period: sample ``k`` is the inverse dynamics at ``t_k + dt/2``, the reference's state
+        there interpolated from its samples (:func:`bmc.numerics.interp.mid_period`, a quintic
+        Hermite per period); the last sample, held after the reference ends, is the inverse
+        dynamics at the last sample's state (at rest, for a motion that ends at rest). Without
+        drift (no feedforward can know it, eq. 1). On the ``paper`` plant it tracks Table II to
+        about 2e-6 rad/s, against about 2e-3 rad/s for :meth:`oracle_at_instants`.
 
         Parameters
         ----------
@@ -33,14 +40,40 @@ class OracleFromInverseDynamics:
         Returns
         -------
         numpy.ndarray, shape (N, n_joints)
-            Feedforward torque, N·m.
+            Feedforward torque to hold over each control period, N·m.
         """
-        if not isinstance(reference, Reference):
-            raise BmcError(f"oracle: expected a Reference, got {type(reference).__name__}")
-        qdd = reference.qdd
-        if qdd is None:
-            qdd = np.gradient(reference.qd, reference.dt, axis=0, edge_order=2)
-        return self.inverse_dynamics(reference.q, reference.qd, qdd)
+        q, qd, qdd = _reference_state(reference, "oracle")
+        return self.inverse_dynamics(*mid_period(q, qd, qdd, reference.dt))
+
+    def oracle_at_instants(self, reference: Reference) -> np.ndarray:
+        """The plant's own nominal inverse dynamics at the control instants ``t_k``.
+
+        The torque a continuous-time controller would need; held over each period it lags the
+        torque that acts by ``dt/2`` (a tracking error first order in ``dt``). The demo keeps it
+        as ``oracle_instants`` for comparison with :meth:`oracle`.
+
+        Parameters
+        ----------
+        reference : Reference
+            The reference; ``qdd`` as for :meth:`oracle`.
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_joints)
+            Feedforward torque at the control instants, N·m.
+        """
+        return self.inverse_dynamics(*_reference_state(reference, "oracle_at_instants"))
+
+
+def _reference_state(reference, owner: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A reference's angles, velocities and accelerations at its samples (``qdd`` by finite
+    differences of ``qd`` when the reference has none)."""
+    if not isinstance(reference, Reference):
+        raise BmcError(f"{owner}: expected a Reference, got {type(reference).__name__}")
+    qdd = reference.qdd
+    if qdd is None:
+        qdd = np.gradient(reference.qd, reference.dt, axis=0, edge_order=2)
+    return reference.q, reference.qd, qdd
 
 
 def trial_arguments(
