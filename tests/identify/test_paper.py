@@ -23,6 +23,7 @@ from bmc.identify.signals import DEFAULT_MIN_SPEED, DifferentiationFilter, log_s
 from bmc.motion.motion import Motion
 from bmc.motion.paper import KP, KV, PRIMITIVE, table_i, table_ii
 from bmc.motion.time_scale import Linear
+from bmc.numerics.interp import mid_period
 from bmc.plants.analytic import demo_plant
 from bmc.plants.two_link import TwoLinkArm
 from bmc.trial import Reference
@@ -240,15 +241,44 @@ def test_recursive_estimate_with_forgetting(paper_logs, paper_estimate):
 def test_ctm_torque_with_true_parameters_is_the_inverse_dynamics(case):
     arm = TwoLinkArm()
     target = table_ii()[case]
-    tau = ctm_torque(arm.paper_parameters, target, RATE)
+    params = arm.paper_parameters
+    tau = ctm_torque(params, target, RATE, at_instants=True)
     traj = target.sample(RATE)
     assert tau.shape == (traj.t.size, 2)
     # Two implementations of eq. (5) on the same samples: rounding only.
     exact = arm.inverse_dynamics(traj.q, traj.qd, traj.qdd)
     np.testing.assert_allclose(tau, exact, rtol=0, atol=1e-11)
-    np.testing.assert_allclose(ctm_torque(arm.paper_parameters, traj, RATE), exact, atol=1e-11)
+    np.testing.assert_allclose(ctm_torque(params, traj, RATE, at_instants=True), exact, atol=1e-11)
     ref = _reference(target)
-    np.testing.assert_allclose(ctm_torque(arm.paper_parameters, ref, RATE), exact, atol=1e-11)
+    np.testing.assert_allclose(ctm_torque(params, ref, RATE, at_instants=True), exact, atol=1e-11)
+    # By default the torque to hold over [t_k, t_k + dt): eq. (5) at t_k + dt/2, the state there
+    # interpolated (quintic Hermite). Against the motion's exact state at mid-period: case 1's
+    # cubic r(t) makes the path no polynomial, an O(dt⁴) error in q̈, measured below 1e-9 N·m.
+    # Off rest (|q̇| > 0.02 rad/s) so that sgn(q̇) is the same at both.
+    mid = np.minimum(traj.t + 0.5 / RATE, target.duration)
+    state = target.at_primitive_time(target.primitive_time(mid))
+    held = arm.inverse_dynamics(state.q, state.qd, state.qdd)
+    moving = np.all(np.abs(state.qd) > 0.02, axis=1)
+    for source in (target, traj, ref):
+        tau = ctm_torque(params, source, RATE)
+        np.testing.assert_allclose(tau[moving], held[moving], rtol=0, atol=1e-8)
+        np.testing.assert_allclose(tau[-1], exact[-1], rtol=0, atol=1e-11)  # at rest at the end
+
+
+@pytest.mark.parametrize("case", range(5))
+def test_ctm_with_the_true_constants_is_the_hold_aware_oracle(case):
+    """In the paper condition CTM's model is the plant's own: with the exact constants of eq. (5)
+    it is the plant's (hold-aware) oracle, wherever the plant's smoothed Coulomb law is
+    ``rho sgn(v)`` to rounding (``2 rho exp(-2|v|/eps) < 1e-16`` N·m for |v| > 0.04 rad/s)."""
+    plant = demo_plant("paper")
+    ref = _reference(table_ii()[case])
+    ctm = ctm_torque(TwoLinkArm().paper_parameters, ref, RATE)
+    oracle = plant.oracle(ref)
+    _, qd_mid, _ = mid_period(ref.q, ref.qd, ref.qdd, ref.dt)
+    moving = np.all(np.abs(qd_mid) > 0.04, axis=1)
+    assert moving.mean() > 0.75  # all but the ends, near rest
+    np.testing.assert_allclose(ctm[moving], oracle[moving], rtol=0, atol=1e-11)
+    assert not np.allclose(ctm, ctm_torque(TwoLinkArm().paper_parameters, ref, RATE, at_instants=True))
 
 
 def test_ctm_torque_takes_an_estimation_result(paper_estimate):
@@ -274,7 +304,10 @@ def _still_joint2_log():
 
 
 def test_rank_deficient_data_name_the_undetermined_constants():
-    with pytest.raises(BmcError, match=r"rank-deficient.*do not determine d2, rho2") as info:
+    # With joint 2 still, d2 and rho2 have no data, and a constant elbow angle makes a11 and a
+    # collinear (h11 = a11 + 2a cos q2): the hold-aware oracle tracks to 1e-6 rad/s, so q2
+    # no longer wanders the 1e-4 rad that told them apart numerically with the instant oracle.
+    with pytest.raises(BmcError, match=r"rank-deficient.*do not determine a11, a, d2, rho2") as info:
         estimate([_still_joint2_log()])
     assert "\n" not in str(info.value)
     with pytest.raises(BmcError, match=r"rank-deficient"):

@@ -9,14 +9,22 @@ from bmc.identify.model import ModelIdentification
 from bmc.identify.paper import Identification, _regressor, _state, to_theta
 from bmc.identify.recursive import RecursiveIdentification
 from bmc.motion.motion import Motion, Trajectory, real_time_grid
+from bmc.numerics.interp import mid_period
 from bmc.trial import Reference
 from bmc.validation import number
 
 __all__ = ["ctm_torque"]
 
 
-def ctm_torque(parameters, target, rate_hz: float = 1000.0) -> np.ndarray:
+def ctm_torque(
+    parameters, target, rate_hz: float = 1000.0, *, at_instants: bool = False
+) -> np.ndarray:
     """The computed-torque feedforward of a target: eq. (5), or a model, with estimated constants.
+
+    Each sample is the torque to hold over its control period ``[t_k, t_k + dt)``: the model at
+    mid-period ``t_k + dt/2``, where a held torque acts (:func:`bmc.numerics.interp.mid_period`,
+    as the plants' ``oracle``); the last sample, held after the motion, is the model at the last
+    sample's state (at rest). ``at_instants`` gives the model at the control instants instead.
 
     Parameters
     ----------
@@ -29,11 +37,14 @@ def ctm_torque(parameters, target, rate_hz: float = 1000.0) -> np.ndarray:
         (with ``qdd``) must already lie on that grid.
     rate_hz : float
         Control rate, Hz, > 0.
+    at_instants : bool, optional
+        Evaluate the model at the control instants ``t_k`` (the torque a continuous-time
+        controller would need), not at mid-period.
 
     Returns
     -------
     numpy.ndarray, shape (N, n_joints)
-        Feedforward torque at the control instants, N·m (Coulomb friction ``rho sgn(q̇_r)``,
+        Feedforward torque for each control period, N·m (Coulomb friction ``rho sgn(q̇_r)``,
         zero at rest).
 
     Raises
@@ -48,6 +59,8 @@ def ctm_torque(parameters, target, rate_hz: float = 1000.0) -> np.ndarray:
     theta = parameters.theta if model else to_theta(parameters)
     nj = parameters.structure.n_joints if model else 2
     rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, unit="Hz")
+    if not isinstance(at_instants, bool):
+        raise BmcError(f"at_instants: expected true or false, got {at_instants!r}")
     if isinstance(target, Motion):
         if target.n_joints != nj:
             raise BmcError(f"target: expected a {nj}-joint motion, got {target.n_joints} joints")
@@ -71,5 +84,7 @@ def ctm_torque(parameters, target, rate_hz: float = 1000.0) -> np.ndarray:
     q = _state("target.q", q, None, nj)
     qd = _state("target.qd", qd, q.shape[0], nj)
     qdd = _state("target.qdd", qdd, q.shape[0], nj)
+    if not at_instants:
+        q, qd, qdd = mid_period(q, qd, qdd, 1.0 / rate_hz)
     regress = parameters.structure.torque_regressor if model else _regressor
     return regress(q, qd, qdd) @ theta
