@@ -15,7 +15,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.numerics.interp import stencil
 from bmc.structure import PaperTwoLink, Structure
-from bmc.validation import finite_array, integer
+from bmc.validation import finite_array, integer, number
 
 __all__ = [
     "DEFAULT_GRID_SAMPLES",
@@ -112,25 +112,45 @@ class BasisMotion:
                     f"(tolerance {PATH_TOLERANCE_RAD} rad); do the manifest and the data match?"
                 )
 
-    def torque_at_primitive_time(self, t: np.ndarray) -> np.ndarray:
+    def torque_at_primitive_time(
+        self, t: np.ndarray, *, hold_rate_hz: float | None = None
+    ) -> np.ndarray:
         """The recorded torque at the real times ``r(t)`` of primitive times ``t``.
 
         Cubic interpolation of interior samples; the first and last samples are the torque at rest,
         where Coulomb friction steps, and are used only at ``t = 0`` and ``t = T`` (see
         :mod:`bmc.numerics.interp`).
 
+        A record held at rate ``f`` (sample ``k`` held over ``[t_k, t_k + 1/f)``) is the torque
+        that works when held: sample ``k`` stands for the continuous torque at ``t_k + 1/(2f)``
+        (where a held torque acts, :func:`bmc.numerics.interp.mid_period`), a shift in real time.
+        Its first sample is then a torque in motion, interpolated as an interior sample (the
+        motion's torque extrapolated for ``r(t) < 1/(2f)``); its last, held after the motion, is
+        the torque at rest and is used only at ``t = T``.
+
         Parameters
         ----------
         t : numpy.ndarray, shape (N,)
             Primitive times, s.
+        hold_rate_hz : float, optional
+            The rate the record was held at, Hz; ``None``: its samples are instantaneous torques.
 
         Returns
         -------
         numpy.ndarray, shape (N, n_joints)
             N·m.
         """
-        real = self.motion.time_scale.derivatives(np.asarray(t, dtype=float))[0]
-        return stencil(self.t, real)(self.tau)
+        t = np.asarray(t, dtype=float)
+        real = self.motion.time_scale.derivatives(t)[0]
+        if hold_rate_hz is None:
+            return stencil(self.t, real)(self.tau)
+        # Sample k acts at t_k + 1/(2f). The first is a torque in motion: a pseudo-sample a period
+        # before it (never used, the stencil keeps off end samples) makes it interior, so that
+        # r(t) < 1/(2f) extrapolates the motion's torque from the first samples. The last, held
+        # after the motion, is the torque at rest: at t = T (a query at an end takes it).
+        acts = np.concatenate(([self.t[0] - 0.5 / hold_rate_hz], self.t + 0.5 / hold_rate_hz))
+        real = np.where(t >= self.motion.primitive.duration, acts[-1], real)
+        return stencil(acts, real)(np.vstack((self.tau[:1], self.tau)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,14 +163,26 @@ class BasisSet:
         At least enough motions to determine ``p(t)``; names must be unique.
     structure : Structure, optional
         Defaults to :class:`~bmc.structure.PaperTwoLink`.
+    hold_rate_hz : float, optional
+        The control rate the records were held at, Hz, > 0 (each torque sample held over one
+        period, as ILC learns it): sample ``k`` is then the torque that works when held over
+        ``[t_k, t_k + 1/f)`` and stands for the continuous torque at ``t_k + 1/(2f)``
+        (:meth:`BasisMotion.torque_at_primitive_time`); the p-table says so and composition
+        gives held torques too (:func:`bmc.compose.compose`). ``None`` (the default): samples are
+        instantaneous torques.
     """
 
     motions: tuple[BasisMotion, ...]
     structure: Structure = field(default_factory=PaperTwoLink)
+    hold_rate_hz: float | None = None
 
     def __post_init__(self) -> None:
         motions = tuple(self.motions)
         object.__setattr__(self, "motions", motions)
+        if self.hold_rate_hz is not None:
+            rate = number("basis set: hold_rate_hz", self.hold_rate_hz, low=0.0, low_open=True,
+                          unit="Hz")  # fmt: skip
+            object.__setattr__(self, "hold_rate_hz", rate)
         if not motions:
             raise BmcError("basis set: expected at least one motion, got none")
         names = [b.motion.name for b in motions]
@@ -251,7 +283,8 @@ def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
     b : numpy.ndarray, shape (N, n_motions n_joints, n_unknowns)
         The rows ``N_i1(t)`` of every basis motion, stacked (eq. 25).
     y : numpy.ndarray, shape (N, n_motions n_joints)
-        The basis torques at the real times ``r_i(t)``, N·m, stacked alike.
+        The basis torques at the real times ``r_i(t)``, N·m, stacked alike (records held at
+        ``basis.hold_rate_hz`` shifted by half a period in real time).
     """
     structure = basis.structure
     blocks, torques = [], []
@@ -263,7 +296,7 @@ def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
                 f"under the {structure.kind} structure); eq. (24) needs beta = 0 for basis motions"
             )
         blocks.append(n1)
-        torques.append(b.torque_at_primitive_time(t))
+        torques.append(b.torque_at_primitive_time(t, hold_rate_hz=basis.hold_rate_hz))
     return np.concatenate(blocks, axis=1), np.concatenate(torques, axis=1)
 
 

@@ -22,7 +22,7 @@ from bmc.motion.primitive import Primitive
 from bmc.numerics.compiled import njit
 from bmc.numerics.interp import stencil
 from bmc.structure import Structure
-from bmc.validation import finite_array, integer
+from bmc.validation import finite_array, integer, number
 
 __all__ = ["Composition", "PTable", "compose", "compose_many", "p_table"]
 
@@ -51,6 +51,10 @@ class PTable:
         Condition number of ``B(t)`` (2-norm).
     errors : ErrorModel, optional
         How basis-torque errors reach ``p``; :func:`bmc.uncertainty.band` needs it.
+    hold_rate_hz : float, optional
+        The rate the basis records were held at (``BasisSet.hold_rate_hz``), Hz: ``p`` is then
+        that of the continuous torques held torques stand for, and :func:`compose` gives held
+        torques. ``None``: the records were instantaneous torques.
     """
 
     structure: Structure
@@ -59,6 +63,7 @@ class PTable:
     series: np.ndarray
     condition: np.ndarray
     errors: ErrorModel | None = None
+    hold_rate_hz: float | None = None
 
     def __post_init__(self) -> None:
         t = finite_array("p-table t", self.t, (None,))
@@ -73,6 +78,11 @@ class PTable:
         if cond.shape != t.shape:
             raise BmcError(f"p-table condition: expected shape ({t.size},), got {cond.shape}")
         object.__setattr__(self, "condition", cond)
+        if self.hold_rate_hz is not None:
+            rate = number(
+                "p-table hold_rate_hz", self.hold_rate_hz, low=0.0, low_open=True, unit="Hz"
+            )
+            object.__setattr__(self, "hold_rate_hz", rate)
         step = (t[-1] - t[0]) / (t.size - 1)
         ideal = t[0] + step * np.arange(t.size)
         object.__setattr__(
@@ -89,6 +99,7 @@ class PTable:
         condition,
         *,
         errors: ErrorModel | None = None,
+        hold_rate_hz: float | None = None,
     ) -> PTable:
         """A p-table from ``p(t)``: its running integral by composite Simpson.
 
@@ -106,6 +117,8 @@ class PTable:
             Condition number of ``B(t)``.
         errors : ErrorModel, optional
             How basis-torque errors reach ``p``.
+        hold_rate_hz : float, optional
+            The rate the basis records were held at, Hz.
 
         Returns
         -------
@@ -115,7 +128,8 @@ class PTable:
         from scipy.integrate import cumulative_simpson
 
         integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
-        return cls(structure, primitive, t, np.hstack((p, integral)), condition, errors)
+        series = np.hstack((p, integral))
+        return cls(structure, primitive, t, series, condition, errors, hold_rate_hz)
 
     @property
     def p(self) -> np.ndarray:
@@ -240,7 +254,9 @@ def p_table(
     p, pinv, cond = _solve(*basis_system(basis, t))
     check_conditioning(t, cond, max_condition)
     errors = ErrorModel(pinv, row_errors(basis))
-    return PTable.from_p(structure, basis.primitive, t, p, cond, errors=errors)
+    return PTable.from_p(
+        structure, basis.primitive, t, p, cond, errors=errors, hold_rate_hz=basis.hold_rate_hz
+    )
 
 
 def _check_target(table: PTable, target: Motion) -> None:
@@ -271,6 +287,10 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
     Returns
     -------
     Composition
+        When the table's records were held (``table.hold_rate_hz``), sample ``k`` is the
+        torque to hold over ``[t_k, t_k + 1/rate_hz)``: eq. (27) at ``t_k + 1/(2 rate_hz)``
+        (the last sample, held after the motion, at ``r(T)``); its ``primitive_time`` is where
+        each sample was evaluated.
 
     Raises
     ------
@@ -279,13 +299,15 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
     """
     _check_target(table, target)
     real = real_time_grid(target.duration, rate_hz)
+    # Held records give held torques: each evaluated where it acts, half a period on.
+    acts = real if table.hold_rate_hz is None else np.minimum(real + 0.5 / rate_hz, target.duration)
     fused = None
     if table._uniform:
         fused = table.structure.fused_eq27(
-            target, real, grid_t=table.t, series=table.series, condition=table.condition
+            target, acts, grid_t=table.t, series=table.series, condition=table.condition
         )
     if fused is None:
-        prim = target.primitive_time(real)
+        prim = target.primitive_time(acts)
         at = stencil(table.t, prim)
         stacked = table.structure.stacked_regressors(target, prim)
         tau, condition = _eq27(at.index, at.weight, table.series, table.condition, stacked)

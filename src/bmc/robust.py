@@ -340,5 +340,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         model_error=model_error,
         form_misfit=p - shapes * c,
     )
-    table = PTable.from_p(structure, basis.primitive, t, p, cond, errors=errors)
+    table = PTable.from_p(
+        structure, basis.primitive, t, p, cond, errors=errors, hold_rate_hz=basis.hold_rate_hz
+    )
     return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)

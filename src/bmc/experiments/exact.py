@@ -21,7 +21,7 @@ from bmc.structure import PaperTwoLink, Structure
 __all__ = ["exact_basis", "exact_composition_error", "exact_torque", "random_targets"]
 
 
-def exact_torque(arm: TwoLinkArm, motion: Motion, rate_hz: float = 1000.0):
+def exact_torque(arm: TwoLinkArm, motion: Motion, rate_hz: float = 1000.0, *, held: bool = False):
     """The arm's exact torque along ``motion`` on its real-time grid.
 
     Parameters
@@ -33,16 +33,25 @@ def exact_torque(arm: TwoLinkArm, motion: Motion, rate_hz: float = 1000.0):
         A motion with the arm's number of joints.
     rate_hz : float, optional
         Sample rate, Hz.
+    held : bool, optional
+        The torque to hold over each period ``[t_k, t_k + 1/rate_hz)``, what ILC learns exactly:
+        the inverse dynamics at mid-period ``t_k + 1/(2 rate_hz)`` from the motion's exact state
+        there (the last sample, held after the motion, at ``r(T)``, at rest). By default the
+        torque at the instants ``t_k``.
 
     Returns
     -------
     trajectory : Trajectory
-        The motion sampled at ``rate_hz``.
+        The motion sampled at ``rate_hz`` (at the instants ``t_k``).
     tau : numpy.ndarray, shape (N, 2)
         Torque, N·m.
     """
     traj = motion.sample(rate_hz)
-    return traj, arm.inverse_dynamics(traj.q, traj.qd, traj.qdd)
+    state = traj
+    if held:
+        acts = np.minimum(traj.t + 0.5 / rate_hz, motion.duration)
+        state = motion.at_primitive_time(motion.primitive_time(acts))
+    return traj, arm.inverse_dynamics(state.q, state.qd, state.qdd)
 
 
 def exact_basis(
@@ -51,6 +60,7 @@ def exact_basis(
     *,
     rate_hz: float = 1000.0,
     structure: Structure | None = None,
+    held: bool = False,
 ) -> BasisSet:
     """A basis set whose torques are the arm's exact inverse dynamics, sampled at ``rate_hz``.
 
@@ -64,6 +74,9 @@ def exact_basis(
         Sample rate of the records, Hz.
     structure : Structure, optional
         Defaults to :class:`~bmc.structure.PaperTwoLink`.
+    held : bool, optional
+        Records of the torques to hold at ``rate_hz`` (:func:`exact_torque`), in a basis set
+        with ``hold_rate_hz = rate_hz``; instantaneous torques by default.
 
     Returns
     -------
@@ -71,9 +84,9 @@ def exact_basis(
     """
     records = []
     for m in motions:
-        traj, tau = exact_torque(arm, m, rate_hz)
+        traj, tau = exact_torque(arm, m, rate_hz, held=held)
         records.append(BasisMotion(m, traj.t, tau, traj.q))
-    return BasisSet(tuple(records), structure or PaperTwoLink())
+    return BasisSet(tuple(records), structure or PaperTwoLink(), rate_hz if held else None)
 
 
 def exact_composition_error(

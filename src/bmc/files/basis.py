@@ -41,10 +41,14 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
         is written as the ``[structure]`` table (none for the default ``paper_two_link``); a
         :class:`~bmc.structure.ModelStructure` must come from a file (``from_file``), which the
         manifest names relative to its own folder when the file lies inside it (absolute
-        otherwise), with the structure's switches.
+        otherwise), with the structure's switches. Its ``hold_rate_hz``, when set, is written as
+        the top-level ``hold_rate_Hz``.
     """
     path = Path(path)
-    doc: dict = {"primitive": _primitive_table(basis.primitive)}
+    doc: dict = {}
+    if basis.hold_rate_hz is not None:
+        doc["hold_rate_Hz"] = basis.hold_rate_hz
+    doc["primitive"] = _primitive_table(basis.primitive)
     structure = _structure_table(basis.structure, path)
     if structure is not None:
         doc["structure"] = structure
@@ -138,7 +142,10 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         ``"time_scale_only"``, or ``"model"`` with ``model = "arm.urdf"`` (a URDF, or an MJCF
         ``.xml``, relative to the manifest; see :class:`~bmc.structure.ModelStructure`) and the
         optional switches ``rotor_inertia``, ``viscous``, ``coulomb``, ``gravity`` (true or
-        false, each true when absent).
+        false, each true when absent). An optional top-level ``hold_rate_Hz`` (a number > 0)
+        says the records were held at that control rate, each sample over one period (as ILC
+        learns them): :attr:`~bmc.basis.BasisSet.hold_rate_hz`; absent, the samples are
+        instantaneous torques.
 
     Returns
     -------
@@ -146,6 +153,12 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
     """
     path = Path(path)
     doc = _Table(_load_toml(path), str(path))
+    hold = doc.get("hold_rate_Hz", "number", "Hz", required=False)
+    if hold is not None and not hold > 0:
+        raise FileFormatError(
+            f"{path}.hold_rate_Hz: expected a number of Hz > 0 (the control rate the records "
+            f"were held at), got {hold:g}"
+        )
     primitive = _primitive(doc.get("primitive", "table"))
     structure_table = doc.get("structure", "table", required=False)
     tables = doc.get("motion", "tables")
@@ -180,7 +193,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
             )
         except BmcError as exc:
             raise FileFormatError(f"{data}: {exc}") from None
-    return BasisSet(tuple(basis), structure)
+    return BasisSet(tuple(basis), structure, hold)
 
 
 def _structure(

@@ -10,11 +10,11 @@ Design:
 
 - **Key.** A SHA-256 over the package version, the source of the modules that compute a table
   (an edit of the numerics makes every cache stale), the solver and its settings (their
-  ``repr``), the structure and primitive (``repr``) and, per basis motion, its parameters and
-  the bytes of its loaded arrays (``t``, ``tau``, ``q``, ``tau_error``). The key is of the
-  *loaded* basis, not of the files' text, so that a manifest edited to the same values still
-  hits, and any change of the data, the solver settings or the code misses. The file stores its
-  key; a file whose key differs is stale.
+  ``repr``), the structure, the records' hold rate and the primitive (``repr``) and, per basis
+  motion, its parameters and the bytes of its loaded arrays (``t``, ``tau``, ``q``,
+  ``tau_error``). The key is of the *loaded* basis, not of the files' text, so that a manifest
+  edited to the same values still hits, and any change of the data, the solver settings or the
+  code misses. The file stores its key; a file whose key differs is stale.
 - **Reading.** ``numpy.load`` with ``allow_pickle=False``: the file holds numeric arrays and one
   string array only. A file that cannot be read, lacks a field or has a field of the wrong shape
   is treated as absent (the table is recomputed and the file rewritten), never as an error: a
@@ -112,7 +112,7 @@ def table_key(basis: BasisSet, solver: str, settings: object = None) -> str | No
     digest = hashlib.sha256()
     for part in (_FORMAT, __version__, _code_digest(), solver, repr(settings)):
         digest.update(part.encode() + b"\0")
-    for part in (repr(basis.structure),):
+    for part in (repr(basis.structure), repr(basis.hold_rate_hz)):
         digest.update(part.encode() + b"\0")
     digest.update(repr(basis.primitive).encode() + b"\0")
     for b in basis.motions:
@@ -217,6 +217,7 @@ def _read(
             fields.pop("series"),
             fields.pop("condition"),
             errors,
+            basis.hold_rate_hz,
         )
         if robust and not all(f in fields for f in ("weight", *_ROBUST_FIELDS)):
             return None
