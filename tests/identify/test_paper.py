@@ -278,7 +278,9 @@ def test_ctm_with_the_true_constants_is_the_hold_aware_oracle(case):
     moving = np.all(np.abs(qd_mid) > 0.04, axis=1)
     assert moving.mean() > 0.75  # all but the ends, near rest
     np.testing.assert_allclose(ctm[moving], oracle[moving], rtol=0, atol=1e-11)
-    assert not np.allclose(ctm, ctm_torque(TwoLinkArm().paper_parameters, ref, RATE, at_instants=True))
+    assert not np.allclose(
+        ctm, ctm_torque(TwoLinkArm().paper_parameters, ref, RATE, at_instants=True)
+    )
 
 
 def test_ctm_torque_takes_an_estimation_result(paper_estimate):
@@ -307,7 +309,9 @@ def test_rank_deficient_data_name_the_undetermined_constants():
     # With joint 2 still, d2 and rho2 have no data, and a constant elbow angle makes a11 and a
     # collinear (h11 = a11 + 2a cos q2): the hold-aware oracle tracks to 1e-6 rad/s, so q2
     # no longer wanders the 1e-4 rad that told them apart numerically with the instant oracle.
-    with pytest.raises(BmcError, match=r"rank-deficient.*do not determine a11, a, d2, rho2") as info:
+    with pytest.raises(
+        BmcError, match=r"rank-deficient.*do not determine a11, a, d2, rho2"
+    ) as info:
         estimate([_still_joint2_log()])
     assert "\n" not in str(info.value)
     with pytest.raises(BmcError, match=r"rank-deficient"):
