@@ -138,7 +138,7 @@ def test_stribeck_friction_exceeds_coulomb_at_low_speed_only():
 def test_oracle_tracking_in_paper_condition():
     plant = AnalyticPlant()
     ref = quintic()
-    log = plant.run_trial(ref, plant.oracle(ref), HybridController())
+    log = plant.run_trial(ref, plant.oracle_at_instants(ref), HybridController())
     angle = np.max(np.abs(log.q_true - ref.q), axis=0)
     vel_rms = np.sqrt(np.mean((log.qd_true - ref.qd) ** 2, axis=0))
     # Measured: max angle error (4.0e-4, 5.8e-4) rad, RMS velocity error (4.9e-4, 7.7e-4) rad/s,
@@ -148,22 +148,66 @@ def test_oracle_tracking_in_paper_condition():
 
 
 def test_oracle_residue_is_the_torque_hold():
-    """Halving dt halves the oracle's error (a hold delay of dt/2); a midpoint oracle removes it."""
+    """Halving dt halves the instant oracle's error (a hold delay of dt/2); a midpoint oracle
+    removes it, and the hold-aware oracle is that midpoint oracle."""
     plant = AnalyticPlant()
     c = HybridController()
     errors = []
     for dt in (1e-3, 5e-4):
         ref = quintic(dt=dt)
-        log = plant.run_trial(ref, plant.oracle(ref), c)
+        log = plant.run_trial(ref, plant.oracle_at_instants(ref), c)
         errors.append(np.max(np.abs(log.q_true - ref.q)))
     # First order in dt: measured ratio 2.001. A model error would not shrink with dt.
     assert 1.9 < errors[0] / errors[1] < 2.1, errors
     ref = quintic()
-    midpoint = plant.oracle(quintic(dt=5e-4))[1::2]  # sampled at t_k + dt/2, k < N - 1
-    midpoint = np.vstack((midpoint, midpoint[-1:]))  # u_{N-1} acts after the trial: any value
-    log = plant.run_trial(ref, midpoint, c)
+    midpoint = plant.oracle_at_instants(quintic(dt=5e-4))[1::2]  # at t_k + dt/2, k < N - 1
+    held = plant.oracle(ref)
+    # The reference's state at mid-period by quintic Hermite: exact for the quintic, to rounding
+    # of the angles divided by dt in q̇ (~1e-13 rad/s), which the regularised Coulomb law's slope
+    # near rest (ρ/ε = 1,500 N·m·s/rad) magnifies: measured 9.5e-9 N·m, there only.
+    np.testing.assert_allclose(held[:-1], midpoint, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(held[-1], plant.oracle_at_instants(ref)[-1], rtol=0, atol=1e-12)
+    log = plant.run_trial(ref, held, c)
     # Second order: measured 5.2e-7 rad, against 5.8e-4 rad for the oracle at t_k.
     assert np.max(np.abs(log.q_true - ref.q)) < 1e-6
+
+
+# The hold-aware oracle's residue is second order in dt: a held torque is the mid-period torque's
+# mean only to dt²/24 of its second derivative, and the dynamics are not linear over a period.
+# Measured on the paper plant (vel_rms of the demo's tracking_metrics, rad/s): Table II cases
+# 1-5 at 1.48, 1.16, 0.92, 1.99, 2.14e-6; the instant oracle at 1.37, 0.92, 1.19, 1.87, 1.80e-3.
+# 1e-5 (the issue's bound) is 4.7x the worst hold-aware case; 1e-4 is 9x under the instant best.
+HELD_ORACLE_VEL_RMS = 1e-5
+INSTANT_ORACLE_VEL_RMS = 1e-4
+
+
+@pytest.mark.parametrize("case", range(5))
+def test_hold_aware_oracle_tracks_table_ii_in_the_paper_condition(case):
+    from bmc.experiments.demo import tracking_metrics
+    from bmc.files.spec import default_spec_path, load_spec
+    from bmc.motion.paper import table_ii
+
+    spec = load_spec(default_spec_path())
+    plant = demo_plant("paper")
+    ref = spec.reference(table_ii()[case])
+    held = plant.run_trial(ref, plant.oracle(ref), spec.controller, trial=0)
+    instant = plant.run_trial(ref, plant.oracle_at_instants(ref), spec.controller, trial=0)
+    assert tracking_metrics(held, ref)["vel_rms"] <= HELD_ORACLE_VEL_RMS
+    assert tracking_metrics(instant, ref)["vel_rms"] > INSTANT_ORACLE_VEL_RMS
+
+
+def test_oracle_without_accelerations_differentiates_the_velocities():
+    """A reference without qdd: both oracles take q̈ by second-order differences of q̇ (exact for
+    the quintic's quartic q̇ up to O(dt²) at the ends)."""
+    plant = AnalyticPlant()
+    ref = quintic()
+    bare = Reference(t=ref.t, q=ref.q, qd=ref.qd, dt=ref.dt)
+    np.testing.assert_allclose(plant.oracle(bare), plant.oracle(ref), rtol=0, atol=1e-4)
+    np.testing.assert_allclose(
+        plant.oracle_at_instants(bare), plant.oracle_at_instants(ref), rtol=0, atol=1e-4
+    )
+    with pytest.raises(BmcError, match="oracle: expected a Reference"):
+        plant.oracle(ref.q)
 
 
 def test_reset_axiom_and_log_layout():

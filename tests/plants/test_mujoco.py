@@ -59,8 +59,10 @@ def test_inverse_dynamics_equals_analytic_arm(case, armature):
     ours = arm.inverse_dynamics(tr.q, tr.qd, tr.qdd)  # Coulomb friction zero on this arm
     theirs = plant.inverse_dynamics(tr.q, tr.qd, tr.qdd)
     np.testing.assert_allclose(theirs, ours, rtol=0, atol=TORQUE_TOL)
-    # The oracle is the same inverse dynamics at the control instants.
-    np.testing.assert_allclose(plant.oracle(reference(case)), ours, rtol=0, atol=TORQUE_TOL)
+    # The instant oracle is the same inverse dynamics at the control instants.
+    np.testing.assert_allclose(
+        plant.oracle_at_instants(reference(case)), ours, rtol=0, atol=TORQUE_TOL
+    )
 
 
 def test_switches_zero_the_model_fields():
@@ -129,8 +131,8 @@ def test_frictionloss_against_the_analytic_coulomb_model():
     force follows the sign of ``q̈ + b v`` (``b ≈ 2/τ_c``), not of ``v``: it may even push a joint
     that decelerates to rest. With the analytic oracle as
     the feedforward, the MuJoCo trial departs from the analytic trial by at most (0.70, 1.23)
-    mrad, RMS (0.95, 1.15)e-3 rad/s in velocity: the size of the analytic oracle's own tracking
-    error (0.40, 0.59) mrad. Over all five cases: 0.7–1.6 mrad.
+    mrad, RMS (0.95, 1.15)e-3 rad/s in velocity, while the (hold-aware) oracle tracks the
+    analytic arm to (0.32, 0.54) µrad: the friction laws differ. Over all five cases: 0.7–1.6 mrad.
     """
     ref = reference(2)
     arm = rotor_arm(coulomb=True)
@@ -164,9 +166,11 @@ def test_own_oracle_tracks_on_mujoco():
     mj = MujocoPlant()
     log = mj.run_trial(ref, mj.oracle(ref), HybridController())
     err = np.abs(log.q_true - ref.q).max(axis=0)
-    # The oracle at t_k held over the period leaves a residue of order dt·τ̇ (analytic plant:
-    # (0.40, 0.59) mrad); measured here (0.40, 0.59) mrad too. 2 mrad bounds it with a margin.
-    assert np.all(err < 2e-3), err
+    # The oracle at mid-period, where the held torque acts: measured (0.24, 0.41) µrad, the
+    # analytic plant's size; the instant oracle, held, lags by dt/2: (0.40, 0.59) mrad.
+    assert np.all(err < 5e-6), err
+    instant = mj.run_trial(ref, mj.oracle_at_instants(ref), HybridController())
+    assert np.all(np.abs(instant.q_true - ref.q).max(axis=0) > 100 * err)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -26,8 +26,15 @@ the five Table II targets are then run with these feedforwards, each evaluated o
 ``PD``
     no feedforward;
 ``oracle``
-    the simulated plant's own inverse dynamics along the reference at the control instants
-    (simulation only: the reference a good feedforward comes close to).
+    the simulated plant's own inverse dynamics along the reference where each held torque acts,
+    at mid-period (simulation only: the reference a good feedforward comes close to);
+``oracle_instants``
+    the same inverse dynamics at the control instants, the oracle before the hold was accounted
+    for (kept for comparison: its error is the hold's half-period lag).
+
+The basis sets are learned under the controller's hold at the spec's rate: each is a basis set
+with ``hold_rate_hz`` (and its manifest ``hold_rate_Hz``), so that composition gives torques to
+hold (:func:`bmc.compose.compose`).
 
 Errors are measured on the true (not the measured) joint states, over the whole motion, both
 joints together: ``vel_rms = sqrt(mean_k |Δq̇_k|²)``, ``vel_max = max_k |Δq̇_k|`` with ``|·|`` the
@@ -68,7 +75,7 @@ from bmc.plants.conditions import ALL_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION
 from bmc.plants.conditions import DEMO_CONDITIONS as CONDITIONS
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
-from bmc.structure import ModelStructure
+from bmc.structure import ModelStructure, PaperTwoLink
 from bmc.trial import Plant, Reference, TrialLog
 from bmc.uncertainty import band
 
@@ -102,7 +109,8 @@ _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
 
 #: Feedforwards compared on every target.
 METHODS = (
-    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle"
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle",
+    "oracle_instants",
 )  # fmt: skip
 
 #: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
@@ -320,7 +328,8 @@ def learn_basis(name, motions, plant, spec, learner, log_line, *, label="basis",
     Returns
     -------
     basis : BasisSet
-        Learned torques with their measured paths and estimated errors (``tau_error``).
+        Learned torques with their measured paths and estimated errors (``tau_error``), held at
+        the spec's rate (``hold_rate_hz``).
     results : dict of str to LearningResult
     logs : list of TrialLog
         The trial that tested each learned torque, replayed.
@@ -343,7 +352,8 @@ def learn_basis(name, motions, plant, spec, learner, log_line, *, label="basis",
             f"  [{name}] {label} {motion.name}: {result.trials} trials, "
             f"{result.fold:.3g}-fold velocity-error reduction"
         )
-    basis = BasisSet(tuple(records)) if structure is None else BasisSet(tuple(records), structure)
+    # ILC learns the torque that works when held over each control period.
+    basis = BasisSet(tuple(records), structure or PaperTwoLink(), spec.rate_hz)
     return basis, results, logs
 
 
@@ -406,7 +416,7 @@ def run_targets(name, targets, plant, spec, learner, tables, identification, log
     target_learning : dict of str to LearningResult
         ILC on each target.
     cases : dict of str to CaseRun
-        Target name to its runs: the composed methods, ``CTM``, ``ILC``, ``PD``, ``oracle``.
+        Target name to its runs: the composed methods, ``CTM``, ``ILC``, ``PD``, the oracles.
     """
     target_learning, cases = {}, {}
     for target in targets:
@@ -443,7 +453,7 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
     Returns
     -------
     CaseRun
-        The composed methods, ``CTM``, ``ILC``, ``PD`` and ``oracle``.
+        The composed methods, ``CTM``, ``ILC``, ``PD``, ``oracle`` and ``oracle_instants``.
     """
     ref, ilc, ilc_log = learned
     comps = {
@@ -456,6 +466,7 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
         "ILC": ilc.tau,
         "PD": np.zeros_like(ref.q),
         "oracle": plant.oracle(ref),
+        "oracle_instants": plant.oracle_at_instants(ref),
     }
     runs = {
         method: plant.run_trial(ref, tau, spec.controller, trial=EVALUATION_TRIAL)

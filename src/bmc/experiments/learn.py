@@ -319,7 +319,8 @@ def run(
         motions_json[motion.name]["tau_error_Nm"] = error.tolist()
         records.append(BasisMotion(motion, reference.t, result.tau, reference.q, error))
     basis_path = out / "basis.toml"
-    save_basis(basis_path, BasisSet(tuple(records), spec.structure))
+    # Learned under the controller's hold: the manifest says so (hold_rate_Hz).
+    save_basis(basis_path, BasisSet(tuple(records), spec.structure, spec.rate_hz))
     metrics = {
         "spec": str(spec_path),
         "spec_sha256": spec_hash,

@@ -52,7 +52,8 @@ FIGURE_FOLDER = "figures"
 
 #: The order of the methods in the report's tables.
 METHOD_ORDER = (
-    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle"
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "CTM", "ILC", "PD", "oracle",
+    "oracle_instants",
 )  # fmt: skip
 
 #: The demo's figures: file stem and caption, in the report's order.
