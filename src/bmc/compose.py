@@ -163,7 +163,8 @@ class Composition:
     t : numpy.ndarray, shape (M,)
         Real time, s.
     primitive_time : numpy.ndarray, shape (M,)
-        Primitive time of each sample, s.
+        Primitive time at which each sample was evaluated, s (half a period after ``t`` for a
+        table of held records, :func:`compose`).
     tau : numpy.ndarray, shape (M, n_joints)
         Feedforward torque, N·m (eq. 27).
     condition : numpy.ndarray, shape (M,)
