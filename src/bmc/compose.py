@@ -24,7 +24,7 @@ from bmc.motion.primitive import Primitive
 from bmc.numerics.compiled import njit
 from bmc.numerics.interp import stencil
 from bmc.structure import Structure
-from bmc.validation import finite_array, integer
+from bmc.validation import finite_array, integer, number
 
 __all__ = ["Composition", "PTable", "compose", "compose_many", "p_table"]
 
@@ -56,6 +56,10 @@ class PTable:
     friction_coefficients : numpy.ndarray, shape (n_joints, n_functions), optional
         The constants ``θ`` of the structure's friction columns (:mod:`bmc.structure.friction`),
         N·m; given exactly when the structure has them.
+    hold_rate_hz : float, optional
+        The rate the basis records were held at (``BasisSet.hold_rate_hz``), Hz: ``p`` is then
+        that of the continuous torques held torques stand for, and :func:`compose` gives held
+        torques. ``None``: the records were instantaneous torques.
     """
 
     structure: Structure
@@ -65,6 +69,7 @@ class PTable:
     condition: np.ndarray
     errors: ErrorModel | None = None
     friction_coefficients: np.ndarray | None = None
+    hold_rate_hz: float | None = None
 
     def __post_init__(self) -> None:
         t = finite_array("p-table t", self.t, (None,))
@@ -92,6 +97,11 @@ class PTable:
                 "friction_coefficients",
                 finite_array("p-table friction_coefficients", self.friction_coefficients, shape),
             )
+        if self.hold_rate_hz is not None:
+            rate = number(
+                "p-table hold_rate_hz", self.hold_rate_hz, low=0.0, low_open=True, unit="Hz"
+            )
+            object.__setattr__(self, "hold_rate_hz", rate)
         step = (t[-1] - t[0]) / (t.size - 1)
         ideal = t[0] + step * np.arange(t.size)
         object.__setattr__(
@@ -109,6 +119,7 @@ class PTable:
         *,
         errors: ErrorModel | None = None,
         friction_coefficients: np.ndarray | None = None,
+        hold_rate_hz: float | None = None,
     ) -> PTable:
         """A p-table from ``p(t)``: its running integral by composite Simpson.
 
@@ -128,6 +139,8 @@ class PTable:
             How basis-torque errors reach ``p``.
         friction_coefficients : numpy.ndarray, shape (n_joints, n_functions), optional
             As for :class:`PTable`.
+        hold_rate_hz : float, optional
+            The rate the basis records were held at, Hz.
 
         Returns
         -------
@@ -138,7 +151,16 @@ class PTable:
 
         integral = cumulative_simpson(p, x=t, axis=0, initial=0.0)
         series = np.hstack((p, integral))
-        return cls(structure, primitive, t, series, condition, errors, friction_coefficients)
+        return cls(
+            structure,
+            primitive,
+            t,
+            series,
+            condition,
+            errors,
+            friction_coefficients,
+            hold_rate_hz,
+        )
 
     @property
     def p(self) -> np.ndarray:
@@ -172,7 +194,8 @@ class Composition:
     t : numpy.ndarray, shape (M,)
         Real time, s.
     primitive_time : numpy.ndarray, shape (M,)
-        Primitive time of each sample, s.
+        Primitive time at which each sample was evaluated, s (half a period after ``t`` for a
+        table of held records, :func:`compose`).
     tau : numpy.ndarray, shape (M, n_joints)
         Feedforward torque, N·m (eq. 27).
     condition : numpy.ndarray, shape (M,)
@@ -274,7 +297,14 @@ def p_table(
     check_conditioning(t, cond, max_condition)
     errors = ErrorModel(pinv, row_errors(basis))
     return PTable.from_p(
-        structure, basis.primitive, t, p, cond, errors=errors, friction_coefficients=theta
+        structure,
+        basis.primitive,
+        t,
+        p,
+        cond,
+        errors=errors,
+        friction_coefficients=theta,
+        hold_rate_hz=basis.hold_rate_hz,
     )
 
 
@@ -306,6 +336,10 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
     Returns
     -------
     Composition
+        When the table's records were held (``table.hold_rate_hz``), sample ``k`` is the
+        torque to hold over ``[t_k, t_k + 1/rate_hz)``: eq. (27) at ``t_k + 1/(2 rate_hz)``
+        (the last sample, held after the motion, at ``r(T)``); its ``primitive_time`` is where
+        each sample was evaluated.
 
     Raises
     ------
@@ -314,13 +348,15 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
     """
     _check_target(table, target)
     real = real_time_grid(target.duration, rate_hz)
+    # Held records give held torques: each evaluated where it acts, half a period on.
+    acts = real if table.hold_rate_hz is None else np.minimum(real + 0.5 / rate_hz, target.duration)
     fused = None
     if table._uniform:
         fused = table.structure.fused_eq27(
-            target, real, grid_t=table.t, series=table.series, condition=table.condition
+            target, acts, grid_t=table.t, series=table.series, condition=table.condition
         )
     if fused is None:
-        prim = target.primitive_time(real)
+        prim = target.primitive_time(acts)
         at = stencil(table.t, prim)
         stacked = table.structure.stacked_regressors(target, prim)
         tau, condition = _eq27(at.index, at.weight, table.series, table.condition, stacked)

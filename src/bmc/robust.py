@@ -371,6 +371,13 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     )
     coefficients = None if theta is None else theta.reshape(nj, -1)
     table = PTable.from_p(
-        structure, basis.primitive, t, p, cond, errors=errors, friction_coefficients=coefficients
+        structure,
+        basis.primitive,
+        t,
+        p,
+        cond,
+        errors=errors,
+        friction_coefficients=coefficients,
+        hold_rate_hz=basis.hold_rate_hz,
     )
     return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)

@@ -334,7 +334,7 @@ def _condition(name: str, rng: np.random.Generator) -> ConditionResult:
     return ConditionResult(
         name=name, table=table, robust=SimpleNamespace(weight=0.1),
         designed=SimpleNamespace(table=SimpleNamespace(t=table.t, condition=table.condition / 50)),
-        designed_rotor=None, basis_learning={m: SimpleNamespace(record=errors) for m in "ab"},
+        designed_rotor=None, friction=None, basis_learning={m: SimpleNamespace(record=errors) for m in "ab"},
         designed_learning={}, designed_rotor_learning={}, target_learning=target_learning,
         identification=None, cases=cases, learn_s=0.0,
     )  # fmt: skip

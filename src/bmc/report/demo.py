@@ -53,7 +53,7 @@ FIGURE_FOLDER = "figures"
 #: The order of the methods in the report's tables.
 METHOD_ORDER = (
     "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "ILC", "PD",
-    "oracle",
+    "oracle", "oracle_instants",
 )  # fmt: skip
 
 #: The demo's figures: file stem and caption, in the report's order.
