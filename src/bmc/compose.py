@@ -254,6 +254,9 @@ def p_table(
 ) -> PTable:
     """Solve eq. (26), ``p(t) = B(t)^-1 tau_BM(t)``, on a uniform primitive grid.
 
+    With friction columns in the structure, their constants ``θ`` are fitted first
+    (:func:`bmc.basis.fit_friction`) and eq. (26) solves ``B(t) p(t) = tau_BM(t) − F(t) θ``.
+
     Parameters
     ----------
     basis : BasisSet
@@ -263,9 +266,6 @@ def p_table(
         Grid samples on ``[0, T]``, odd is best for Simpson's rule.
     max_condition : float, optional
         Largest acceptable condition number of ``B(t)``; see :data:`MAX_CONDITION`.
-
-    With friction columns in the structure, their constants ``θ`` are fitted first
-    (:func:`bmc.basis.fit_friction`) and eq. (26) solves ``B(t) p(t) = tau_BM(t) − F(t) θ``.
 
     Returns
     -------
