@@ -4,7 +4,6 @@ its conditioning limits.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -488,8 +487,8 @@ def basis_coverage(
     if not motions:
         raise BmcError("basis_coverage: motions: expected at least one motion, got none")
     samples = integer("basis_coverage: samples", samples, low=2)
-    nu, nj = structure.n_unknowns, structure.n_joints
-    required = math.ceil(nu / nj)
+    nu = structure.n_unknowns
+    required = structure.required_motions()
     t = np.linspace(0.0, motions[0].primitive.duration, samples)
     blocks = []
     nonlinear = []

@@ -182,3 +182,13 @@ def test_rotor_basis_with_friction_columns_composes_exactly(rotor):
     basis = _basis(plant, spec.motions, structure)
     assert _worst_error(plant, p_table(basis)) <= EXACT_BOUND
     assert _worst_error(plant, robust_p_table(basis).table) <= EXACT_BOUND
+
+
+def test_friction_columns_need_one_motion_more():
+    from bmc.basis import basis_coverage
+
+    structure = PaperTwoLink(FrictionDictionary())
+    assert PaperTwoLink().required_motions() == 4
+    assert structure.required_motions() == 5
+    assert not basis_coverage(structure, table_i()).suffices
+    assert basis_coverage(structure, [*table_i(), *EXTRA_MOTIONS]).suffices

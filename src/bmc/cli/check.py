@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     cond = table.condition
     worst = int(np.argmax(cond))
     s = basis.structure
-    need = -(-s.n_unknowns // s.n_joints)
+    need = s.required_motions()
     print(
         f"basis: {len(basis.motions)} motions, {s.kind} structure ({s.n_unknowns} unknowns, "
         f"{s.n_joints} joints: needs at least {need} motions), "

@@ -386,13 +386,16 @@ class Envelope:
 
     @property
     def least_motions(self) -> int:
-        """The fewest basis motions: ``ceil(n_unknowns / n_joints)`` (eq. 24's rows per motion).
+        """The fewest basis motions: :meth:`~bmc.structure.Structure.required_motions`.
+
+        ``ceil(n_unknowns / n_joints)`` (eq. 24's rows per motion), one more with friction
+        columns.
 
         Returns
         -------
         int
         """
-        return math.ceil(self.structure.n_unknowns / self.structure.n_joints)
+        return self.structure.required_motions()
 
     def comparison(self) -> tuple[str, tuple[Motion, ...]] | None:
         """The basis the design is compared with, and its label.

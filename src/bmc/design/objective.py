@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -168,11 +167,11 @@ def worst_case_gain(
     if not basis or not targets:
         raise BmcError("worst_case_gain: expected one or more basis motions and targets")
     nj = structure.n_joints
-    if len(basis) * nj < structure.n_unknowns:
+    if len(basis) < structure.required_motions():
         raise BmcError(
             f"worst_case_gain: {len(basis)} basis motions give {len(basis) * nj} equations for "
             f"{structure.n_unknowns} unknowns; expected at least "
-            f"{math.ceil(structure.n_unknowns / nj)} motions"
+            f"{structure.required_motions()} motions"
         )
     samples = integer("samples", samples, low=3)
     sigma = np.ones(nj) if basis_error is None else finite_array("basis_error", basis_error, (nj,))

@@ -41,6 +41,21 @@ class Structure:
         """
         return len(self.unknowns)
 
+    def required_motions(self) -> int:
+        """The fewest basis motions that can determine ``p(t)`` (and the friction constants).
+
+        Each basis motion gives ``n_joints`` equations of eq. (24) per instant:
+        ``ceil(n_unknowns / n_joints)`` determine ``p(t)``, and friction columns need one motion
+        more, whose equations tell friction apart (:func:`bmc.basis.fit_friction`). Whether a
+        given set of that many (or more) motions makes ``B(t)`` regular over ``[0, T]`` is
+        :func:`bmc.basis.basis_coverage`'s question.
+
+        Returns
+        -------
+        int
+        """
+        return -(-self.n_unknowns // self.n_joints) + (self.friction is not None)
+
     def stacked_regressors(self, motion: Motion, t: np.ndarray) -> np.ndarray:
         """Return ``[N_x1(t) | N_x2(t)]`` of eq. (19), side by side, at primitive times ``t``.
 

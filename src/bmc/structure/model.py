@@ -42,7 +42,7 @@ flipping the sign of ``s`` flips ``Y_M`` and the viscous and Coulomb columns but
 ``Y_g``, and the linear time scale separates ``alpha²``, ``alpha`` and ``1``.
 
 A basis set then needs at least ``ceil(n_unknowns / n_joints)`` motions with linear time scales
-(:meth:`ModelStructure.required_motions`); :func:`bmc.basis.basis_coverage` says whether given basis
+(:meth:`Structure.required_motions`); :func:`bmc.basis.basis_coverage` says whether given basis
 motions make ``B(t)`` of eq. (25) well conditioned over ``[0, T]``.
 
 Pinocchio is imported lazily, only when a :class:`ModelStructure` is built.
@@ -50,7 +50,6 @@ Pinocchio is imported lazily, only when a :class:`ModelStructure` is built.
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -383,19 +382,6 @@ class ModelStructure(Structure):
             "viscous": n if self.viscous else 0,
             "coulomb": n if self.coulomb else 0,
         }
-
-    def required_motions(self) -> int:
-        """The fewest basis motions that can determine ``p(t)``: ``ceil(n_unknowns / n_joints)``.
-
-        Each basis motion gives ``n_joints`` equations of eq. (24) per instant. Whether a given
-        set of that many (or more) motions makes ``B(t)`` regular over ``[0, T]`` is
-        :func:`bmc.basis.basis_coverage`'s question.
-
-        Returns
-        -------
-        int
-        """
-        return math.ceil(self.n_unknowns / self.n_joints)
 
     def stacked_regressors(self, motion: Motion, t: np.ndarray) -> np.ndarray:
         """Return ``[N_x1(t) | N_x2(t)]`` of eq. (19) at primitive times ``t``.
