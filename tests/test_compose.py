@@ -150,6 +150,6 @@ def test_basis_set_validation(arm, paper_basis):
     with pytest.raises(BmcError, match="unique"):
         BasisSet(paper_basis.motions[:1] * 2)
     three = Motion(PRIMITIVE, (1.0, 1.0, 1.0), (0.0, 0.0, 0.0), Linear(1.0), "three")
-    rec = BasisMotion(three, np.linspace(0, 2, 11), np.zeros((11, 3)))
+    rec = BasisMotion(three, np.linspace(0, 2, 201), np.zeros((201, 3)))
     with pytest.raises(BmcError, match="3 joints"):
         BasisSet((rec,))

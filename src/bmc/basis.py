@@ -19,6 +19,8 @@ from bmc.validation import finite_array, integer, number
 __all__ = [
     "DEFAULT_GRID_SAMPLES",
     "MAX_CONDITION",
+    "MAX_TORQUE_NM",
+    "MIN_RECORD_RATE_HZ",
     "PATH_TOLERANCE_RAD",
     "BasisMotion",
     "BasisSet",
@@ -26,6 +28,7 @@ __all__ = [
     "ErrorModel",
     "basis_coverage",
     "basis_system",
+    "beyond_basis",
     "check_conditioning",
     "fit_friction",
     "friction_system",
@@ -45,6 +48,17 @@ MAX_CONDITION = 1e6
 #: Largest deviation of a basis record's joint angles from its motion, rad (about 3 degrees): a
 #: learned motion tracks to milliradians, so more means the data belong to another motion.
 PATH_TOLERANCE_RAD = 0.05
+
+#: Slowest sample rate of a basis record, Hz (its largest step at most ``1 / 50`` s). Records are
+#: interpolated by cubic stencils, whose error falls as the fourth power of the step: exact
+#: torques of Table I sampled at 10, 50, 100 Hz compose Table II to 8e-3, 2.5e-5, 1.2e-6 of
+#: peak. At 50 Hz that is 40 times below the ~1e-3 of a learned torque's own error.
+MIN_RECORD_RATE_HZ = 50.0
+
+#: Largest torque magnitude a record may hold, N·m: ten times the largest joint torques of
+#: industrial arms (~1e4 N·m at the base of a 2-tonne payload robot); beyond it the value is a
+#: typo or a unit error, and its square would overflow the solves of eq. (26).
+MAX_TORQUE_NM = 1e5
 
 # Time columns may miss [0, r(T)] by this much, s: a logged time printed to the microsecond.
 _COVER_SLACK_S = 1e-6
@@ -90,7 +104,21 @@ class BasisMotion:
                 f"{label}: t_s must cover [0, {end:.6g}] s (the motion's r(T)), "
                 f"covers [{t[0]:.6g}, {t[-1]:.6g}] s"
             )
+        step = float(np.max(np.diff(t)))
+        if step > 1.0 / MIN_RECORD_RATE_HZ * (1.0 + 1e-9):
+            i = int(np.argmax(np.diff(t))) + 1
+            raise BmcError(
+                f"{label}: t_s steps by {step:.6g} s at row {i} ({1.0 / step:.3g} Hz); expected "
+                f"records at {MIN_RECORD_RATE_HZ:g} Hz or faster (steps <= "
+                f"{1.0 / MIN_RECORD_RATE_HZ:g} s) for composition's interpolation"
+            )
         tau = finite_array(f"{label}: tau", self.tau, (t.size, self.motion.n_joints))
+        if np.max(np.abs(tau)) > MAX_TORQUE_NM:
+            row, joint = np.unravel_index(int(np.argmax(np.abs(tau))), tau.shape)
+            raise BmcError(
+                f"{label}: tau{joint + 1}_Nm = {tau[row, joint]:.6g} at t = {t[row]:.6g} s; "
+                f"expected |torque| <= {MAX_TORQUE_NM:g} N·m"
+            )
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "tau", tau)
         if self.tau_error is not None:
@@ -392,6 +420,49 @@ def sampled_speeds(motions: Sequence[Motion], *, samples: int = 401) -> np.ndarr
     motions = list(motions)
     t = np.linspace(0.0, motions[0].primitive.duration, samples)
     return np.max([np.abs(m.at_primitive_time(t).qd).max(axis=0) for m in motions], axis=0)
+
+
+def beyond_basis(basis: BasisSet, target: Motion) -> list[tuple[str, float]]:
+    """Where ``target`` leaves what the basis motions sample: each joint's scale and speed.
+
+    Composition is exact for any motion of the class when the structure and the torques are,
+    but learned torques and friction columns carry what the basis motions sampled: a target
+    that moves a joint farther or faster extrapolates them (a target in degrees typed as scales
+    goes ~57 times beyond). Joint postures are not compared: the structure's ``N_x`` carries
+    them exactly, and ``p(t)`` does not depend on them.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The basis set.
+    target : Motion
+        A motion of its class.
+
+    Returns
+    -------
+    list of (str, float)
+        One line and its factor (target over basis, > 1) per joint and quantity beyond the
+        basis, largest factor first; empty when the target stays within.
+    """
+    motions = [b.motion for b in basis.motions]
+    found = []
+    quantities = (
+        ("|scale|", "", np.max([np.abs(m.scales) for m in motions], axis=0), np.abs(target.scales)),
+        ("speed", " rad/s", sampled_speeds(motions), sampled_speeds([target])),
+    )
+    for what, unit, have, need in quantities:
+        for j, (h, n) in enumerate(zip(have, need, strict=True), start=1):
+            # 1e-9 relative: a target on a basis motion's own path reaches it to rounding.
+            if n > h * (1.0 + 1e-9):
+                factor = n / h if h > 0 else np.inf
+                found.append(
+                    (
+                        f"joint {j} {what} {n:.4g}{unit} is {factor:.3g}x the largest the basis "
+                        f"samples ({h:.4g}{unit})",
+                        float(factor),
+                    )
+                )
+    return sorted(found, key=lambda item: -item[1])
 
 
 def check_conditioning(t: np.ndarray, condition: np.ndarray, max_condition: float = MAX_CONDITION):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,7 +27,31 @@ from bmc.numerics.interp import stencil
 from bmc.structure import Structure
 from bmc.validation import finite_array, integer, number
 
-__all__ = ["Composition", "PTable", "compose", "compose_many", "p_table"]
+__all__ = [
+    "MAX_RATE_HZ",
+    "MAX_SAMPLES",
+    "MIN_SAMPLES",
+    "Composition",
+    "PTable",
+    "compose",
+    "compose_many",
+    "p_table",
+]
+
+#: Fastest output rate :func:`compose` gives, Hz. Torque loops of industrial drives run at
+#: 8-40 kHz; a feedforward sampled faster than 100 kHz holds nothing a drive could use.
+MAX_RATE_HZ = 1e5
+
+#: Fewest samples of a composed torque: fewer cannot represent the motion (a motion of the
+#: class starts and ends at rest and moves between).
+MIN_SAMPLES = 10
+
+#: Most samples of a composed torque: 2.8 h of motion at 1 kHz, 80 MB per joint as float64.
+MAX_SAMPLES = 10_000_000
+
+# Samples evaluated at once on the general path: bounds its (chunk, n_joints, 2 n_unknowns)
+# regressor array (48 MB for six joints and 90 unknowns).
+_CHUNK = 1 << 15
 
 # A grid whose samples lie within this fraction of a step of t_0 + k h is uniform: linspace
 # misplaces them by rounding (~1e-16), and weights computed from k h then agree with those of the
@@ -347,6 +372,14 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
         If the target is not composable from this table.
     """
     _check_target(table, target)
+    rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+    samples = math.floor(target.duration * rate_hz) + 1
+    if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
+        raise BmcError(
+            f"rate_hz: {rate_hz:g} Hz over the target's {target.duration:.6g} s gives {samples} "
+            f"samples; expected {MIN_SAMPLES} to {MAX_SAMPLES:.0e} (another rate, or a target of "
+            "another duration)"
+        )
     real = real_time_grid(target.duration, rate_hz)
     # Held records give held torques: each evaluated where it acts, half a period on.
     acts = real if table.hold_rate_hz is None else np.minimum(real + 0.5 / rate_hz, target.duration)
@@ -357,15 +390,30 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
         )
     if fused is None:
         prim = target.primitive_time(acts)
-        at = stencil(table.t, prim)
-        stacked = table.structure.stacked_regressors(target, prim)
-        tau, condition = _eq27(at.index, at.weight, table.series, table.condition, stacked)
+        parts = [
+            _general_eq27(table, target, prim[k : k + _CHUNK]) for k in range(0, prim.size, _CHUNK)
+        ]
+        tau = np.concatenate([tau for tau, _ in parts])
+        condition = np.concatenate([cond for _, cond in parts])
     else:
         prim, tau, condition = fused
     if table.structure.friction is not None:
         qd = target.at_primitive_time(prim).qd
         tau = tau + table.structure.friction.torque(table.friction_coefficients, qd)
+    if not np.all(np.isfinite(tau)):
+        raise OutsideClassError(
+            f"target {target.name!r}: its composed torque is not finite (scales "
+            f"{np.round(target.scales, 6).tolist()}, duration {target.duration:.6g} s): the target "
+            "is far outside what the basis set samples"
+        )
     return Composition(target, real, prim, tau, condition)
+
+
+def _general_eq27(table: PTable, target: Motion, prim: np.ndarray):
+    """Eq. (27) at primitive times ``prim`` by the structure's regressors: ``(tau, condition)``."""
+    at = stencil(table.t, prim)
+    stacked = table.structure.stacked_regressors(target, prim)
+    return _eq27(at.index, at.weight, table.series, table.condition, stacked)
 
 
 def compose_many(

@@ -58,7 +58,20 @@ from bmc.errors import BmcError
 from bmc.numerics.filtering import zero_phase_lowpass
 from bmc.validation import finite_array, integer, set_fields
 
-__all__ = ["RobustSettings", "RobustTable", "robust_p_table"]
+__all__ = [
+    "INCONSISTENT_LEVEL",
+    "RobustSettings",
+    "RobustTable",
+    "inconsistent_motion",
+    "relative_cv_error",
+    "robust_p_table",
+]
+
+#: Leave-one-motion-out error, relative to the RMS of the basis torques, above which a basis
+#: is inconsistent (a motion's torque the others cannot explain): 10 %. The demo's learned
+#: bases, in every condition, structure error included, stay at or below 6.3 %; one motion's
+#: torque scaled by 1.2 raises it to 12-16 %, by 2 to 41-55 %, by 10 to 96-155 %.
+INCONSISTENT_LEVEL = 0.1
 
 
 @dataclass(frozen=True)
@@ -130,6 +143,9 @@ class RobustTable:
         The candidates.
     cv_error : numpy.ndarray, shape (K,)
         Leave-one-motion-out RMS error of each candidate, N·m (weighted as the fit).
+    motion_cv_error : numpy.ndarray, shape (n_motions,)
+        At the chosen weight, each basis motion's RMS error when composed from the others, N·m
+        (weighted as the fit): a motion whose torque the others cannot explain stands out.
     coefficients : numpy.ndarray, shape (n_unknowns,)
         ``c``: eq. (22)'s constants fitted to the basis torques.
     scale : numpy.ndarray, shape (n_unknowns,)
@@ -140,6 +156,7 @@ class RobustTable:
     weight: float
     weights: np.ndarray
     cv_error: np.ndarray
+    motion_cv_error: np.ndarray
     coefficients: np.ndarray
     scale: np.ndarray
 
@@ -352,6 +369,8 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
             sq[k] += np.sum((w[:, None] * res * rw[held]) ** 2)
     cv = np.sqrt(sq / (w.size * every.size))
     best = int(np.argmin(cv))
+    scored = (w[:, None] * residuals[best] * rw[None, :]) ** 2
+    motion_cv = np.sqrt(scored.reshape(w.size, -1, nj).mean(axis=(0, 2)))
 
     model_error = _unexplained(residuals[best], sigma, nj)
 
@@ -380,4 +399,57 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         friction_coefficients=coefficients,
         hold_rate_hz=basis.hold_rate_hz,
     )
-    return RobustTable(table, settings.weights[best], np.array(settings.weights), cv, c, scale)
+    return RobustTable(
+        table, settings.weights[best], np.array(settings.weights), cv, motion_cv, c, scale
+    )
+
+
+def relative_cv_error(basis: BasisSet, robust: RobustTable) -> float:
+    """The chosen weight's leave-one-motion-out error over the RMS of the basis torques.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        The basis set ``robust`` was computed from.
+    robust : RobustTable
+        Its robust p-table.
+
+    Returns
+    -------
+    float
+        Dimensionless; above :data:`INCONSISTENT_LEVEL` the basis is inconsistent.
+    """
+    rms = np.sqrt(np.mean(np.concatenate([b.tau for b in basis.motions]) ** 2))
+    return float(np.min(robust.cv_error) / rms) if rms > 0 else 0.0
+
+
+def inconsistent_motion(basis: BasisSet, settings: RobustSettings | None = None):
+    """The basis motion without which the others are most consistent, and their level then.
+
+    Each motion in turn is left out and the others' :func:`relative_cv_error` computed: the
+    motion whose absence lowers it most is the one the others cannot explain. It costs one
+    robust p-table per motion.
+
+    Parameters
+    ----------
+    basis : BasisSet
+        Three or more basis motions.
+    settings : RobustSettings, optional
+        As for :func:`robust_p_table`.
+
+    Returns
+    -------
+    name : str
+        The motion.
+    level : float
+        The others' relative error without it.
+    """
+    levels = []
+    for i in range(len(basis.motions)):
+        rest = replace(basis, motions=basis.motions[:i] + basis.motions[i + 1 :])
+        try:
+            levels.append(relative_cv_error(rest, robust_p_table(rest, settings)))
+        except BmcError:  # the others alone are degenerate: this motion is needed
+            levels.append(np.inf)
+    best = int(np.argmin(levels))
+    return basis.motions[best].motion.name, float(levels[best])

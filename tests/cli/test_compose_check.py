@@ -348,15 +348,20 @@ def test_check_reports_friction_columns_and_flags_a_faster_target(tmp_path, caps
     manifest = tmp_path / "basis" / "basis.toml"
     save_basis(manifest, basis)
     slow = table_ii()[1]
-    fast = dataclasses.replace(slow, scales=tuple(2.0 * x for x in slow.scales), name="fast")
+    for name, factor in (("fast", 3.0), ("faster", 1.3)):
+        scaled = dataclasses.replace(slow, scales=tuple(factor * x for x in slow.scales), name=name)
+        save_target(tmp_path / f"{name}.toml", scaled)
     save_target(tmp_path / "slow.toml", slow)
-    save_target(tmp_path / "fast.toml", fast)
     check = ("check", "--basis", manifest, "--solver", "plain", "--target")
     code, out, _ = _run(capsys, *check, tmp_path / "slow.toml")
     assert code == 0
     assert "friction columns: 40 constants (20 per joint)" in out
-    assert "within the sampled range" in out
+    assert "within what the basis samples" in out
+    # Three times the scales: joint 2's 3.6 is 2.57x the basis' largest 1.4, past check's 2x.
     code, out, _ = _run(capsys, *check, tmp_path / "fast.toml")
-    assert code == 0 and "warning: target joint" in out and "extrapolated" in out
-    code, out, _ = _run(capsys, *check, tmp_path / "fast.toml", "--strict")
+    assert code == 1 and "warning: target 'fast': joint 2 |scale| 3.6 is 2.57x" in out
+    # 1.3 times: joint 2's 1.56 is 1.11x: a warning, exit 1 only under --strict.
+    code, out, _ = _run(capsys, *check, tmp_path / "faster.toml")
+    assert code == 0 and "warning: target 'faster': joint 2 |scale| 1.56 is 1.11x" in out
+    code, out, _ = _run(capsys, *check, tmp_path / "faster.toml", "--strict")
     assert code == 1

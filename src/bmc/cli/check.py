@@ -6,15 +6,21 @@ import argparse
 
 import numpy as np
 
-from bmc.basis import MAX_CONDITION, basis_system, fit_friction, friction_system, sampled_speeds
+from bmc.basis import MAX_CONDITION, basis_system, beyond_basis, fit_friction, friction_system
 from bmc.cli.solver import solver_table
 from bmc.compose import compose, p_table
 from bmc.errors import BmcError
 from bmc.files.basis import load_basis
 from bmc.files.target import load_target
+from bmc.robust import INCONSISTENT_LEVEL, inconsistent_motion, relative_cv_error
 from bmc.uncertainty import amplification, band, scaled_condition
 
-__all__ = ["run"]
+__all__ = ["FAR_FACTOR", "run"]
+
+#: How far beyond the basis' scales or speeds a target may go before ``bmc check`` exits 1: 2x.
+#: Beyond, the learned torques and fitted constants are extrapolated over more than the range
+#: they were learned on; ``--strict`` exits 1 at any excess.
+FAR_FACTOR = 2.0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -28,8 +34,9 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 when the basis (and the target, if given) is composable, 1 when not, and 1 under
-        ``--strict`` when the target's joint speeds leave the range the friction columns sampled.
+        0 when the basis (and the target, if given) is composable, 1 when not, and 1 when the
+        target goes beyond :data:`FAR_FACTOR` times the basis' scales or joint speeds (under
+        ``--strict``, beyond them at all).
     """
     basis = load_basis(args.basis)
     table = p_table(basis, max_condition=np.inf)
@@ -55,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
             f"basis: degenerate (cond {cond[worst]:.3g} > {MAX_CONDITION:.3g}); "
             "nothing is composable"
         )
-    solved, robust = None, None
+    solved, robust, consistent = None, None, True
     if ok:
         solved, robust = solver_table(basis, args.solver, args.basis)
         if robust is not None:
@@ -72,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
                 f"robust composition: weight {robust.weight:.3g} N·m by leave-one-motion-out "
                 f"cross-validation (error {robust.cv_error.min():.3g} N·m){edge}"
             )
+            consistent = _consistent(basis, robust)
     if args.target is not None:
         target = load_target(args.target, basis.primitive)
         if not ok:
@@ -86,9 +94,8 @@ def run(args: argparse.Namespace) -> int:
             f"target {target.name!r}: composable; duration {target.duration:.6g} s, "
             f"max cond B along it {plain.condition.max():.4g}"
         )
-        outside = s.friction is not None and not _speeds_inside(basis, target)
-        if outside and args.strict:
-            return 1
+        factor = _beyond(basis, target)
+        far = factor > FAR_FACTOR or (factor > 1.0 and args.strict)
         tables = [("plain eq. (26)", table)]
         if robust is not None:
             tables.append(("robust", solved))
@@ -105,7 +112,9 @@ def run(args: argparse.Namespace) -> int:
                 half = band(tab, comp)
                 line += f"; 90 % band median {np.median(half):.3g} N·m, max {half.max():.3g} N·m"
             print(line)
-    return 0 if ok else 1
+        if far:
+            return 1
+    return 0 if ok and consistent else 1
 
 
 def _friction_line(basis, t: np.ndarray) -> None:
@@ -120,23 +129,27 @@ def _friction_line(basis, t: np.ndarray) -> None:
     print(f"friction columns: {nj * k} constants ({k} per joint) beside p(t); {found}")
 
 
-def _speeds_inside(basis, target) -> bool:
-    """Print the joint speeds the basis samples against the target's; whether all lie inside."""
-    sampled = sampled_speeds([b.motion for b in basis.motions])
-    reached = sampled_speeds([target])
-    inside = True
-    for j, (have, need) in enumerate(zip(sampled, reached, strict=True), start=1):
-        # 1e-9 relative: a target on a basis motion's own path reaches its speed to rounding.
-        if need > have * (1.0 + 1e-9):
-            inside = False
-            print(
-                f"warning: target joint {j} reaches {need:.4g} rad/s, beyond the {have:.4g} "
-                f"rad/s the basis samples ({need / have:.3g}x): its friction there is "
-                "extrapolated"
-            )
-    if inside:
-        print(
-            "target joint speeds within the sampled range: "
-            + ", ".join(f"{n:.3g} <= {h:.3g} rad/s" for n, h in zip(reached, sampled, strict=True))
-        )
-    return inside
+def _beyond(basis, target) -> float:
+    """Print where the target leaves what the basis samples; the largest factor (1 inside)."""
+    found = beyond_basis(basis, target)
+    for line, _ in found:
+        print(f"warning: target {target.name!r}: {line}: extrapolated")
+    if not found:
+        print(f"target {target.name!r}: scales and joint speeds within what the basis samples")
+    return found[0][1] if found else 1.0
+
+
+def _consistent(basis, robust) -> bool:
+    """Print whether the basis motions explain one another; name the one they cannot."""
+    level = relative_cv_error(basis, robust)
+    if level <= INCONSISTENT_LEVEL:
+        return True
+    line = (
+        f"basis: inconsistent: the leave-one-motion-out error is {level:.1%} of the basis "
+        f"torques' RMS (limit {INCONSISTENT_LEVEL:.0%})"
+    )
+    if len(basis.motions) >= 3:
+        name, without = inconsistent_motion(basis)
+        line += f"; without motion {name!r} it is {without:.1%}: its torque is the one to check"
+    print(line)
+    return False

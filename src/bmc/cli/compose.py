@@ -40,19 +40,32 @@ def run(args: argparse.Namespace) -> int:
     if interpret:
         os.environ["NUMBA_DISABLE_JIT"] = "1"
     try:
+        from bmc.basis import beyond_basis
         from bmc.cli.solver import solver_table
         from bmc.compose import compose
-        from bmc.files.basis import load_basis
+        from bmc.files.atomic import refuse_overwriting
+        from bmc.files.basis import basis_files, load_basis
         from bmc.files.columns import write_torque
         from bmc.files.target import load_target
+        from bmc.robust import INCONSISTENT_LEVEL, relative_cv_error
     finally:
         if interpret:  # read at import; a process this one starts decides for itself
             del os.environ["NUMBA_DISABLE_JIT"]
 
     basis = load_basis(args.basis)
     target = load_target(args.target, basis.primitive)
+    refuse_overwriting(args.out, [args.target, *basis_files(args.basis)])
     table, robust = solver_table(basis, args.solver, args.basis)
+    if robust is not None and relative_cv_error(basis, robust) > INCONSISTENT_LEVEL:
+        print(
+            f"bmc: warning: {args.basis}: the basis motions do not explain one another "
+            f"(leave-one-motion-out error {relative_cv_error(basis, robust):.1%} of their "
+            f"torques, limit {INCONSISTENT_LEVEL:.0%}); bmc check names the motion",
+            file=sys.stderr,
+        )
     comp = compose(table, target, args.rate)
+    for line, _ in beyond_basis(basis, target):
+        print(f"bmc: warning: target {target.name!r}: {line}: extrapolated", file=sys.stderr)
     extra = {}
     if args.band:
         from bmc.uncertainty import band  # scipy.stats: only when the band is asked for

@@ -131,7 +131,8 @@ def _add_check(sub) -> None:
     p.add_argument(
         "--strict",
         action="store_true",
-        help="exit 1 when the target's joint speeds leave the range the friction columns sampled",
+        help="exit 1 when the target's scales or joint speeds go at all beyond the basis' "
+        "(without it: beyond twice them)",
     )
     _solver_argument(p)
 

@@ -30,7 +30,7 @@ from bmc.structure import (
     TimeScaleOnly,
 )
 
-__all__ = ["file_reference", "load_basis", "save_basis"]
+__all__ = ["basis_files", "file_reference", "load_basis", "save_basis"]
 
 
 def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
@@ -138,6 +138,24 @@ def _structure_table(structure: Structure, written_at: Path) -> dict | None:
         table["friction_columns"] = True
         table["friction_speeds_rad_s"] = list(structure.friction.speeds_rad_s)
     return table
+
+
+def basis_files(path: str | os.PathLike) -> tuple[Path, ...]:
+    """The files a basis manifest reads: itself and each motion's CSV.
+
+    Parameters
+    ----------
+    path : path-like
+        A manifest that :func:`load_basis` reads.
+
+    Returns
+    -------
+    tuple of pathlib.Path
+    """
+    path = Path(path)
+    motions = _load_toml(path).get("motion", [])
+    data = [m.get("data") for m in motions if isinstance(m, dict)]
+    return (path, *(path.parent / d for d in data if isinstance(d, str)))
 
 
 def load_basis(path: str | os.PathLike) -> BasisSet:

@@ -69,7 +69,7 @@ _ERROR_FIELDS = (
     "model_error",
     "form_misfit",
 )
-_ROBUST_FIELDS = ("weights", "cv_error", "coefficients", "scale")
+_ROBUST_FIELDS = ("weights", "cv_error", "motion_cv_error", "coefficients", "scale")
 
 
 def cache_path(manifest: str | os.PathLike, solver: str) -> Path:
