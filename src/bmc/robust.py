@@ -54,7 +54,7 @@ from bmc.basis import (
     row_errors,
 )
 from bmc.compose import PTable
-from bmc.errors import BmcError
+from bmc.errors import BmcError, DegenerateBasisError
 from bmc.numerics.filtering import zero_phase_lowpass
 from bmc.validation import finite_array, integer, set_fields
 
@@ -337,6 +337,13 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         )
     if len(basis.motions) < 2:
         raise BmcError("robust composition: expected two or more basis motions to cross-validate")
+    if structure.friction is not None and len(basis.motions) < structure.required_motions():
+        # The joint fit could fill them in from eq. (22)'s form alone; the rule is the plain
+        # solve's, so that one basis set is refused or accepted by both solvers alike.
+        raise DegenerateBasisError(
+            f"basis set: {len(basis.motions)} motions for friction columns, which need "
+            f"{structure.required_motions()}; add basis motions"
+        )
     if settings.prefilter_hz is not None:
         basis = _prefiltered(basis, settings.prefilter_hz)
     nj = structure.n_joints

@@ -6,6 +6,7 @@ import csv
 import io
 import math
 import os
+import re
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -25,6 +26,9 @@ __all__ = [
     "write_csv",
     "write_torque",
 ]
+
+# A column name as bmc writes them (t_s, q1_rad, tau1_Nm, band1_Nm) or a user might.
+_COLUMN_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,31}")
 
 
 def joint_columns(stem: str, unit: str, n_joints: int) -> list[str]:
@@ -151,7 +155,7 @@ def read_csv(path: str | os.PathLike, required: Iterable[str]) -> dict[str, np.n
     if missing:
         raise FileFormatError(
             f"{path}: missing column '{missing[0]}'; expected columns {', '.join(required)}, "
-            f"found {', '.join(header)}"
+            f"{_found(header)}"
         )
     index = {c: header.index(c) for c in required}
     out = {c: np.empty(len(rows) - 1) for c in required}
@@ -192,6 +196,13 @@ def read_header(path: str | os.PathLike) -> list[str]:
     """
     rows = _rows(Path(path))
     return [h.strip() for h in rows[0]] if rows else []
+
+
+def _found(header: list[str]) -> str:
+    """What the first line holds, for a message: its names when it is a header, never content."""
+    if len(header) <= 20 and all(_COLUMN_NAME.fullmatch(h) for h in header):
+        return f"found {', '.join(header)}"
+    return f"found a first line of {len(header)} fields that is not a header of column names"
 
 
 def _rows(path: Path) -> list[list[str]]:

@@ -70,10 +70,19 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
     tables = doc.get("motion", "tables")
     doc.done()
     try:
-        limit = ctl.get("torque_limit_Nm", "numbers", "N·m, one per joint", required=False)
+        motions = []
+        for i, t in enumerate(tables):
+            name = t.get("name", "string", "a motion name")
+            motions.append(_motion(t, primitive, f"{path} motion[{i}] {name!r}", name))
+            t.done()
+        # One gain per joint of the motions: a short list is named itself, not its partner.
+        n = motions[0].n_joints if motions else None
+        limit = ctl.get(
+            "torque_limit_Nm", "numbers", "N·m, one per joint", required=False, length=n
+        )
         controller = HybridController(
-            ctl.get("kv", "numbers", "K_v, N·m·s/rad"),
-            ctl.get("kp", "numbers", "K_p, N·m/rad"),
+            ctl.get("kv", "numbers", "K_v, N·m·s/rad, one per joint", length=n),
+            ctl.get("kp", "numbers", "K_p, N·m/rad, one per joint", length=n),
             limit,
         )
         rate = ctl.get("rate_Hz", "number", "Hz", default=1000.0, required=False)
@@ -87,11 +96,6 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
                     settings[key] = value
             lrn.done()
         learner = Learner(law, LearnerSettings(torque_limit=limit, **settings))
-        motions = []
-        for i, t in enumerate(tables):
-            name = t.get("name", "string", "a motion name")
-            motions.append(_motion(t, primitive, f"{path} motion[{i}] {name!r}", name))
-            t.done()
         structure = _structure(structure_table, motions, path, folder)
         return IlcSpec(
             primitive, tuple(motions), controller, rate, learner, _source(text), structure
