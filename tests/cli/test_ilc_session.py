@@ -44,7 +44,9 @@ def _robot_trial(plant, ref, ff, trial, path: Path, velocities=True) -> None:
     log = plant.run_trial(
         ref, ff, load_spec(path.parent / "state" / "spec.toml").controller, trial=trial
     )
-    cols = {"t_s": log.t, "q1_rad": log.q[:, 0], "q2_rad": log.q[:, 1]}
+    # The runner echoes the trial number of the feedforward it ran.
+    cols = {"t_s": log.t, "trial": np.full(log.t.size, trial), "q1_rad": log.q[:, 0],
+            "q2_rad": log.q[:, 1]}  # fmt: skip
     if velocities:
         cols.update(qd1_rad_s=log.qd[:, 0], qd2_rad_s=log.qd[:, 1])
     write_csv(path, cols)
@@ -62,7 +64,7 @@ def test_init_writes_reference_and_first_feedforward(session):
         (state / "reference.csv").read_text().startswith("t_s,q1_rad,q2_rad,qd1_rad_s,qd2_rad_s\n")
     )
     ff = state / "feedforward_000.csv"
-    assert ff.read_text().startswith("t_s,tau1_Nm,tau2_Nm\n")
+    assert ff.read_text().startswith("t_s,tau1_Nm,tau2_Nm,trial\n0.0,0.0,0.0,0\n")
     np.testing.assert_array_equal(_feedforward(ff), 0.0)
 
 
@@ -119,7 +121,9 @@ def _good_log(tmp_path, state) -> dict[str, np.ndarray]:
     plant = demo_plant("paper", 0)
     ref = _reference(state)
     _robot_trial(plant, ref, _feedforward(state / "feedforward_000.csv"), 0, tmp_path / "good.csv")
-    return read_csv(tmp_path / "good.csv", ["t_s", "q1_rad", "q2_rad", "qd1_rad_s", "qd2_rad_s"])
+    return read_csv(
+        tmp_path / "good.csv", ["t_s", "trial", "q1_rad", "q2_rad", "qd1_rad_s", "qd2_rad_s"]
+    )
 
 
 def _drop(cols, rows):

@@ -157,7 +157,8 @@ def test_session_round_trip_of_a_named_motion(tmp_path):
     first = init_session(spec_path, state, motion=NAME)
     assert json.loads((state / "state.json").read_text())["meta"]["motion"] == NAME
     ref = read_csv(state / "reference.csv", ["t_s", "q1_rad", "q2_rad"])
-    write_csv(tmp_path / "log.csv", ref)  # a robot that tracks the reference exactly
+    # A robot that tracks the reference exactly, echoing the feedforward's trial number.
+    write_csv(tmp_path / "log.csv", {**ref, "trial": np.zeros(ref["t_s"].size, dtype=int)})
     report = step_session(state, tmp_path / "log.csv")
     assert report.trial == 0 and first.exists() and report.next_feedforward.exists()
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 
 from bmc.files import session
@@ -22,7 +23,9 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0: the session's files are written (errors raise :class:`~bmc.errors.BmcError`).
+        0: the session's files are written; 1: the log was taken but learning stopped as
+        diverged (one ``bmc: error:`` line says so; no learned feedforward). Errors raise
+        :class:`~bmc.errors.BmcError`.
     """
     if args.ilc_command == "init":
         first = session.init_session(args.spec, args.state, args.motion)
@@ -36,6 +39,13 @@ def run(args: argparse.Namespace) -> int:
     )
     if report.status == "running":
         print(f"next: run trial {report.trial + 1} with {report.next_feedforward}")
+    elif report.next_feedforward is None:
+        # The same rule as `bmc learn`: learning that diverged is a failed run, exit 1.
+        print(
+            f"bmc: error: learning failed: {report.message}; no learned feedforward",
+            file=sys.stderr,
+        )
+        return 1
     else:
         print(f"{report.message}; learned feedforward: {report.next_feedforward}")
     return 0

@@ -30,8 +30,12 @@ def _ff_name(trial: int) -> str:
     return f"feedforward_{trial:03d}.csv"
 
 
-def _write_torque(path: Path, t: np.ndarray, tau: np.ndarray) -> None:
-    write_csv(path, {"t_s": t, **joint_table("tau", "Nm", tau)})
+def _write_torque(path: Path, t: np.ndarray, tau: np.ndarray, trial: int | None = None) -> None:
+    # A session's feedforward carries its trial number last, for the robot's log to echo.
+    cols = {"t_s": t, **joint_table("tau", "Nm", tau)}
+    if trial is not None:
+        cols["trial"] = np.full(t.size, trial)
+    write_csv(path, cols)
 
 
 def _read_torque(path: Path, t: np.ndarray, n_joints: int) -> np.ndarray:
@@ -51,6 +55,7 @@ def save_state(
     *,
     meta: dict | None = None,
     prune: bool = True,
+    trial_column: bool = False,
 ) -> None:
     """Write a learner state as plain files: ``feedforward_KKK.csv`` and ``state.json``.
 
@@ -72,11 +77,14 @@ def save_state(
     prune : bool
         Delete feedforward files the state no longer names (a simulated run's checkpoint); a real
         robot's session keeps them all as its history.
+    trial_column : bool
+        Add a ``trial`` column (the next trial's number, on every row) to the feedforward file:
+        a real robot's log echoes it, which ties the log to the feedforward it ran.
     """
     folder = Path(folder)
     t = np.asarray(t, dtype=float)
     current = _ff_name(state.trial)
-    _write_torque(folder / current, t, state.tau)
+    _write_torque(folder / current, t, state.tau, state.trial if trial_column else None)
     doc = {
         "format": _STATE_FORMAT,
         "version": _STATE_VERSION,

@@ -93,12 +93,16 @@ def write_csv(path: str | os.PathLike, columns: dict[str, np.ndarray]) -> None:
         Destination.
     columns : dict of str to numpy.ndarray, each shape (N,)
         Column name to values; written with 17 significant digits, which read back to the same
-        double exactly (a resumed learning run continues bit for bit).
+        double exactly (a resumed learning run continues bit for bit). Integer columns (a trial
+        number) are written as integers.
     """
     names = list(columns)
-    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    values = [np.asarray(columns[n]) for n in names]
+    values = [v if v.dtype.kind in "iu" else v.astype(float) for v in values]
     lines = [",".join(names)]
-    lines.extend(",".join(map(repr, row.tolist())) for row in data)
+    lines.extend(
+        ",".join(map(repr, row)) for row in zip(*(v.tolist() for v in values), strict=True)
+    )
     atomic_write(path, "\n".join(lines) + "\n")
 
 

@@ -22,6 +22,7 @@ from bmc.files.columns import (
     write_csv,
 )
 from bmc.files.spec import load_spec
+from bmc.ilc.learner import LearnerState, LearnerStatus
 from bmc.ilc.record import TrialErrors
 from bmc.trial import Reference
 
@@ -36,6 +37,9 @@ _ERRORS = "errors.csv"
 _LEARNED = "learned.csv"
 # Log times are printed to the microsecond; a time base off by more is another time base.
 _LOG_TIME_TOLERANCE_S = 1e-6
+# One count of a 12-bit encoder (2π/4096 rad, 0.09°), the coarsest in use on arms: a log whose
+# every angle stays within it while the reference moves is an arm at rest, not a trial.
+_ENCODER_COUNT_RAD = 2 * np.pi / 4096
 
 
 @dataclass(frozen=True)
@@ -52,15 +56,16 @@ class StepReport:
         The learner's status after it (a :class:`bmc.ilc.learner.LearnerStatus`).
     message : str
         Why learning stopped, if it did.
-    next_feedforward : pathlib.Path
-        The feedforward to run next (the learned torque once learning stopped).
+    next_feedforward : pathlib.Path or None
+        The feedforward to run next (the learned torque once learning stopped; ``None`` when it
+        diverged: there is none to run).
     """
 
     trial: int
     errors: TrialErrors
     status: str
     message: str
-    next_feedforward: Path
+    next_feedforward: Path | None
 
 
 def _session_meta(spec_hash: str, motion: str, folder: str) -> dict:
@@ -75,7 +80,8 @@ def init_session(
 
     Writes into ``state_dir``: ``spec.toml`` (a copy of the spec), ``reference.csv``
     (``t_s, q1_rad, q2_rad, …, qd1_rad_s, qd2_rad_s, …``, one column per joint),
-    ``feedforward_000.csv`` (``t_s, tau1_Nm, tau2_Nm, …``, zero) and ``state.json``.
+    ``feedforward_000.csv`` (``t_s, tau1_Nm, tau2_Nm, …, trial``: zero torque, ``trial`` 0 on
+    every row, which the trial's log echoes) and ``state.json``.
 
     Parameters
     ----------
@@ -105,16 +111,24 @@ def init_session(
     state = spec.learner.start(ref.n_samples)
     folder = str(Path(spec_path).resolve().parent)
     meta = _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name, folder)
-    save_state(state_dir, state, ref.t, meta=meta, prune=False)
+    save_state(state_dir, state, ref.t, meta=meta, prune=False, trial_column=True)
     return state_dir / _ff_name(0)
 
 
-def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray, np.ndarray | None]:
+def _read_log(
+    path: Path, ref: Reference, max_error: float, trial: int
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Read a measured log strictly against the reference; raise one clear line on any fault."""
     header = read_header(path)
     nj = ref.n_joints
     angles, speeds = joint_columns("q", "rad", nj), joint_columns("qd", "rad_s", nj)
     in_rad = ", ".join(angles)
+    ran = f"{_ff_name(trial)}'s trial column"
+    if "trial" not in header:
+        raise FileFormatError(
+            f"{path}: missing column 'trial'; expected trial = {trial} on every row, echoed "
+            f"from {ran} (the log of the feedforward it ran)"
+        )
     vel = [c for c in speeds if c in header]
     if 0 < len(vel) < nj:
         missing = ", ".join(c for c in speeds if c not in vel)
@@ -123,7 +137,21 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
         )
     if any(c in header for c in joint_columns("q", "deg", nj)):
         raise FileFormatError(f"{path}: angles in degrees (q1_deg); expected {in_rad} in radians")
-    cols = read_csv(path, ["t_s", *angles, *vel])
+    cols = read_csv(path, ["t_s", "trial", *angles, *vel])
+    logged = cols["trial"]
+    if np.any(logged != logged[0]):
+        i = int(np.argmax(logged != logged[0]))
+        raise FileFormatError(
+            f"{path}: trial: expected one trial number on every row ({trial}, from {ran}), got "
+            f"{logged[0]:g} and {logged[i]:g} at data row {i + 1}"
+        )
+    if logged[0] != trial:
+        done = logged[0] < trial and logged[0] == int(logged[0]) and logged[0] >= 0
+        raise FileFormatError(
+            f"{path}: trial: the log of trial {logged[0]:g}, "
+            + ("which the session has already taken (a replay); " if done else "")
+            + f"expected trial = {trial}, the log of {_ff_name(trial)}"
+        )
     t = cols["t_s"]
     n, dt = ref.n_samples, ref.dt
     steps = np.diff(t)
@@ -153,9 +181,20 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
             f"{i + 1}, reference {ref.t[i]:.9g} s (expected t_s = k·{dt:g} s from 0)"
         )
     q = joint_array(cols, "q", "rad", nj)
+    span, ref_span = np.ptp(q, axis=0), np.ptp(ref.q, axis=0)
+    if np.all(span <= _ENCODER_COUNT_RAD) and np.max(ref_span) > 10 * _ENCODER_COUNT_RAD:
+        seen = ", ".join(f"{a} spans {s:.3g} rad" for a, s in zip(angles, span, strict=True))
+        raise FileFormatError(
+            f"{path}: the arm did not move: {seen} (within one encoder count, "
+            f"{_ENCODER_COUNT_RAD:.3g} rad), the reference {_per_joint(ref_span)} rad; expected "
+            f"the log of a trial that ran {_ff_name(trial)}"
+        )
     err = np.abs(q - ref.q)
-    if np.max(np.abs(q)) > 2 * np.pi or (
-        np.max(err) > max_error and np.max(np.abs(np.deg2rad(q) - ref.q)) < np.max(err) / 10
+    # Degrees: most angles beyond a turn, or the log far off but near the reference once read
+    # as degrees (medians: one wild sample is not a unit).
+    if np.max(err) > max_error and (
+        np.median(np.abs(q)) > 2 * np.pi
+        or np.median(np.abs(np.deg2rad(q) - ref.q)) < np.median(err) / 10
     ):
         raise FileFormatError(
             f"{path}: angles look like degrees (|q| up to {np.max(np.abs(q)):.4g}, reference "
@@ -169,11 +208,23 @@ def _read_log(path: Path, ref: Reference, max_error: float) -> tuple[np.ndarray,
             "is this log from this motion?"
         )
     qd = joint_array(cols, "qd", "rad_s", nj) if vel else None
+    # One turn per control period: an encoder-counted velocity beyond it is not a measurement.
+    top = 2 * np.pi / ref.dt
+    if qd is not None and np.max(np.abs(qd)) > top:
+        row, j = np.unravel_index(int(np.argmax(np.abs(qd))), qd.shape)
+        raise FileFormatError(
+            f"{path}: {speeds[j]} = {qd[row, j]:.4g} at data row {row + 1} (t = {t[row]:.6g} s); "
+            f"expected a measured velocity within one turn per control period, {top:.4g} rad/s"
+        )
     return q, qd
 
 
+def _per_joint(values) -> str:
+    return ", ".join(f"{v:.3g}" for v in values)
+
+
 def _errors_csv(path: Path, record: Sequence[TrialErrors]) -> None:
-    cols = {"trial": np.array([r.trial for r in record], dtype=float),
+    cols = {"trial": np.array([r.trial for r in record], dtype=int),
             "gain": np.array([r.gain for r in record])}  # fmt: skip
     for name, unit in (
         ("q_rms", "rad"),
@@ -225,20 +276,49 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
     spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
     if {**meta, "folder": folder} != _session_meta(spec_hash, m.name, folder):
         raise BmcError(f"{state_dir}: {_SESSION_SPEC} does not match the session's state")
-    if state.status != "running":
+    # A step killed after state.json was written left these behind it: write them again.
+    _write_outputs(state_dir, state, ref.t, only_missing=True)
+    if state.status == LearnerStatus.DIVERGED:
+        raise BmcError(
+            f"{state_dir}: learning has stopped as diverged ({state.message}); no learned "
+            "feedforward; start a new session with other settings"
+        )
+    if state.status != LearnerStatus.RUNNING:
         raise BmcError(
             f"{state_dir}: learning has stopped ({state.message}); the learned feedforward is "
             f"{state_dir / _LEARNED}"
         )
-    q, qd = _read_log(Path(log_path), ref, spec.learner.settings.max_error_rad)
+    q, qd = _read_log(Path(log_path), ref, spec.learner.settings.max_error_rad, state.trial)
     new = spec.learner.advance(state, ref, q, qd)
-    save_state(state_dir, new, ref.t, meta=meta, prune=False)
-    _errors_csv(state_dir / _ERRORS, new.record)
+    save_state(state_dir, new, ref.t, meta=meta, prune=False, trial_column=True)
+    _write_outputs(state_dir, new, ref.t)
     nxt = state_dir / _ff_name(new.trial)
-    if new.status != "running":
-        _write_torque(state_dir / _LEARNED, ref.t, new.best_tau)
+    if new.status == LearnerStatus.DIVERGED:
+        nxt = None
+    elif new.status != LearnerStatus.RUNNING:
         nxt = state_dir / _LEARNED
     return StepReport(state.trial, new.record[-1], new.status, new.message, nxt)
+
+
+def _write_outputs(
+    state_dir: Path, state: LearnerState, t: np.ndarray, *, only_missing: bool = False
+) -> None:
+    """Write what follows from the state: ``errors.csv`` and, once learning has stopped other
+    than as diverged, ``learned.csv`` (after ``state.json``: a learned file means it stopped)."""
+    errors = state_dir / _ERRORS
+    if state.record and not (only_missing and _rows_in(errors) == len(state.record)):
+        _errors_csv(errors, state.record)
+    stopped = state.status not in (LearnerStatus.RUNNING, LearnerStatus.DIVERGED)
+    if stopped and not (only_missing and (state_dir / _LEARNED).exists()):
+        _write_torque(state_dir / _LEARNED, t, state.best_tau)
+
+
+def _rows_in(path: Path) -> int:
+    """Data rows of a CSV bmc wrote (-1 when it is missing)."""
+    try:
+        return path.read_text(encoding="utf-8").count("\n") - 1
+    except (OSError, UnicodeDecodeError):
+        return -1
 
 
 def _saved_meta(folder: Path) -> dict:
