@@ -148,10 +148,8 @@ def finite_array(name: str, value, shape: tuple[int | None, ...] | None = None) 
         want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
         raise BmcError(f"{name}: expected shape {want}, got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise BmcError(
-            f"{name}: expected finite values, found {arr[tuple(bad)]} at index {tuple(bad)}"
-        )
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])  # (0, 1), not np.int64
+        raise BmcError(f"{name}: expected finite values, found {arr[bad]} at index {bad}")
     arr.setflags(write=False)
     return arr
 

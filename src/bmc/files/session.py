@@ -21,7 +21,7 @@ from bmc.files.columns import (
     read_header,
     write_csv,
 )
-from bmc.files.spec import load_spec
+from bmc.files.spec import _reference, load_spec
 from bmc.ilc.learner import LearnerState, LearnerStatus
 from bmc.ilc.record import TrialErrors
 from bmc.trial import Reference
@@ -104,7 +104,7 @@ def init_session(
         raise BmcError(
             f"{state_dir}: already holds an ILC session (state.json); use another --state"
         )
-    ref = spec.reference(m)
+    ref = _reference(spec, m, spec_path)
     cols = {"t_s": ref.t, **joint_table("q", "rad", ref.q), **joint_table("qd", "rad_s", ref.qd)}
     write_csv(state_dir / _REFERENCE, cols)
     atomic_write(state_dir / _SESSION_SPEC, spec.source)

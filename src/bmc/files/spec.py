@@ -6,6 +6,8 @@ import os
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 from bmc.control import HybridController
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.basis import _structure
@@ -23,6 +25,8 @@ from bmc.ilc.laws import (
 )
 from bmc.ilc.learner import Learner, LearnerSettings
 from bmc.ilc.spec import IlcSpec
+from bmc.motion.motion import Motion
+from bmc.trial import Reference
 
 __all__ = ["default_spec_path", "load_spec"]
 
@@ -100,6 +104,18 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
         raise
     except BmcError as exc:
         raise FileFormatError(f"{path}: {exc}") from None
+
+
+def _reference(spec: IlcSpec, motion: Motion, where: str | os.PathLike) -> Reference:
+    """``spec.reference(motion)``, a motion that cannot be sampled at the control rate (too short
+    or long a time scale for it, a path that overflows) refused naming the file and the motion."""
+    try:
+        with np.errstate(all="ignore"):  # an overflow is refused below, as a non-finite path
+            return spec.reference(motion)
+    except FileFormatError:
+        raise
+    except BmcError as exc:
+        raise FileFormatError(f"{os.fspath(where)} motion {motion.name!r}: {exc}") from None
 
 
 # The [learning] keys and their kinds (bmc.files.toml).

@@ -80,14 +80,30 @@ def _time_scale(table: _Table) -> TimeScale:
     return ts
 
 
+# What one point-to-point move of a joint can be: at most a turn (the scales, |m| <= a few, carry
+# the rest; 8000 is a unit slip), over at most ten minutes (a learning run repeats it 40 times;
+# 2000 is milliseconds typed as seconds). Every reader of a [primitive] table comes through here.
+_MAX_AMPLITUDE_DEG = 360.0
+_MAX_DURATION_S = 600.0
+
+
 def _primitive(table: _Table) -> Primitive:
     kind = table.get("kind", "string", '"quintic"')
     if kind != "quintic":
         raise FileFormatError(f'{table.where}.kind: expected "quintic", got {kind!r}')
-    prim = Quintic(
-        math.radians(table.get("amplitude_deg", "number", "degrees")),
-        table.get("duration_s", "number", "seconds"),
-    )
+    amplitude = table.get("amplitude_deg", "number", "degrees")
+    if not 0 < amplitude <= _MAX_AMPLITUDE_DEG:
+        raise FileFormatError(
+            f"{table.where}.amplitude_deg: expected a number of degrees in (0, "
+            f"{_MAX_AMPLITUDE_DEG:g}] (at most one turn), got {amplitude!r}"
+        )
+    duration = table.get("duration_s", "number", "seconds")
+    if not 1e-6 <= duration <= _MAX_DURATION_S:
+        raise FileFormatError(
+            f"{table.where}.duration_s: expected a number of seconds in [1e-06, "
+            f"{_MAX_DURATION_S:g}], got {duration!r}"
+        )
+    prim = Quintic(math.radians(amplitude), duration)
     table.done()
     return prim
 
