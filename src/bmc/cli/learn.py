@@ -27,7 +27,8 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0, or 2 when learning diverged for a motion (one ``bmc: error:`` line names them).
+        0, or 1 when learning diverged for a motion: the run failed (one ``bmc: error:`` line
+        names them) and wrote no basis set nor ``learning.json``, only its checkpoints.
     """
     start = time.perf_counter()
     check_model(args)
@@ -64,11 +65,16 @@ def run(args: argparse.Namespace) -> int:
             f"rad/s ({m['fold']:.3g}-fold); fresh trials: learned {norm(learned):.3g}, "
             f"oracle {norm(floors[name]):.3g} rad/s"
         )
-    print(f"basis: {result.basis_path}; record: {args.out / 'learning.json'}")
+    if result.basis_path is not None:
+        print(f"basis: {result.basis_path}; record: {args.out / 'learning.json'}")
     print(f"figure: {', '.join(str(f) for f in files)}")
     print(f"done in {time.perf_counter() - start:.1f} s")
-    failed = [n for n, r in result.results.items() if not r.success]
-    if failed:
-        print(f"bmc: error: learning diverged for motion(s) {', '.join(failed)}", file=sys.stderr)
-        return 2
+    if result.failed:
+        # The same rule as `bmc ilc step`: learning that diverged is a failed run, exit 1.
+        print(
+            f"bmc: error: learning failed: diverged for motion(s) {', '.join(result.failed)}; "
+            f"no basis set written (checkpoints kept in {args.out / 'checkpoints'})",
+            file=sys.stderr,
+        )
+        return 1
     return 0

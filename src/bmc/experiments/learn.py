@@ -12,6 +12,10 @@ dynamics leave. Outputs:
   (``t_s, q1_rad, q2_rad, tau1_Nm, tau2_Nm``; ``q`` the reference), which ``bmc compose`` reads;
 - ``OUT/learning.json``: per motion, the status, the per-trial error record and the evaluation;
 - the learning-curve figure (``bmc.report.plot_learning_curves``), written by the command line.
+
+When learning diverges for any motion the run has failed: none of the basis set's files nor
+``learning.json`` is written (a failed run leaves nothing that looks usable); the checkpoints
+stay, so the motions that learned are not learned again.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from bmc.files.atomic import atomic_write
 from bmc.files.basis import save_basis
 from bmc.files.checkpoint import StateFolder
 from bmc.files.names import file_stem
-from bmc.files.spec import default_spec_path, load_spec
+from bmc.files.spec import _reference, default_spec_path, load_spec
 from bmc.ilc.laws import ModelInertiaGuess, torque_error
 from bmc.ilc.learner import Learner, LearningResult
 from bmc.ilc.loop import evaluate, learn
@@ -72,13 +76,24 @@ class LearnRun:
         Per motion name, in the spec's order.
     metrics : dict
         The content of ``learning.json``.
-    basis_path : pathlib.Path
-        The basis manifest written.
+    basis_path : pathlib.Path or None
+        The basis manifest written; ``None`` when learning diverged for a motion (:attr:`failed`)
+        and no basis set nor ``learning.json`` was written.
     """
 
     results: dict[str, LearningResult]
     metrics: dict
-    basis_path: Path
+    basis_path: Path | None
+
+    @property
+    def failed(self) -> list[str]:
+        """The motions whose learning diverged, in the spec's order.
+
+        Returns
+        -------
+        list of str
+        """
+        return [name for name, r in self.results.items() if not r.success]
 
 
 def _mean(records, name: str) -> list[float] | None:
@@ -233,6 +248,8 @@ def run(
     Returns
     -------
     LearnRun
+        Its ``basis_path`` is ``None`` when learning diverged for a motion: nothing but the
+        checkpoints was written.
 
     Raises
     ------
@@ -250,7 +267,7 @@ def run(
     check_joints(spec, simulated, spec_path)
     # One trial and one update before any checkpoint is written: a plant that cannot run the
     # spec (its control rate, say) or a law that cannot learn on it must fail leaving nothing.
-    first = spec.reference(spec.motions[0])
+    first = _reference(spec, spec.motions[0], spec_path)
     log = simulated.run_trial(first, np.zeros_like(first.q), spec.controller, trial=0)
     learner.law.update(np.zeros_like(first.q), first, log.q, log.qd)
     # The models' content, not their paths, keys the checkpoints: an edited MJCF, inertia guess
@@ -265,7 +282,7 @@ def run(
     motions_json: dict[str, dict] = {}
     records = []
     for motion in spec.motions:
-        reference = spec.reference(motion)
+        reference = _reference(spec, motion, spec_path)
         meta = {
             "spec_sha256": spec_hash,
             "motion": motion.name,
@@ -318,9 +335,6 @@ def run(
         error = torque_error(spec.learner.law, reference, log.q, log.qd)
         motions_json[motion.name]["tau_error_Nm"] = error.tolist()
         records.append(BasisMotion(motion, reference.t, result.tau, reference.q, error))
-    basis_path = out / "basis.toml"
-    # Learned under the controller's hold: the manifest says so (hold_rate_Hz).
-    save_basis(basis_path, BasisSet(tuple(records), spec.structure, spec.rate_hz))
     metrics = {
         "spec": str(spec_path),
         "spec_sha256": spec_hash,
@@ -333,5 +347,10 @@ def run(
         "law": spec.learner.law.kind,
         "motions": motions_json,
     }
+    if any(not r.success for r in results.values()):
+        return LearnRun(results, metrics, None)
+    basis_path = out / "basis.toml"
+    # Learned under the controller's hold: the manifest says so (hold_rate_Hz).
+    save_basis(basis_path, BasisSet(tuple(records), spec.structure, spec.rate_hz))
     atomic_write(out / "learning.json", json.dumps(metrics, indent=1) + "\n")
     return LearnRun(results, metrics, basis_path)
