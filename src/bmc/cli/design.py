@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -82,6 +83,8 @@ def main_design(
         0 on success (errors raise :class:`~bmc.errors.BmcError`).
     """
     envelope = load_envelope(envelope_path)
+    # The optimiser takes a minute: an --out that cannot be written is found before it starts.
+    _check_writable(Path(out_path), Path(envelope_path))
     log_line(
         f"designing {envelope.n_motions} basis motions for {len(envelope.targets)} targets "
         f"(seed {envelope.seed}, {envelope.max_iterations} generations)"
@@ -122,6 +125,28 @@ def main_design(
         f"{design.evaluations} evaluations; run it with `bmc learn {out_path} --out DIR`"
     )
     return 0
+
+
+def _check_writable(out: Path, envelope: Path) -> None:
+    """Refuse an output the spec cannot be written to, before any work: one line naming it."""
+    if out.exists() and out.resolve() == envelope.resolve():
+        raise BmcError(f"--out {out}: is the envelope itself; expected another file")
+    if out.is_dir():
+        raise BmcError(f"--out {out}: is a folder; expected a file name for the spec")
+    folder = out.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent  # atomic_write makes the missing folders: probe where it would
+    if not folder.is_dir():
+        raise BmcError(f"--out {out}: {folder} is not a folder; expected a writable folder")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".probe", dir=folder)
+    except OSError as exc:
+        raise BmcError(
+            f"--out {out}: cannot write in {folder} ({exc.strerror or exc}); expected a "
+            "writable folder"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def run(args: argparse.Namespace) -> int:
