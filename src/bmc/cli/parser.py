@@ -239,7 +239,11 @@ def _non_negative(text: str) -> int:
 
 
 def _positive_int(text: str) -> int:
-    value = _non_negative(text)
+    # A trial budget of 0 learns nothing: the bound named for -1 is the same as for 0.
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
     return value
