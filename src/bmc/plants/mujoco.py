@@ -121,8 +121,13 @@ def _load(model_path) -> tuple[Any, str]:
     try:
         model = mujoco.MjModel.from_xml_path(path)
     except ValueError as exc:  # MuJoCo's parse and compile errors
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise BmcError(f"MujocoPlant.model_path: could not load {path}: {first}") from None
+        # MuJoCo's whole message, its lines joined: the first alone ("XML parse error 14:")
+        # names neither the error nor the line.
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        text = "".join(f"{a} " if a.endswith(":") else f"{a}; " for a in lines).rstrip("; ")
+        raise BmcError(
+            f"MujocoPlant.model_path: could not load {path}: {text or type(exc).__name__}"
+        ) from None
     return model, path
 
 
