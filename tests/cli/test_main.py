@@ -157,7 +157,7 @@ def test_every_command_is_dispatched():
         (["check", "--basis", "b", "--solver", "exact"], "argument --solver: invalid choice"),
         (["demo", "--seed", "-1"], "argument --seed: expected an integer >= 0, got '-1'"),
         (["demo", "--trials", "0"], "argument --trials: expected an integer >= 1, got '0'"),
-        (["demo", "--trials", "2.5"], "argument --trials: expected an integer >= 0, got '2.5'"),
+        (["demo", "--trials", "2.5"], "argument --trials: expected an integer >= 1, got '2.5'"),
         (["learn", "--out", "d", "--plant", "gazebo"], "argument --plant: invalid choice"),
         (["learn", "--out", "d", "--plant-condition", "icy"], "invalid choice: 'icy'"),
         (["design", "env.toml"], "bmc design: the following arguments are required: --out"),

@@ -182,7 +182,9 @@ def _read_log(
         )
     q = joint_array(cols, "q", "rad", nj)
     span, ref_span = np.ptp(q, axis=0), np.ptp(ref.q, axis=0)
-    if np.all(span <= _ENCODER_COUNT_RAD) and np.max(ref_span) > 10 * _ENCODER_COUNT_RAD:
+    # (A count read back from a CSV may be a rounding above one count.)
+    still = np.all(span <= _ENCODER_COUNT_RAD * (1 + 1e-9))
+    if still and np.max(ref_span) > 10 * _ENCODER_COUNT_RAD:
         seen = ", ".join(f"{a} spans {s:.3g} rad" for a, s in zip(angles, span, strict=True))
         raise FileFormatError(
             f"{path}: the arm did not move: {seen} (within one encoder count, "
