@@ -323,3 +323,17 @@ def test_random_target_values_compose_or_refuse(
     except BmcError:
         return
     assert np.all(np.isfinite(result.tau))
+
+
+def test_a_read_only_folder_is_named_not_the_temporary(tmp_path, monkeypatch):
+    """As root a chmod-ed folder is writable, so the refusal is simulated where it happens."""
+    import errno
+    import tempfile
+
+    def read_only(*args, **kwargs):
+        raise OSError(errno.EROFS, "Read-only file system", str(tmp_path / ".out.csv.x.tmp"))
+
+    monkeypatch.setattr(tempfile, "mkstemp", read_only)
+    with pytest.raises(OSError) as info:
+        atomic_write(tmp_path / "out.csv", "x\n")
+    assert info.value.filename == str(tmp_path / "out.csv")
