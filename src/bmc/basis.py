@@ -14,7 +14,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.numerics.interp import stencil
 from bmc.structure import PaperTwoLink, Structure
-from bmc.validation import finite_array, integer, number
+from bmc.validation import finite_array, integer, number, per_joint
 
 __all__ = [
     "DEFAULT_GRID_SAMPLES",
@@ -200,11 +200,15 @@ class BasisSet:
         (:meth:`BasisMotion.torque_at_primitive_time`); the p-table says so and composition
         gives held torques too (:func:`bmc.compose.compose`). ``None`` (the default): samples are
         instantaneous torques.
+    torque_limit_nm : array_like, shape (n_joints,), optional
+        The largest torque each joint's drive gives, N·m, > 0: what a composed torque (plus
+        its band) must stay within (``bmc check --program``, :mod:`bmc.retime`).
     """
 
     motions: tuple[BasisMotion, ...]
     structure: Structure = field(default_factory=PaperTwoLink)
     hold_rate_hz: float | None = None
+    torque_limit_nm: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         motions = tuple(self.motions)
@@ -213,6 +217,11 @@ class BasisSet:
             rate = number("basis set: hold_rate_hz", self.hold_rate_hz, low=0.0, low_open=True,
                           unit="Hz")  # fmt: skip
             object.__setattr__(self, "hold_rate_hz", rate)
+        if self.torque_limit_nm is not None:
+            limit = per_joint(
+                "basis set: torque_limit_nm", self.torque_limit_nm, self.structure.n_joints
+            )
+            object.__setattr__(self, "torque_limit_nm", limit)
         if not motions:
             raise BmcError("basis set: expected at least one motion, got none")
         names = [b.motion.name for b in motions]

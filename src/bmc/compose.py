@@ -22,6 +22,7 @@ from bmc.basis import (
 from bmc.errors import BmcError, DegenerateBasisError, OutsideClassError
 from bmc.motion.motion import Motion, real_time_grid
 from bmc.motion.primitive import Primitive
+from bmc.motion.program import Program
 from bmc.numerics.compiled import njit
 from bmc.numerics.interp import stencil
 from bmc.structure import Structure
@@ -33,8 +34,10 @@ __all__ = [
     "MIN_SAMPLES",
     "Composition",
     "PTable",
+    "ProgramComposition",
     "compose",
     "compose_many",
+    "compose_program",
     "p_table",
 ]
 
@@ -381,15 +384,30 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
             "another duration)"
         )
     real = real_time_grid(target.duration, rate_hz)
-    # Held records give held torques: each evaluated where it acts, half a period on.
-    acts = real if table.hold_rate_hz is None else np.minimum(real + 0.5 / rate_hz, target.duration)
+    prim, tau, condition = _evaluate(table, target, _acting(table, target, real, rate_hz))
+    return Composition(target, real, prim, tau, condition)
+
+
+def _acting(table: PTable, target: Motion, real: np.ndarray, rate_hz: float) -> np.ndarray:
+    """Where each output sample's torque acts: the sample's time, or half a period on when the
+    table's records were held (the last, held after the motion, at ``r(T)``)."""
+    if table.hold_rate_hz is None:
+        return real
+    return np.minimum(real + 0.5 / rate_hz, target.duration)
+
+
+def _evaluate(table: PTable, target: Motion, real: np.ndarray):
+    """Eq. (27) (with the friction columns) at real times ``real`` of ``target``.
+
+    Returns ``(primitive_time, tau, condition)``; refuses a torque that is not finite.
+    """
     fused = None
     if table._uniform:
         fused = table.structure.fused_eq27(
-            target, acts, grid_t=table.t, series=table.series, condition=table.condition
+            target, real, grid_t=table.t, series=table.series, condition=table.condition
         )
     if fused is None:
-        prim = target.primitive_time(acts)
+        prim = target.primitive_time(real)
         parts = [
             _general_eq27(table, target, prim[k : k + _CHUNK]) for k in range(0, prim.size, _CHUNK)
         ]
@@ -406,7 +424,7 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
             f"{np.round(target.scales, 6).tolist()}, duration {target.duration:.6g} s): the target "
             "is far outside what the basis set samples"
         )
-    return Composition(target, real, prim, tau, condition)
+    return prim, tau, condition
 
 
 def _general_eq27(table: PTable, target: Motion, prim: np.ndarray):
@@ -414,6 +432,102 @@ def _general_eq27(table: PTable, target: Motion, prim: np.ndarray):
     at = stencil(table.t, prim)
     stacked = table.structure.stacked_regressors(target, prim)
     return _eq27(at.index, at.weight, table.series, table.condition, stacked)
+
+
+@dataclass(frozen=True, eq=False)
+class ProgramComposition:
+    """A program's feedforward torque on one control grid, moves and dwells.
+
+    Parameters
+    ----------
+    program : Program
+        The program.
+    t : numpy.ndarray, shape (M,)
+        Program time from 0, s, at the control rate.
+    tau : numpy.ndarray, shape (M, n_joints)
+        Feedforward torque, N·m: eq. (27) during a move, the torque at rest at its end during
+        its dwell.
+    condition : numpy.ndarray, shape (M,)
+        ``cond B`` where each sample was composed.
+    segment : numpy.ndarray, shape (M,)
+        Index of the segment each sample belongs to (its move or its dwell).
+    moving : numpy.ndarray, shape (M,)
+        Whether the sample is in its segment's move (not its dwell).
+    parts : tuple of Composition
+        Each segment's move composed alone on its own grid (for bands and margins).
+    """
+
+    program: Program
+    t: np.ndarray
+    tau: np.ndarray
+    condition: np.ndarray
+    segment: np.ndarray
+    moving: np.ndarray
+    parts: tuple[Composition, ...]
+
+
+def compose_program(table: PTable, program: Program, rate_hz: float = 1000.0) -> ProgramComposition:
+    """Compose a program's feedforward torque at ``rate_hz`` over its whole duration (eq. 27).
+
+    Every move is a motion of the class (:func:`bmc.motion.program.move`); the program's
+    control instants ``k / rate_hz`` that fall in a move are composed at their time in the move,
+    those in a dwell take the torque at rest at the move's end (``t = T``: no Coulomb friction,
+    gravity where the structure has it). Held records give held torques, as :func:`compose`.
+
+    Parameters
+    ----------
+    table : PTable
+        From :func:`p_table` or :func:`bmc.robust.robust_p_table`.
+    program : Program
+        Moves with the table's primitive.
+    rate_hz : float, optional
+        Output sample rate, Hz.
+
+    Returns
+    -------
+    ProgramComposition
+
+    Raises
+    ------
+    OutsideClassError
+        If a move is not composable from this table (the message names the segment).
+    """
+    if not isinstance(program, Program):
+        raise BmcError(f"compose_program: expected a Program, got {type(program).__name__}")
+    rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+    samples = math.floor(program.duration * rate_hz) + 1
+    if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
+        raise BmcError(
+            f"rate_hz: {rate_hz:g} Hz over the program's {program.duration:.6g} s gives "
+            f"{samples} samples; expected {MIN_SAMPLES} to {MAX_SAMPLES:.0e}"
+        )
+    t = real_time_grid(program.duration, rate_hz)
+    nj = program.n_joints
+    tau, condition = np.empty((t.size, nj)), np.empty(t.size)
+    segment, moving = np.empty(t.size, dtype=int), np.zeros(t.size, dtype=bool)
+    parts = []
+    # 1e-9 s: a sample at a segment's end by rounding belongs to that segment, not the next.
+    edges = np.append(program.starts, program.duration + 1.0)
+    for i, seg in enumerate(program.segments):
+        motion = seg.motion
+        try:
+            _check_target(table, motion)
+            parts.append(compose(table, motion, rate_hz))
+            inside = (t >= edges[i] - 1e-9) & (t < edges[i + 1] - 1e-9)
+            local = t[inside] - edges[i]
+            # A sample at the move's end by rounding is at its end: at rest, Coulomb off.
+            local[np.abs(local - motion.duration) <= 1e-9] = motion.duration
+            move_part = local <= motion.duration
+            real = local[move_part]
+            rows = np.flatnonzero(inside)
+            _, tau_move, cond_move = _evaluate(table, motion, _acting(table, motion, real, rate_hz))
+            _, rest, cond_rest = _evaluate(table, motion, np.array([motion.duration]))
+        except BmcError as exc:
+            raise type(exc)(f"program segment {i + 1} ({motion.name!r}): {exc}") from None
+        tau[rows[move_part]], condition[rows[move_part]] = tau_move, cond_move
+        tau[rows[~move_part]], condition[rows[~move_part]] = rest[0], cond_rest[0]
+        segment[rows], moving[rows[move_part]] = i, True
+    return ProgramComposition(program, t, tau, condition, segment, moving, tuple(parts))
 
 
 def compose_many(

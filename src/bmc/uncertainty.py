@@ -32,11 +32,11 @@ from scipy.integrate import cumulative_simpson
 from scipy.stats import norm
 
 from bmc.basis import BasisSet, basis_system
-from bmc.compose import Composition, PTable
+from bmc.compose import Composition, ProgramComposition, PTable
 from bmc.errors import BmcError
 from bmc.numerics.interp import stencil
 
-__all__ = ["amplification", "band", "scaled_condition"]
+__all__ = ["amplification", "band", "program_band", "scaled_condition"]
 
 
 def scaled_condition(basis: BasisSet, t: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -144,3 +144,32 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
         drift = cumulative_simpson(errors.form_misfit, x=table.t, axis=0, initial=0.0)
         var += np.einsum("mju,mu->mj", n2, _at(table, comp, drift)) ** 2
     return norm.ppf(0.5 + coverage / 2.0) * np.sqrt(var)
+
+
+def program_band(table: PTable, comp: ProgramComposition, coverage: float = 0.9) -> np.ndarray:
+    """:func:`band` over a whole program: each move's band where it moves, its end's in a dwell.
+
+    Parameters
+    ----------
+    table : PTable
+        The table the program was composed from.
+    comp : ProgramComposition
+        From :func:`bmc.compose.compose_program`.
+    coverage : float, optional
+        As for :func:`band`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (M, n_joints)
+        Half-width, N·m, on the program's grid.
+    """
+    out = np.empty_like(comp.tau)
+    for i, part in enumerate(comp.parts):
+        half = band(table, part, coverage)
+        rows = np.flatnonzero(comp.segment == i)
+        local = comp.t[rows] - comp.program.starts[i]
+        moving = comp.moving[rows]
+        for j in range(half.shape[1]):
+            out[rows[moving], j] = np.interp(local[moving], part.t, half[:, j])
+        out[rows[~moving]] = half[-1]
+    return out

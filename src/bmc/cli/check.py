@@ -80,6 +80,11 @@ def run(args: argparse.Namespace) -> int:
                 f"cross-validation (error {robust.cv_error.min():.3g} N·m){edge}"
             )
             consistent = _consistent(basis, robust)
+    if getattr(args, "program", None) is not None:
+        if not ok:
+            print("program: not composable: the basis is degenerate")
+            return 1
+        return _program(args, basis, table, solved) or (0 if consistent else 1)
     if args.target is not None:
         target = load_target(args.target, basis.primitive)
         if not ok:
@@ -153,3 +158,54 @@ def _consistent(basis, robust) -> bool:
         line += f"; without motion {name!r} it is {without:.1%}: its torque is the one to check"
     print(line)
     return False
+
+
+def _program(args, basis, plain, solved) -> int:
+    """``bmc check --program``: each segment's conditioning, band and torque margin.
+
+    Returns 1 where the composed torque plus its band leaves the torque limits (naming the
+    segment, joint and time), 0 otherwise.
+    """
+    from bmc.compose import compose_program
+    from bmc.files.program import load_program
+    from bmc.uncertainty import program_band
+
+    program = load_program(args.program, basis.primitive)
+    table = solved if solved is not None else plain
+    comp = compose_program(table, program)
+    half = program_band(table, comp)
+    limit = args.torque_limit if args.torque_limit is not None else basis.torque_limit_nm
+    if limit is not None and len(limit) != program.n_joints:
+        raise BmcError(
+            f"--torque-limit: expected {program.n_joints} values (one per joint), got {len(limit)}"
+        )
+    need = np.abs(comp.tau) + half
+    print(
+        f"program {program.name!r}: {len(program.segments)} segments over {program.duration:.6g} s"
+        + ("" if limit is not None else "; no torque limits (--torque-limit or torque_limit_Nm)")
+    )
+    worst = None
+    for i, seg in enumerate(program.segments):
+        rows = comp.segment == i
+        line = (
+            f"  segment {i + 1} ({seg.motion.name!r}): {seg.motion.duration:.4g} s"
+            f" + {seg.dwell_s:g} s dwell, max cond B {comp.condition[rows].max():.4g}, "
+            f"band max {half[rows].max():.3g} N·m"
+        )
+        if limit is not None:
+            margin = np.asarray(limit)[None, :] - need[rows]
+            k, j = np.unravel_index(int(np.argmin(margin)), margin.shape)
+            line += f", torque margin {margin[k, j]:.3g} N·m (joint {j + 1})"
+            if margin[k, j] < 0 and worst is None:
+                worst = (i, j, comp.t[np.flatnonzero(rows)[k]], need[rows][k, j], limit[j])
+        print(line)
+        for text, _ in beyond_basis(basis, seg.motion):
+            print(f"  warning: segment {i + 1}: {text}: extrapolated")
+    if worst is not None:
+        i, j, t, value, cap = worst
+        print(
+            f"program: segment {i + 1}, joint {j + 1} at t = {t:.4g} s needs {value:.4g} N·m "
+            f"(torque plus band), beyond the limit {cap:g} N·m"
+        )
+        return 1
+    return 0

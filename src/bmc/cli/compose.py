@@ -53,8 +53,11 @@ def run(args: argparse.Namespace) -> int:
             del os.environ["NUMBA_DISABLE_JIT"]
 
     basis = load_basis(args.basis)
+    source = args.target if args.target is not None else args.program
+    refuse_overwriting(args.out, [source, *basis_files(args.basis)])
+    if args.program is not None:
+        return _program(args, basis)
     target = load_target(args.target, basis.primitive)
-    refuse_overwriting(args.out, [args.target, *basis_files(args.basis)])
     table, robust = solver_table(basis, args.solver, args.basis)
     if robust is not None and relative_cv_error(basis, robust) > INCONSISTENT_LEVEL:
         print(
@@ -77,5 +80,35 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz; "
         f"{solver}; max cond B {comp.condition.max():.3g}"
+    )
+    return 0
+
+
+def _program(args: argparse.Namespace, basis) -> int:
+    """``bmc compose --program``: one feedforward over the whole program."""
+    from bmc.basis import beyond_basis
+    from bmc.cli.solver import solver_table
+    from bmc.compose import compose_program
+    from bmc.files.columns import write_torque
+    from bmc.files.program import load_program
+
+    program = load_program(args.program, basis.primitive)
+    table, robust = solver_table(basis, args.solver, args.basis)
+    comp = compose_program(table, program, args.rate)
+    for i, seg in enumerate(program.segments, start=1):
+        for line, _ in beyond_basis(basis, seg.motion):
+            print(f"bmc: warning: segment {i} ({seg.motion.name!r}): {line}: extrapolated",
+                  file=sys.stderr)  # fmt: skip
+    extra = {}
+    if args.band:
+        from bmc.uncertainty import program_band
+
+        half = program_band(table, comp)
+        extra = {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
+    write_torque(args.out, comp, extra)
+    solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
+    print(
+        f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz, "
+        f"{len(program.segments)} segments; {solver}; max cond B {comp.condition.max():.3g}"
     )
     return 0

@@ -113,7 +113,9 @@ class _Parser(argparse.ArgumentParser):
 def _add_compose(sub) -> None:
     p = sub.add_parser("compose", help="compose a target's feedforward torque from a basis set")
     p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
-    p.add_argument("--target", required=True, type=Path, help="target motion (TOML)")
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--target", type=Path, help="target motion (TOML)")
+    what.add_argument("--program", type=Path, help="program of point-to-point moves (TOML)")
     p.add_argument("--out", required=True, type=Path, help="output torque CSV")
     p.add_argument("--rate", type=_positive_rate, default=1000.0, help="output rate, Hz (1000)")
     _solver_argument(p)
@@ -127,7 +129,15 @@ def _add_compose(sub) -> None:
 def _add_check(sub) -> None:
     p = sub.add_parser("check", help="conditioning of B(t) and whether a target is composable")
     p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
-    p.add_argument("--target", type=Path, help="target motion (TOML)")
+    what = p.add_mutually_exclusive_group()
+    what.add_argument("--target", type=Path, help="target motion (TOML)")
+    what.add_argument("--program", type=Path, help="program of point-to-point moves (TOML)")
+    p.add_argument(
+        "--torque-limit",
+        type=_positive_rate_list,
+        metavar="NM,NM,...",
+        help="drive torque limits per joint, N·m (default: the manifest's torque_limit_Nm)",
+    )
     p.add_argument(
         "--strict",
         action="store_true",
@@ -227,6 +237,23 @@ def _positive_rate(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a positive number of Hz, got {text!r}")
     return value
+
+
+def _positive_rate_list(text: str) -> list[float]:
+    values = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected numbers > 0 separated by commas, got {text!r}"
+            ) from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(
+                f"expected numbers > 0 separated by commas, got {text!r}"
+            )
+        values.append(value)
+    return values
 
 
 def _non_negative(text: str) -> int:

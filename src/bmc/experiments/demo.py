@@ -361,7 +361,9 @@ def learn_basis(name, motions, plant, spec, learner, log_line, *, label="basis",
             f"{result.fold:.3g}-fold velocity-error reduction"
         )
     # ILC learns the torque that works when held over each control period.
-    basis = BasisSet(tuple(records), structure or PaperTwoLink(), spec.rate_hz)
+    basis = BasisSet(
+        tuple(records), structure or PaperTwoLink(), spec.rate_hz, spec.controller.torque_limit
+    )
     return basis, results, logs
 
 

@@ -351,6 +351,8 @@ def run(
         return LearnRun(results, metrics, None)
     basis_path = out / "basis.toml"
     # Learned under the controller's hold: the manifest says so (hold_rate_Hz).
-    save_basis(basis_path, BasisSet(tuple(records), spec.structure, spec.rate_hz))
+    # The drives' limits travel with the basis, for the torque margins of programs.
+    limit = spec.controller.torque_limit
+    save_basis(basis_path, BasisSet(tuple(records), spec.structure, spec.rate_hz, limit))
     atomic_write(out / "learning.json", json.dumps(metrics, indent=1) + "\n")
     return LearnRun(results, metrics, basis_path)

@@ -54,6 +54,8 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
     doc: dict = {}
     if basis.hold_rate_hz is not None:
         doc["hold_rate_Hz"] = basis.hold_rate_hz
+    if basis.torque_limit_nm is not None:
+        doc["torque_limit_Nm"] = [float(x) for x in basis.torque_limit_nm]
     doc["primitive"] = _primitive_table(basis.primitive)
     structure = _structure_table(basis.structure, path)
     if structure is not None:
@@ -175,7 +177,8 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         false, each true when absent). An optional top-level ``hold_rate_Hz`` (a number > 0)
         says the records were held at that control rate, each sample over one period (as ILC
         learns them): :attr:`~bmc.basis.BasisSet.hold_rate_hz`; absent, the samples are
-        instantaneous torques.
+        instantaneous torques. An optional top-level ``torque_limit_Nm`` (one number > 0 per
+        joint) is the drives' limit (:attr:`~bmc.basis.BasisSet.torque_limit_nm`).
 
     Returns
     -------
@@ -189,6 +192,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
             f"{path}.hold_rate_Hz: expected a number of Hz > 0 (the control rate the records "
             f"were held at), got {hold:g}"
         )
+    limit = doc.get("torque_limit_Nm", "numbers", "N·m, one per joint", required=False)
     primitive = _primitive(doc.get("primitive", "table"))
     structure_table = doc.get("structure", "table", required=False)
     tables = doc.get("motion", "tables")
@@ -223,7 +227,10 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
             )
         except BmcError as exc:
             raise FileFormatError(f"{data}: {exc}") from None
-    return BasisSet(tuple(basis), structure, hold)
+    try:
+        return BasisSet(tuple(basis), structure, hold, limit)
+    except BmcError as exc:
+        raise FileFormatError(f"{path}: {exc}") from None
 
 
 def _structure(
