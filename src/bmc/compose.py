@@ -502,31 +502,24 @@ def compose_program(table: PTable, program: Program, rate_hz: float = 1000.0) ->
             f"{samples} samples; expected {MIN_SAMPLES} to {MAX_SAMPLES:.0e}"
         )
     t = real_time_grid(program.duration, rate_hz)
-    nj = program.n_joints
-    tau, condition = np.empty((t.size, nj)), np.empty(t.size)
-    segment, moving = np.empty(t.size, dtype=int), np.zeros(t.size, dtype=bool)
+    segment, local, moving = program.locate(t)
+    tau, condition = np.empty((t.size, program.n_joints)), np.empty(t.size)
     parts = []
-    # 1e-9 s: a sample at a segment's end by rounding belongs to that segment, not the next.
-    edges = np.append(program.starts, program.duration + 1.0)
     for i, seg in enumerate(program.segments):
         motion = seg.motion
+        rows, rest = (
+            np.flatnonzero((segment == i) & moving),
+            np.flatnonzero((segment == i) & ~moving),
+        )
         try:
             _check_target(table, motion)
             parts.append(compose(table, motion, rate_hz))
-            inside = (t >= edges[i] - 1e-9) & (t < edges[i + 1] - 1e-9)
-            local = t[inside] - edges[i]
-            # A sample at the move's end by rounding is at its end: at rest, Coulomb off.
-            local[np.abs(local - motion.duration) <= 1e-9] = motion.duration
-            move_part = local <= motion.duration
-            real = local[move_part]
-            rows = np.flatnonzero(inside)
-            _, tau_move, cond_move = _evaluate(table, motion, _acting(table, motion, real, rate_hz))
-            _, rest, cond_rest = _evaluate(table, motion, np.array([motion.duration]))
+            acts = _acting(table, motion, local[rows], rate_hz)
+            _, tau[rows], condition[rows] = _evaluate(table, motion, acts)
+            _, at_rest, cond_rest = _evaluate(table, motion, np.array([motion.duration]))
         except BmcError as exc:
             raise type(exc)(f"program segment {i + 1} ({motion.name!r}): {exc}") from None
-        tau[rows[move_part]], condition[rows[move_part]] = tau_move, cond_move
-        tau[rows[~move_part]], condition[rows[~move_part]] = rest[0], cond_rest[0]
-        segment[rows], moving[rows[move_part]] = i, True
+        tau[rest], condition[rest] = at_rest[0], cond_rest[0]
     return ProgramComposition(program, t, tau, condition, segment, moving, tuple(parts))
 
 

@@ -164,12 +164,11 @@ def program_band(table: PTable, comp: ProgramComposition, coverage: float = 0.9)
         Half-width, N·m, on the program's grid.
     """
     out = np.empty_like(comp.tau)
+    segment, local, moving = comp.program.locate(comp.t)
     for i, part in enumerate(comp.parts):
         half = band(table, part, coverage)
-        rows = np.flatnonzero(comp.segment == i)
-        local = comp.t[rows] - comp.program.starts[i]
-        moving = comp.moving[rows]
+        rows = np.flatnonzero((segment == i) & moving)
         for j in range(half.shape[1]):
-            out[rows[moving], j] = np.interp(local[moving], part.t, half[:, j])
-        out[rows[~moving]] = half[-1]
+            out[rows, j] = np.interp(local[rows], part.t, half[:, j])
+        out[(segment == i) & ~moving] = half[-1]
     return out

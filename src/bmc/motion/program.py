@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bmc.errors import BmcError
-from bmc.motion.motion import Motion
+from bmc.motion.motion import Motion, Trajectory, real_time_grid
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import TimeScale
 from bmc.validation import finite_array, number, set_fields
@@ -162,6 +162,64 @@ class Program:
         float
         """
         return float(sum(s.duration for s in self.segments))
+
+    def locate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Where program times fall: each one's segment, its time in that segment, and whether
+        it is in the segment's move (not its dwell).
+
+        Parameters
+        ----------
+        t : numpy.ndarray, shape (M,)
+            Program times in ``[0, duration]``, s.
+
+        Returns
+        -------
+        segment : numpy.ndarray of int, shape (M,)
+        local : numpy.ndarray, shape (M,)
+            Time since the segment's move started, s; a time within 1e-9 s of the move's end
+            (by rounding) is its end, at rest.
+        moving : numpy.ndarray of bool, shape (M,)
+        """
+        t = np.asarray(t, dtype=float)
+        starts = self.starts
+        # 1e-9 s: a time at a segment's start by rounding belongs to it, not to the one before.
+        segment = np.clip(np.searchsorted(starts, t + 1e-9, side="right") - 1, 0, None)
+        local = t - starts[segment]
+        moves = np.array([s.motion.duration for s in self.segments])[segment]
+        local = np.where(np.abs(local - moves) <= 1e-9, moves, local)
+        return segment, local, local <= moves
+
+    def sample(self, rate_hz: float = 1000.0) -> Trajectory:
+        """The program's reference on its control grid ``k / rate_hz``, moves and dwells.
+
+        Parameters
+        ----------
+        rate_hz : float, optional
+            Control rate, Hz.
+
+        Returns
+        -------
+        Trajectory
+            ``primitive_time`` is each sample's primitive time in its move (``T`` in a dwell).
+        """
+        t = real_time_grid(self.duration, rate_hz)
+        segment, local, moving = self.locate(t)
+        nj = self.n_joints
+        prim, q = np.empty(t.size), np.empty((t.size, nj))
+        qd, qdd = np.zeros((t.size, nj)), np.zeros((t.size, nj))
+        for i, seg in enumerate(self.segments):
+            m = seg.motion
+            rows = np.flatnonzero((segment == i) & moving)
+            traj = m.at_primitive_time(m.primitive_time(local[rows]))
+            prim[rows], q[rows], qd[rows], qdd[rows] = (
+                traj.primitive_time,
+                traj.q,
+                traj.qd,
+                traj.qdd,
+            )
+            rest = np.flatnonzero((segment == i) & ~moving)
+            prim[rest], q[rest] = m.primitive.duration, _end(m)
+        return Trajectory(t, prim, q, qd, qdd)
 
     def end_posture(self) -> np.ndarray:
         """Where the program ends, rad.
