@@ -17,6 +17,11 @@ from bmc.motion.primitive import (
     Primitive,
     Quintic,
 )
+from bmc.motion.program import (
+    Program,
+    Segment,
+    move,
+)
 from bmc.motion.time_scale import (
     CallableTimeScale,
     Linear,
@@ -34,9 +39,12 @@ __all__ = [
     "Motion",
     "Polynomial",
     "Primitive",
+    "Program",
     "Quintic",
+    "Segment",
     "TimeScale",
     "Trajectory",
+    "move",
     "real_time_grid",
     "table_i",
     "table_ii",
