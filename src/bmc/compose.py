@@ -375,17 +375,22 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
         If the target is not composable from this table.
     """
     _check_target(table, target)
-    rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
-    samples = math.floor(target.duration * rate_hz) + 1
-    if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
-        raise BmcError(
-            f"rate_hz: {rate_hz:g} Hz over the target's {target.duration:.6g} s gives {samples} "
-            f"samples; expected {MIN_SAMPLES} to {MAX_SAMPLES:.0e} (another rate, or a target of "
-            "another duration)"
-        )
-    real = real_time_grid(target.duration, rate_hz)
+    real = _output_grid(target.duration, rate_hz, "target")
     prim, tau, condition = _evaluate(table, target, _acting(table, target, real, rate_hz))
     return Composition(target, real, prim, tau, condition)
+
+
+def _output_grid(duration: float, rate_hz, what: str) -> np.ndarray:
+    """The control instants of an output, its rate and size within what a controller uses."""
+    rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+    samples = math.floor(duration * rate_hz) + 1
+    if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
+        raise BmcError(
+            f"rate_hz: {rate_hz:g} Hz over the {what}'s {duration:.6g} s gives {samples} "
+            f"samples; expected {MIN_SAMPLES} to {MAX_SAMPLES:.0e} (another rate, or a {what} of "
+            "another duration)"
+        )
+    return real_time_grid(duration, rate_hz)
 
 
 def _acting(table: PTable, target: Motion, real: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -494,14 +499,7 @@ def compose_program(table: PTable, program: Program, rate_hz: float = 1000.0) ->
     """
     if not isinstance(program, Program):
         raise BmcError(f"compose_program: expected a Program, got {type(program).__name__}")
-    rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
-    samples = math.floor(program.duration * rate_hz) + 1
-    if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
-        raise BmcError(
-            f"rate_hz: {rate_hz:g} Hz over the program's {program.duration:.6g} s gives "
-            f"{samples} samples; expected {MIN_SAMPLES} to {MAX_SAMPLES:.0e}"
-        )
-    t = real_time_grid(program.duration, rate_hz)
+    t = _output_grid(program.duration, rate_hz, "program")
     segment, local, moving = program.locate(t)
     tau, condition = np.empty((t.size, program.n_joints)), np.empty(t.size)
     parts = []

@@ -40,7 +40,6 @@ def run(args: argparse.Namespace) -> int:
     if interpret:
         os.environ["NUMBA_DISABLE_JIT"] = "1"
     try:
-        from bmc.basis import beyond_basis
         from bmc.cli.solver import solver_table
         from bmc.compose import compose
         from bmc.files.atomic import refuse_overwriting
@@ -55,9 +54,6 @@ def run(args: argparse.Namespace) -> int:
     basis = load_basis(args.basis)
     source = args.target if args.target is not None else args.program
     refuse_overwriting(args.out, [source, *basis_files(args.basis)])
-    if args.program is not None:
-        return _program(args, basis)
-    target = load_target(args.target, basis.primitive)
     table, robust = solver_table(basis, args.solver, args.basis)
     if robust is not None and relative_cv_error(basis, robust) > INCONSISTENT_LEVEL:
         print(
@@ -66,49 +62,46 @@ def run(args: argparse.Namespace) -> int:
             f"torques, limit {INCONSISTENT_LEVEL:.0%}); bmc check names the motion",
             file=sys.stderr,
         )
-    comp = compose(table, target, args.rate)
-    for line, _ in beyond_basis(basis, target):
-        print(f"bmc: warning: target {target.name!r}: {line}: extrapolated", file=sys.stderr)
-    extra = {}
-    if args.band:
-        from bmc.uncertainty import band  # scipy.stats: only when the band is asked for
+    if args.program is not None:
+        comp, half, what = _program(args, basis, table)
+    else:
+        target = load_target(args.target, basis.primitive)
+        comp = compose(table, target, args.rate)
+        _warn_beyond(basis, target, f"target {target.name!r}")
+        half, what = None, ""
+        if args.band:
+            from bmc.uncertainty import band  # scipy.stats: only when the band is asked for
 
-        half = band(table, comp)
-        extra = {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
+            half = band(table, comp)
+    extra = {} if half is None else {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
     write_torque(args.out, comp, extra)
     solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
     print(
-        f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz; "
+        f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz{what}; "
         f"{solver}; max cond B {comp.condition.max():.3g}"
     )
     return 0
 
 
-def _program(args: argparse.Namespace, basis) -> int:
-    """``bmc compose --program``: one feedforward over the whole program."""
-    from bmc.basis import beyond_basis
-    from bmc.cli.solver import solver_table
+def _program(args: argparse.Namespace, basis, table):
+    """``--program``: the whole program's composition, its band if asked, and its summary."""
     from bmc.compose import compose_program
-    from bmc.files.columns import write_torque
     from bmc.files.program import load_program
 
     program = load_program(args.program, basis.primitive)
-    table, robust = solver_table(basis, args.solver, args.basis)
     comp = compose_program(table, program, args.rate)
     for i, seg in enumerate(program.segments, start=1):
-        for line, _ in beyond_basis(basis, seg.motion):
-            print(f"bmc: warning: segment {i} ({seg.motion.name!r}): {line}: extrapolated",
-                  file=sys.stderr)  # fmt: skip
-    extra = {}
+        _warn_beyond(basis, seg.motion, f"segment {i} ({seg.motion.name!r})")
+    half = None
     if args.band:
         from bmc.uncertainty import program_band
 
         half = program_band(table, comp)
-        extra = {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
-    write_torque(args.out, comp, extra)
-    solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
-    print(
-        f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz, "
-        f"{len(program.segments)} segments; {solver}; max cond B {comp.condition.max():.3g}"
-    )
-    return 0
+    return comp, half, f", {len(program.segments)} segments"
+
+
+def _warn_beyond(basis, motion, label: str) -> None:
+    from bmc.basis import beyond_basis
+
+    for line, _ in beyond_basis(basis, motion):
+        print(f"bmc: warning: {label}: {line}: extrapolated", file=sys.stderr)
