@@ -253,8 +253,10 @@ def test_three_joint_envelope_needs_its_own_controller(tmp_path):
     text = _planar3_envelope(tmp_path, gravity=False, n_motions=6).read_text()
     path = tmp_path / "env.toml"
     path.write_text(text[: text.index("[controller]")])
-    # The shipped spec's controller is the paper arm's: two joints.
-    with pytest.raises(BmcError, match=r"\[controller\]/\[law\]/\[learning\]: .*3 joints"):
+    # The shipped spec's controller is the paper arm's: two joints, where the arm has three.
+    with pytest.raises(
+        BmcError, match=r"\[controller\]/\[law\]/\[learning\]: .*expected 3 values .*one per joint"
+    ):
         load_envelope(path)
 
 

@@ -178,8 +178,10 @@ def test_three_joint_session_through_files(tmp_path):
         cols = read_csv(feedforward, ["t_s", *joint_columns("tau", "Nm", 3)])
         ff = joint_array(cols, "tau", "Nm", 3)
         log = plant.run_trial(ref, ff, spec.controller, trial=trial)
-        write_csv(tmp_path / "log.csv", {"t_s": log.t, "q1_rad": log.q[:, 0],
-                                         "q2_rad": log.q[:, 1], "q3_rad": log.q[:, 2]})  # fmt: skip
+        # The runner echoes the trial number of the feedforward it ran.
+        write_csv(tmp_path / "log.csv", {"t_s": log.t, "trial": np.full(log.t.size, trial),
+                                         "q1_rad": log.q[:, 0], "q2_rad": log.q[:, 1],
+                                         "q3_rad": log.q[:, 2]})  # fmt: skip
         # The session's copy of the spec names planar3.xml relative to the original's folder.
         assert main(["ilc", "step", "--state", str(state), "--log", str(tmp_path / "log.csv")]) == 0
         feedforward = state / f"feedforward_{trial + 1:03d}.csv"
@@ -268,7 +270,12 @@ def test_sessions_step_every_joint_and_older_sessions_still_step(tmp_path, capsy
     ref = spec.reference(spec.motion("m2"))
     log = MujocoPlant(PLANAR3).run_trial(ref, np.zeros_like(ref.q), spec.controller)
     write_csv(
-        tmp_path / "log.csv", {"t_s": log.t, **{f"q{j + 1}_rad": log.q[:, j] for j in range(3)}}
+        tmp_path / "log.csv",
+        {
+            "t_s": log.t,
+            "trial": np.zeros(log.t.size, dtype=int),
+            **{f"q{j + 1}_rad": log.q[:, j] for j in range(3)},
+        },
     )
     doc = json.loads((state / "state.json").read_text())
     del doc["meta"]["folder"]  # as a session begun before specs could name model files
