@@ -163,6 +163,26 @@ class InertiaGuess:
         h[:, 1, 1] = self.a22
         return h
 
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """Eq. (5) with the guessed inertia constants and no friction (the guess has none).
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (N, 2)
+            Joint angles (rad), velocities (rad/s) and accelerations (rad/s²).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2)
+            ``H(q) q̈ + C(q, q̇) q̇`` with the guess, N·m.
+        """
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+        s2 = np.sin(q[:, 1])
+        gyro = np.column_stack(
+            (-self.a * s2 * (2.0 * qd[:, 0] * qd[:, 1] + qd[:, 1] ** 2), self.a * s2 * qd[:, 0] ** 2)
+        )
+        return np.einsum("nij,nj->ni", self.mass_matrix(q), qdd) + gyro
+
     @property
     def n_joints(self) -> int:
         """Two: eq. (4) is the two-joint arm's."""
@@ -238,6 +258,40 @@ class ModelInertiaGuess:
         q.setflags(write=False)
         self._memo.update(q=q, h=h)
         return h
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """The model's rigid-body inverse dynamics with its nominal inertias (Pinocchio's RNEA).
+
+        Inertial, Coriolis and gravity torque of the file's links; no friction (a model file's
+        friction is not read).
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (N, n_joints)
+            Joint angles (rad), velocities (rad/s) and accelerations (rad/s²).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_joints)
+            N·m.
+        """
+        import pinocchio
+
+        from bmc.structure.model import configuration
+
+        q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+        if q.ndim != 2 or q.shape[1] != self.n_joints:
+            raise BmcError(
+                f"ModelInertiaGuess.inverse_dynamics: expected q of shape (N, {self.n_joints}), "
+                f"got {q.shape}"
+            )
+        data = self.model.createData()
+        return np.array(
+            [
+                pinocchio.rnea(self.model, data, configuration(self.model, qi), vi, ai)
+                for qi, vi, ai in zip(q, qd, qdd, strict=True)
+            ]
+        )
 
 
 # Learning laws

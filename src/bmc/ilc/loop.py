@@ -48,6 +48,7 @@ def learn(
     checkpoint: Checkpoint | None = None,
     progress: TextIO | None = None,
     label: str = "ilc",
+    tau0=None,
 ) -> LearningResult:
     """Learn the feedforward of one reference on a simulated plant, trial by trial.
 
@@ -74,6 +75,10 @@ def learn(
         command line); none by default.
     label : str
         Progress bar label.
+    tau0 : array_like, shape (N, n_joints), optional
+        The first trial's feedforward, N·m (a warm start: a composition from a basis set, or a
+        guess of eq. 5); zero by default. Ignored when resuming from a checkpoint, whose state
+        already holds the torque it started from.
 
     Returns
     -------
@@ -86,7 +91,7 @@ def learn(
     """
     state = checkpoint.load() if checkpoint is not None else None
     if state is None:
-        state = learner.start(reference.n_samples)
+        state = learner.start(reference.n_samples, tau0)
         if checkpoint is not None:
             checkpoint.save(state)
     total = learner.settings.max_trials
