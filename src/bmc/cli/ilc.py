@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from bmc.files import session
+from bmc.files.warm import GUESS
 
 __all__ = ["run"]
 
@@ -17,8 +18,9 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed ``ilc_command`` (``init`` or ``step``); for ``init`` ``spec``, ``state`` and
-        ``motion``, for ``step`` ``state`` and ``log``.
+        The parsed ``ilc_command`` (``init`` or ``step``); for ``init`` ``spec``, ``state``,
+        ``motion``, ``from_basis`` and ``from_guess``, for ``step`` ``state``, ``log`` and
+        ``max_error_rad``.
 
     Returns
     -------
@@ -28,10 +30,16 @@ def run(args: argparse.Namespace) -> int:
         :class:`~bmc.errors.BmcError`.
     """
     if args.ilc_command == "init":
-        first = session.init_session(args.spec, args.state, args.motion)
-        print(f"{args.state / 'reference.csv'}: reference; run trial 0 with {first}")
+        start = GUESS if args.from_guess else args.from_basis
+        init = session.init_session(args.spec, args.state, args.motion, start=start)
+        for line in init.warnings:
+            print(f"bmc: warning: {args.from_basis}: {line}", file=sys.stderr)
+        print(
+            f"{args.state / 'reference.csv'}: reference; {_start_text(init.start)}; "
+            f"run trial 0 with {init.first_feedforward}"
+        )
         return 0
-    report = session.step_session(args.state, args.log)
+    report = session.step_session(args.state, args.log, max_error_rad=args.max_error_rad)
     e = report.errors
     print(
         f"trial {report.trial}: RMS velocity error {_per_joint(e.qd_rms)} rad/s; "
@@ -53,3 +61,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _per_joint(values: Sequence[float]) -> str:
     return ", ".join(f"{v:.3g}" for v in values)
+
+
+def _start_text(start: dict) -> str:
+    """The start record in words, for the closing line."""
+    if start["kind"] == "basis":
+        return f"first feedforward composed from {start['basis']} ({start['solver']})"
+    if start["kind"] == "guess":
+        return "first feedforward from eq. (5) with the law's guess"
+    return "first feedforward zero"

@@ -22,7 +22,7 @@ def run(args: argparse.Namespace) -> int:
     ----------
     args : argparse.Namespace
         The parsed ``spec`` (or None: the shipped one), ``out``, ``plant_condition``, ``seed``,
-        ``trials``, ``plant`` and ``model``.
+        ``trials``, ``plant``, ``model`` and ``warm_start``.
 
     Returns
     -------
@@ -41,7 +41,10 @@ def run(args: argparse.Namespace) -> int:
         progress=sys.stderr,
         plant=args.plant,
         model=args.model,
+        warm_start=args.warm_start,
     )
+    for line in result.warnings:
+        print(f"bmc: warning: {args.warm_start}: {line}", file=sys.stderr)
     doc = result.metrics
     print(
         f"plant: {doc['plant']}" + (f" ({doc['model']})" if doc["model"] else "")

@@ -182,6 +182,11 @@ def _add_learn(sub) -> None:
     )  # fmt: skip
     p.add_argument("--seed", type=_non_negative, default=0, help="noise and drift seed (0)")
     p.add_argument("--trials", type=_positive_int, help="trial budget per motion (the spec's)")
+    p.add_argument(
+        "--warm-start", metavar="BASIS.toml|guess",
+        help="first feedforward of every motion: its composition from this basis set, or "
+        "guess: eq. (5) with the law's guess (default zero)",
+    )  # fmt: skip
     _plant_arguments(p, "learn on MuJoCo")
 
 
@@ -192,9 +197,23 @@ def _add_ilc(sub) -> None:
     q.add_argument("spec", type=Path, help="learning spec (TOML) with the motion")
     q.add_argument("--state", required=True, type=Path, help="session folder")
     q.add_argument("--motion", help="which motion of the spec (when it has several)")
+    first = q.add_mutually_exclusive_group()
+    first.add_argument(
+        "--from-basis", type=Path, metavar="BASIS.toml",
+        help="first feedforward: the motion composed from this basis set (robust where it "
+        "can be); default zero",
+    )  # fmt: skip
+    first.add_argument(
+        "--from-guess", action="store_true",
+        help="first feedforward: eq. (5) with the inverse-model law's guess (no friction)",
+    )  # fmt: skip
     q = ilc.add_parser("step", help="read a trial's log, write the next feedforward")
     q.add_argument("--state", required=True, type=Path, help="session folder")
     q.add_argument("--log", required=True, type=Path, help="measured log CSV of the trial")
+    q.add_argument(
+        "--max-error-rad", type=_positive_rad, metavar="RAD",
+        help="accept this log up to this angle error (the spec's [learning] max_error_rad)",
+    )  # fmt: skip
 
 
 def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
@@ -226,6 +245,16 @@ def _positive_rate(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number of Hz, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a positive number of Hz, got {text!r}")
+    return value
+
+
+def _positive_rad(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of rad > 0, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a number of rad > 0, got {text!r}")
     return value
 
 

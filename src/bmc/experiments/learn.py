@@ -35,7 +35,9 @@ from bmc.files.atomic import atomic_write
 from bmc.files.basis import save_basis
 from bmc.files.checkpoint import StateFolder
 from bmc.files.names import file_stem
+from bmc.files.session import session_learner
 from bmc.files.spec import _reference, default_spec_path, load_spec
+from bmc.files.warm import StartSource, first_feedforwards
 from bmc.ilc.laws import ModelInertiaGuess, torque_error
 from bmc.ilc.learner import Learner, LearningResult
 from bmc.ilc.loop import evaluate, learn
@@ -79,11 +81,14 @@ class LearnRun:
     basis_path : pathlib.Path or None
         The basis manifest written; ``None`` when learning diverged for a motion (:attr:`failed`)
         and no basis set nor ``learning.json`` was written.
+    warnings : tuple of str
+        Where a motion leaves what the warm start's basis set samples (composed all the same).
     """
 
     results: dict[str, LearningResult]
     metrics: dict
     basis_path: Path | None
+    warnings: tuple[str, ...] = ()
 
     @property
     def failed(self) -> list[str]:
@@ -222,6 +227,7 @@ def run(
     progress: TextIO | None = None,
     plant: str = "analytic",
     model: str | os.PathLike | None = None,
+    warm_start: StartSource = None,
 ) -> LearnRun:
     """Learn every motion of a spec on the simulated plant and write the basis set.
 
@@ -244,6 +250,12 @@ def run(
         ``analytic`` or ``mujoco`` (see :func:`make_plant`).
     model : path-like, optional
         The MuJoCo plant's MJCF; ``None`` for the shipped one.
+    warm_start : path-like, ``"guess"`` or None
+        Each motion's first feedforward (:func:`bmc.files.warm.first_feedforwards`): zero by
+        default; its composition from this basis manifest; or ``"guess"``, eq. (5) with the
+        law's guess. A warm start learns with ``min_fold`` 1 (:func:`bmc.ilc.warm.warm_learner`);
+        ``learning.json`` and the checkpoints record it (``start``): a checkpoint made from
+        another start is not resumed.
 
     Returns
     -------
@@ -259,7 +271,13 @@ def run(
     out = Path(out)
     spec_path = Path(spec_path) if spec_path is not None else default_spec_path()
     spec: IlcSpec = load_spec(spec_path)
-    learner = spec.learner
+    references = [_reference(spec, motion, spec_path) for motion in spec.motions]
+    # Every first feedforward before anything is written: a basis that cannot compose one of the
+    # motions fails leaving nothing.
+    starts = first_feedforwards(spec, list(spec.motions), references, warm_start, where=spec_path)
+    start = starts[0].record
+    notes = tuple(line for s in starts for line in s.warnings)
+    learner = session_learner(spec, start)
     if trials is not None:
         learner = Learner(learner.law, replace(learner.settings, max_trials=trials))
     simulated = make_plant(plant, condition=condition, seed=seed, model=model)
@@ -267,7 +285,7 @@ def run(
     check_joints(spec, simulated, spec_path)
     # One trial and one update before any checkpoint is written: a plant that cannot run the
     # spec (its control rate, say) or a law that cannot learn on it must fail leaving nothing.
-    first = _reference(spec, spec.motions[0], spec_path)
+    first = references[0]
     log = simulated.run_trial(first, np.zeros_like(first.q), spec.controller, trial=0)
     learner.law.update(np.zeros_like(first.q), first, log.q, log.qd)
     # The models' content, not their paths, keys the checkpoints: an edited MJCF, inertia guess
@@ -281,8 +299,7 @@ def run(
     results: dict[str, LearningResult] = {}
     motions_json: dict[str, dict] = {}
     records = []
-    for motion in spec.motions:
-        reference = _reference(spec, motion, spec_path)
+    for motion, reference, first_ff in zip(spec.motions, references, starts, strict=True):
         meta = {
             "spec_sha256": spec_hash,
             "motion": motion.name,
@@ -293,6 +310,8 @@ def run(
             "seed": seed,
             "max_trials": learner.settings.max_trials,
         }
+        if start["kind"] != "zero":  # zero-start checkpoints of earlier versions resume as before
+            meta["start"] = start
         result = learn(
             simulated,
             reference,
@@ -303,6 +322,7 @@ def run(
             ),
             progress=progress,
             label=f"motion {motion.name}",
+            tau0=first_ff.tau,
         )
         results[motion.name] = result
         learned = evaluate(simulated, reference, result.tau, spec.controller, EVALUATION_TRIALS)
@@ -345,12 +365,13 @@ def run(
         "seed": seed,
         "max_trials": learner.settings.max_trials,
         "law": spec.learner.law.kind,
+        "start": start,
         "motions": motions_json,
     }
     if any(not r.success for r in results.values()):
-        return LearnRun(results, metrics, None)
+        return LearnRun(results, metrics, None, notes)
     basis_path = out / "basis.toml"
     # Learned under the controller's hold: the manifest says so (hold_rate_Hz).
     save_basis(basis_path, BasisSet(tuple(records), spec.structure, spec.rate_hz))
     atomic_write(out / "learning.json", json.dumps(metrics, indent=1) + "\n")
-    return LearnRun(results, metrics, basis_path)
+    return LearnRun(results, metrics, basis_path, notes)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -22,11 +23,15 @@ from bmc.files.columns import (
     write_csv,
 )
 from bmc.files.spec import _reference, load_spec
+from bmc.files.warm import StartSource, first_feedforwards
 from bmc.ilc.learner import LearnerState, LearnerStatus
 from bmc.ilc.record import TrialErrors
+from bmc.ilc.spec import IlcSpec
+from bmc.ilc.warm import warm_learner
 from bmc.trial import Reference
+from bmc.validation import number
 
-__all__ = ["StepReport", "init_session", "step_session"]
+__all__ = ["InitReport", "StepReport", "init_session", "session_learner", "step_session"]
 
 
 # A real robot, trial by trial, through files
@@ -68,20 +73,68 @@ class StepReport:
     next_feedforward: Path | None
 
 
-def _session_meta(spec_hash: str, motion: str, folder: str) -> dict:
+def _session_meta(spec_hash: str, motion: str, folder: str, start: dict) -> dict:
     # The spec's folder: model files it names are read from there by every step.
-    return {"kind": "ilc-session", "spec_sha256": spec_hash, "motion": motion, "folder": folder}
+    return {
+        "kind": "ilc-session",
+        "spec_sha256": spec_hash,
+        "motion": motion,
+        "folder": folder,
+        "start": start,
+    }
+
+
+def session_learner(spec: IlcSpec, start: dict):
+    """The learner of a session or a run: the spec's, or :func:`bmc.ilc.warm.warm_learner` of it
+    after a warm start.
+
+    Parameters
+    ----------
+    spec : IlcSpec
+        The learning spec.
+    start : dict
+        The ``start`` record (:class:`bmc.files.warm.FirstFeedforward`).
+
+    Returns
+    -------
+    Learner
+    """
+    return spec.learner if start.get("kind", "zero") == "zero" else warm_learner(spec.learner)
+
+
+@dataclass(frozen=True)
+class InitReport:
+    """What ``bmc ilc init`` wrote.
+
+    Parameters
+    ----------
+    first_feedforward : pathlib.Path
+        The feedforward of trial 0.
+    start : dict
+        The ``start`` record kept in ``state.json`` (``meta.start``).
+    warnings : tuple of str
+        Where the motion leaves what the basis set samples (composed all the same).
+    """
+
+    first_feedforward: Path
+    start: dict
+    warnings: tuple[str, ...] = ()
 
 
 def init_session(
-    spec_path: str | os.PathLike, state_dir: str | os.PathLike, motion: str | None = None
-) -> Path:
+    spec_path: str | os.PathLike,
+    state_dir: str | os.PathLike,
+    motion: str | None = None,
+    *,
+    start: StartSource = None,
+) -> InitReport:
     """Start learning one motion on a real robot: write the reference and the first feedforward.
 
     Writes into ``state_dir``: ``spec.toml`` (a copy of the spec), ``reference.csv``
     (``t_s, q1_rad, q2_rad, …, qd1_rad_s, qd2_rad_s, …``, one column per joint),
-    ``feedforward_000.csv`` (``t_s, tau1_Nm, tau2_Nm, …, trial``: zero torque, ``trial`` 0 on
-    every row, which the trial's log echoes) and ``state.json``.
+    ``feedforward_000.csv`` (``t_s, tau1_Nm, tau2_Nm, …, trial``: the first feedforward,
+    ``trial`` 0 on every row, which the trial's log echoes) and ``state.json``, whose
+    ``meta.start`` records the start.
 
     Parameters
     ----------
@@ -91,11 +144,15 @@ def init_session(
         The session folder; must not hold a session already.
     motion : str, optional
         Which motion of the spec; needed when it has more than one.
+    start : path-like, ``"guess"`` or None
+        The first feedforward (:func:`bmc.files.warm.first_feedforwards`): zero (``None``, the
+        default), the composition of the motion from this basis manifest (any motion of the
+        basis set's class), or ``"guess"``: eq. (5) with the law's rough constants. A warm start
+        learns with ``min_fold`` 1 (:func:`bmc.ilc.warm.warm_learner`).
 
     Returns
     -------
-    pathlib.Path
-        The first feedforward file.
+    InitReport
     """
     spec = load_spec(spec_path)
     m = spec.motion(motion)
@@ -105,14 +162,16 @@ def init_session(
             f"{state_dir}: already holds an ILC session (state.json); use another --state"
         )
     ref = _reference(spec, m, spec_path)
+    (first,) = first_feedforwards(spec, [m], [ref], start, where=spec_path)
     cols = {"t_s": ref.t, **joint_table("q", "rad", ref.q), **joint_table("qd", "rad_s", ref.qd)}
     write_csv(state_dir / _REFERENCE, cols)
     atomic_write(state_dir / _SESSION_SPEC, spec.source)
-    state = spec.learner.start(ref.n_samples)
+    state = session_learner(spec, first.record).start(ref.n_samples, first.tau)
     folder = str(Path(spec_path).resolve().parent)
-    meta = _session_meta(hashlib.sha256(spec.source.encode()).hexdigest(), m.name, folder)
+    spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
+    meta = _session_meta(spec_hash, m.name, folder, first.record)
     save_state(state_dir, state, ref.t, meta=meta, prune=False, trial_column=True)
-    return state_dir / _ff_name(0)
+    return InitReport(state_dir / _ff_name(0), first.record, first.warnings)
 
 
 def _read_log(
@@ -207,7 +266,8 @@ def _read_log(
         raise FileFormatError(
             f"{path}: q{j + 1}_rad is {err[row, j]:.3g} rad from the reference at "
             f"t = {t[row]:.6g} s (limit max_error_rad = {max_error:g}); "
-            "is this log from this motion?"
+            f"is this log from this motion? If it is, --max-error-rad {_accepting(err[row, j]):g} "
+            "accepts it (or [learning] max_error_rad in the spec of a new session)"
         )
     qd = joint_array(cols, "qd", "rad_s", nj) if vel else None
     # One turn per control period: an encoder-counted velocity beyond it is not a measurement.
@@ -219,6 +279,13 @@ def _read_log(
             f"expected a measured velocity within one turn per control period, {top:.4g} rad/s"
         )
     return q, qd
+
+
+def _accepting(error: float) -> float:
+    """The round limit, two significant digits, that accepts an angle error (rad)."""
+    step = 10.0 ** (math.floor(math.log10(error)) - 1)
+    value = round(math.ceil(error / step) * step, 12)
+    return value if value >= error else value + step
 
 
 def _per_joint(values) -> str:
@@ -239,7 +306,12 @@ def _errors_csv(path: Path, record: Sequence[TrialErrors]) -> None:
     write_csv(path, cols)
 
 
-def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> StepReport:
+def step_session(
+    state_dir: str | os.PathLike,
+    log_path: str | os.PathLike,
+    *,
+    max_error_rad: float | None = None,
+) -> StepReport:
     """Take one trial's measured log; write the next feedforward and append to the error record.
 
     The log is a CSV with ``t_s, q1_rad, q2_rad, …`` and optionally ``qd1_rad_s, qd2_rad_s, …``
@@ -256,6 +328,10 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
         A folder made by :func:`init_session`.
     log_path : path-like
         The measured log of the trial that ran the current feedforward.
+    max_error_rad : float, optional
+        The largest angle error a log may have, rad, > 0, for this log only; the spec's
+        ``[learning] max_error_rad`` by default. A log refused as too far from the reference
+        names the value that would accept it.
 
     Returns
     -------
@@ -276,7 +352,11 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
     ref = spec.reference(m)
     state, meta = load_state(state_dir, ref.t, ref.n_joints)
     spec_hash = hashlib.sha256(spec.source.encode()).hexdigest()
-    if {**meta, "folder": folder} != _session_meta(spec_hash, m.name, folder):
+    # Sessions begun before warm starts have no start record: they started from zero.
+    start = meta.get("start", {"kind": "zero"})
+    start = start if isinstance(start, dict) else {}
+    expected = _session_meta(spec_hash, m.name, folder, start)
+    if {**meta, "folder": folder, "start": start} != expected:
         raise BmcError(f"{state_dir}: {_SESSION_SPEC} does not match the session's state")
     # A step killed after state.json was written left these behind it: write them again.
     _write_outputs(state_dir, state, ref.t, only_missing=True)
@@ -290,8 +370,12 @@ def step_session(state_dir: str | os.PathLike, log_path: str | os.PathLike) -> S
             f"{state_dir}: learning has stopped ({state.message}); the learned feedforward is "
             f"{state_dir / _LEARNED}"
         )
-    q, qd = _read_log(Path(log_path), ref, spec.learner.settings.max_error_rad, state.trial)
-    new = spec.learner.advance(state, ref, q, qd)
+    learner = session_learner(spec, start)
+    limit = learner.settings.max_error_rad
+    if max_error_rad is not None:
+        limit = number("max_error_rad", max_error_rad, low=0.0, low_open=True, unit="rad")
+    q, qd = _read_log(Path(log_path), ref, limit, state.trial)
+    new = learner.advance(state, ref, q, qd)
     save_state(state_dir, new, ref.t, meta=meta, prune=False, trial_column=True)
     _write_outputs(state_dir, new, ref.t)
     nxt = state_dir / _ff_name(new.trial)

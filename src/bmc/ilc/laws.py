@@ -178,9 +178,8 @@ class InertiaGuess:
         """
         q, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
         s2 = np.sin(q[:, 1])
-        gyro = np.column_stack(
-            (-self.a * s2 * (2.0 * qd[:, 0] * qd[:, 1] + qd[:, 1] ** 2), self.a * s2 * qd[:, 0] ** 2)
-        )
+        v1, v2 = qd[:, 0], qd[:, 1]
+        gyro = np.column_stack((-self.a * s2 * (2.0 * v1 * v2 + v2**2), self.a * s2 * v1**2))
         return np.einsum("nij,nj->ni", self.mass_matrix(q), qdd) + gyro
 
     @property
