@@ -29,11 +29,7 @@ from bmc.motion.motion import Motion
 from bmc.numerics.interp import mid_period
 from bmc.trial import Reference
 
-__all__ = ["START_KINDS", "composed_feedforward", "guess_feedforward", "warm_learner"]
-
-#: The kinds of first feedforward: ``zero`` (the default), ``basis`` (a composition), ``guess``
-#: (eq. 5 with the law's rough constants).
-START_KINDS = ("zero", "basis", "guess")
+__all__ = ["composed_feedforward", "guess_feedforward", "warm_learner"]
 
 
 def guess_feedforward(law: LearningLaw, reference: Reference) -> np.ndarray:
