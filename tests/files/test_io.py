@@ -160,7 +160,8 @@ def test_session_round_trip_of_a_named_motion(tmp_path):
     # A robot that tracks the reference exactly, echoing the feedforward's trial number.
     write_csv(tmp_path / "log.csv", {**ref, "trial": np.zeros(ref["t_s"].size, dtype=int)})
     report = step_session(state, tmp_path / "log.csv")
-    assert report.trial == 0 and first.exists() and report.next_feedforward.exists()
+    assert report.trial == 0 and first.first_feedforward.exists()
+    assert report.next_feedforward.exists()
 
 
 def test_learning_run_round_trip_of_a_named_motion(tmp_path):

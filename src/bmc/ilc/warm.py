@@ -42,7 +42,7 @@ def guess_feedforward(law: LearningLaw, reference: Reference) -> np.ndarray:
     corrections (an over-estimated inertia makes the iteration diverge), not a belief about the
     arm; a feedforward from a guess within a factor two of the truth is nearer the arm's torque
     than zero. On the default arm (Table II targets, ``paper`` and ``stribeck``) the first trial's
-    RMS velocity error was 0.35–0.52 of the zero start's with the full guess, 0.69–0.78 with
+    RMS velocity error was 0.36–0.50 of the zero start's with the full guess, 0.69–0.78 with
     half of it. Each sample is the torque held over ``[t_k, t_k + dt)``, evaluated at mid-period.
 
     Parameters
