@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
         for line in init.warnings:
             print(f"bmc: warning: {args.from_basis}: {line}", file=sys.stderr)
         print(
-            f"{args.state / 'reference.csv'}: reference; {_start_text(init.start)}; "
+            f"{args.state / 'reference.csv'}: reference; {_start_text(init.start, args)}; "
             f"run trial 0 with {init.first_feedforward}"
         )
         return 0
@@ -63,10 +63,10 @@ def _per_joint(values: Sequence[float]) -> str:
     return ", ".join(f"{v:.3g}" for v in values)
 
 
-def _start_text(start: dict) -> str:
-    """The start record in words, for the closing line."""
+def _start_text(start: dict, args: argparse.Namespace) -> str:
+    """The start record in words, for the closing line (the basis path as given)."""
     if start["kind"] == "basis":
-        return f"first feedforward composed from {start['basis']} ({start['solver']})"
+        return f"first feedforward composed from {args.from_basis} ({start['solver']})"
     if start["kind"] == "guess":
         return "first feedforward from eq. (5) with the law's guess"
     return "first feedforward zero"
