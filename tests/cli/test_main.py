@@ -148,11 +148,11 @@ def test_every_command_is_dispatched():
         (["compose"], "bmc: error: bmc compose: the following arguments are required: --basis"),
         (
             ["compose", "--basis", "b", "--target", "t", "--out", "o", "--rate", "nan"],
-            "bmc: error: bmc compose: argument --rate: expected a positive number of Hz, got 'nan'",
+            "bmc: error: bmc compose: argument --rate: expected a number of Hz > 0, got 'nan'",
         ),
         (
             ["compose", "--basis", "b", "--target", "t", "--out", "o", "--rate", "fast"],
-            "bmc: error: bmc compose: argument --rate: expected a number of Hz, got 'fast'",
+            "bmc: error: bmc compose: argument --rate: expected a number of Hz > 0, got 'fast'",
         ),
         (["check", "--basis", "b", "--solver", "exact"], "argument --solver: invalid choice"),
         (["demo", "--seed", "-1"], "argument --seed: expected an integer >= 0, got '-1'"),

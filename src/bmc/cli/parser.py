@@ -134,7 +134,7 @@ def _add_check(sub) -> None:
     what.add_argument("--program", type=Path, help="program of point-to-point moves (TOML)")
     p.add_argument(
         "--torque-limit",
-        type=_positive_rate_list,
+        type=_positive_list,
         metavar="NM,NM,...",
         help="drive torque limits per joint, N·m (default: the manifest's torque_limit_Nm)",
     )
@@ -192,6 +192,11 @@ def _add_learn(sub) -> None:
     )  # fmt: skip
     p.add_argument("--seed", type=_non_negative, default=0, help="noise and drift seed (0)")
     p.add_argument("--trials", type=_positive_int, help="trial budget per motion (the spec's)")
+    p.add_argument(
+        "--warm-start", metavar="BASIS.toml|guess",
+        help="first feedforward of every motion: its composition from this basis set, or "
+        "guess: eq. (5) with the law's guess (default zero)",
+    )  # fmt: skip
     _plant_arguments(p, "learn on MuJoCo")
 
 
@@ -202,9 +207,23 @@ def _add_ilc(sub) -> None:
     q.add_argument("spec", type=Path, help="learning spec (TOML) with the motion")
     q.add_argument("--state", required=True, type=Path, help="session folder")
     q.add_argument("--motion", help="which motion of the spec (when it has several)")
+    first = q.add_mutually_exclusive_group()
+    first.add_argument(
+        "--from-basis", type=Path, metavar="BASIS.toml",
+        help="first feedforward: the motion composed from this basis set (robust where it "
+        "can be); default zero",
+    )  # fmt: skip
+    first.add_argument(
+        "--from-guess", action="store_true",
+        help="first feedforward: eq. (5) with the inverse-model law's guess (no friction)",
+    )  # fmt: skip
     q = ilc.add_parser("step", help="read a trial's log, write the next feedforward")
     q.add_argument("--state", required=True, type=Path, help="session folder")
     q.add_argument("--log", required=True, type=Path, help="measured log CSV of the trial")
+    q.add_argument(
+        "--max-error-rad", type=_positive_rad, metavar="RAD",
+        help="accept this log up to this angle error (the spec's [learning] max_error_rad)",
+    )  # fmt: skip
 
 
 def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
@@ -229,31 +248,33 @@ def _solver_argument(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _positive_rate(text: str) -> float:
+def _positive_number(text: str, unit: str) -> float:
+    """A finite number > 0 from the command line; the message names the unit."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of Hz, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number of {unit} > 0, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number of Hz, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a number of {unit} > 0, got {text!r}")
     return value
 
 
-def _positive_rate_list(text: str) -> list[float]:
-    values = []
-    for part in text.split(","):
-        try:
-            value = float(part)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected numbers > 0 separated by commas, got {text!r}"
-            ) from None
-        if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(
-                f"expected numbers > 0 separated by commas, got {text!r}"
-            )
-        values.append(value)
-    return values
+def _positive_rate(text: str) -> float:
+    return _positive_number(text, "Hz")
+
+
+def _positive_rad(text: str) -> float:
+    return _positive_number(text, "rad")
+
+
+def _positive_list(text: str) -> list[float]:
+    """Numbers > 0 separated by commas (one per joint)."""
+    try:
+        return [_positive_number(part, "") for part in text.split(",")]
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"expected numbers > 0 separated by commas, got {text!r}"
+        ) from None
 
 
 def _non_negative(text: str) -> int:
