@@ -27,6 +27,9 @@ coverage where it was, 0.947 for a 90 % claim in ``tests/test_uncertainty.py``).
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.integrate import cumulative_simpson
 from scipy.stats import norm
@@ -100,6 +103,37 @@ def amplification(table: PTable, comp: Composition) -> np.ndarray:
     return np.sqrt(np.sum(gain**2, axis=2))
 
 
+@dataclass(frozen=True, eq=False)
+class _GridTerms:
+    """The band's parts on the table's grid that no target changes (see :func:`_grid_terms`)."""
+
+    k: np.ndarray
+    walk: np.ndarray
+    j: np.ndarray | None
+    j_int: np.ndarray | None
+    drift: np.ndarray | None
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_terms(table: PTable) -> _GridTerms:
+    """``K σ``, the random walk of ``∫p``, ``∂p/∂c`` with its integral, and the form misfit's
+    integral on the table's grid: computed once per table (a table is immutable and hashed by
+    identity), so that the band of every further target costs only its own samples (a retiming
+    search evaluates hundreds)."""
+    errors = _errors(table)
+    k = errors.sensitivity * errors.row_error[None, None, :]
+    # Independent errors from grid instant to instant add up in ∫p as a random walk.
+    h = np.gradient(table.t)
+    walk = np.cumsum(np.einsum("n,nur,nvr->nuv", h**2, k, k), axis=0)
+    j = j_int = drift = None
+    if errors.prior_sensitivity is not None:
+        j = errors.prior_sensitivity
+        j_int = cumulative_simpson(j, x=table.t, axis=0, initial=0.0)
+    if errors.form_misfit is not None:
+        drift = cumulative_simpson(errors.form_misfit, x=table.t, axis=0, initial=0.0)
+    return _GridTerms(k, walk, j, j_int, drift)
+
+
 def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
     """Predicted half-width of the composed torque's error (see the module note).
 
@@ -120,19 +154,14 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
     if not 0.0 < coverage < 1.0:
         raise BmcError(f"band coverage: expected a probability in (0, 1), got {coverage!r}")
     errors = _errors(table)
+    terms = _grid_terms(table)
     n1, n2 = table.structure.regressors(comp.target, comp.primitive_time)
-    k = errors.sensitivity * errors.row_error[None, None, :]
-    direct = np.einsum("mju,mur->mjr", n1, _at(table, comp, k))
+    direct = np.einsum("mju,mur->mjr", n1, _at(table, comp, terms.k))
     var = np.sum(direct**2, axis=2)
-    # Independent errors from grid instant to instant add up in ∫p as a random walk.
-    h = np.gradient(table.t)
-    walk = np.cumsum(np.einsum("n,nur,nvr->nuv", h**2, k, k), axis=0)
-    var += np.einsum("mju,muv,mjv->mj", n2, _at(table, comp, walk), n2)
-    if errors.prior_sensitivity is not None:
-        j = errors.prior_sensitivity
-        j_int = cumulative_simpson(j, x=table.t, axis=0, initial=0.0)
-        m = np.einsum("mju,muv->mjv", n1, _at(table, comp, j)) + np.einsum(
-            "mju,muv->mjv", n2, _at(table, comp, j_int)
+    var += np.einsum("mju,muv,mjv->mj", n2, _at(table, comp, terms.walk), n2)
+    if terms.j is not None:
+        m = np.einsum("mju,muv->mjv", n1, _at(table, comp, terms.j)) + np.einsum(
+            "mju,muv->mjv", n2, _at(table, comp, terms.j_int)
         )
         var += np.einsum("mjv,vw,mjw->mj", m, errors.coefficient_covariance, m)
     if errors.model_error is not None:
@@ -140,9 +169,8 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
             [np.interp(comp.primitive_time, errors.model_t, col) for col in errors.model_error.T]
         )
         var += model**2
-    if errors.form_misfit is not None:
-        drift = cumulative_simpson(errors.form_misfit, x=table.t, axis=0, initial=0.0)
-        var += np.einsum("mju,mu->mj", n2, _at(table, comp, drift)) ** 2
+    if terms.drift is not None:
+        var += np.einsum("mju,mu->mj", n2, _at(table, comp, terms.drift)) ** 2
     return norm.ppf(0.5 + coverage / 2.0) * np.sqrt(var)
 
 
