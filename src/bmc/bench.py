@@ -14,10 +14,13 @@ from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets
 from bmc.experiments.exact import exact_basis, random_targets
 from bmc.files.spec import load_spec
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
+from bmc.motion.program import move
+from bmc.motion.time_scale import Linear
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.c_reference import compile_trial_loop
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.plants.two_link import TwoLinkArm
+from bmc.retime import retime_segment
 from bmc.trial import quintic_reference
 from bmc.validation import integer
 
@@ -220,6 +223,10 @@ def run(quick: bool = False) -> dict:
         trial of the shipped three-joint arm under gravity on MuJoCo (its example's first target
         and gains, :mod:`bmc.experiments.arm`), median. Each trial time covers the whole
         ``run_trial`` call with the plant's oracle feedforward, after three warm-up trials.
+        ``retime_segment_ms``: one move retimed, the shortest linear duration within the torque
+        limits (60, 20) N·m with the band as margin (:func:`bmc.retime.retime_segment`,
+        ``polynomial=False``): the move from (-40, 10)° to (20, 45)° given 1.6 s, 1 kHz
+        control grid, from the same p-table, median.
         ``c_trial_ms``: the trial of ``trial_ms`` in plain C (:func:`c_trial_ms`), median; left
         out, with a line on stderr, when there is no C compiler.
     """
@@ -229,12 +236,17 @@ def run(quick: bool = False) -> dict:
     batch = random_targets(np.random.default_rng(0), PRIMITIVE, _BATCH)
     compose_s = median_seconds(lambda: compose(table, target), 20 if quick else 300)
     compose_per_s, einsum_per_s = _compose_rates(table, batch, 1 if quick else 7)
+    segment = move(PRIMITIVE, np.deg2rad([-40.0, 10.0]), np.deg2rad([20.0, 45.0]), Linear(0.8))
+    retime_s = median_seconds(
+        lambda: retime_segment(table, segment, (60.0, 20.0), polynomial=False), 3 if quick else 30
+    )
     figures = {
         "compose_ms": compose_s * 1e3,
         "compose_per_s": compose_per_s,
         "compose_samples_per_target": _mean_samples(batch),
         "einsum_eq27_per_s": einsum_per_s,
         "compose_vs_einsum": compose_per_s / einsum_per_s,
+        "retime_segment_ms": retime_s * 1e3,
         "model_regressors_ms": _model_regressors_s(3 if quick else 20) * 1e3,
         "trial_ms": _trial_s(AnalyticPlant(), case2, paper, 10 if quick else 200) * 1e3,
         "mujoco_trial_ms": _trial_s(MujocoPlant(), case2, paper, 2 if quick else 20) * 1e3,

@@ -1,4 +1,4 @@
-"""The ``bmc`` command: compose, check, design, bench, demo, learn, ilc init / ilc step.
+"""The ``bmc`` command: compose, check, retime, design, bench, demo, learn, ilc init / ilc step.
 
 :mod:`bmc.cli.parser` holds the arguments and imports nothing numerical; each command runs in its
 own module, ``bmc.cli.<command>``, imported only when that command is chosen. Every failure prints

@@ -30,7 +30,7 @@ class Solver(StrEnum):
 
 
 #: The subcommands; ``bmc.cli.<name>.run(args)`` runs each.
-COMMANDS = ("compose", "check", "design", "bench", "demo", "learn", "ilc")
+COMMANDS = ("compose", "check", "retime", "design", "bench", "demo", "learn", "ilc")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     _add_compose(sub)
     _add_check(sub)
+    _add_retime(sub)
     add_design_parser(sub)
     _add_bench(sub)
     _add_demo(sub)
@@ -143,6 +144,36 @@ def _add_check(sub) -> None:
         action="store_true",
         help="exit 1 when the target's scales or joint speeds go at all beyond the basis' "
         "(without it: beyond twice them)",
+    )
+    _solver_argument(p)
+
+
+def _add_retime(sub) -> None:
+    p = sub.add_parser(
+        "retime",
+        help="fastest time scale of every move of a program within the torque limits",
+        description="Find, per move of PROGRAM, the shortest linear duration and the best "
+        "polynomial time scale of degree <= 3 (conditions 9) whose composed torque, plus its "
+        "band or over a margin factor, stays within the torque limits at every control sample; "
+        "write the program with the faster of the two per move (dwells kept).",
+    )
+    p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
+    p.add_argument("--program", required=True, type=Path, help="program to retime (TOML)")
+    p.add_argument("--out", required=True, type=Path, help="retimed program to write (TOML)")
+    p.add_argument(
+        "--margin", type=_margin, default="band",
+        help="band: composed torque plus its 90 %% band within the limit (default); a factor in "
+        "(0, 1]: composed torque within that fraction of the limit",
+    )  # fmt: skip
+    p.add_argument(
+        "--torque-limit",
+        type=_positive_rate_list,
+        metavar="NM,NM,...",
+        help="drive torque limits per joint, N·m (default: the manifest's torque_limit_Nm)",
+    )
+    p.add_argument("--rate", type=_positive_rate, default=1000.0, help="control rate, Hz (1000)")
+    p.add_argument(
+        "--linear", action="store_true", help="linear time scales only (no polynomial search)"
     )
     _solver_argument(p)
 
@@ -254,6 +285,18 @@ def _positive_rate_list(text: str) -> list[float]:
             )
         values.append(value)
     return values
+
+
+def _margin(text: str) -> str | float:
+    if text == "band":
+        return text
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= 1):
+        raise argparse.ArgumentTypeError(f"expected 'band' or a factor in (0, 1], got {text!r}")
+    return value
 
 
 def _non_negative(text: str) -> int:
