@@ -211,8 +211,11 @@ class _Search:
                 if d <= self.floor_s:
                     return d, r
             else:
+                # Slower and hardly lower (< 10 % for a longer duration): the torque at low
+                # speed, not the motion's, is beyond the limit.
+                floor = lo is not None and d > math.exp(lo[0]) and r > 0.9 * math.exp(lo[1])
                 lo = point
-                if d >= start * _MAX_SLOWDOWN:
+                if floor or d >= start * _MAX_SLOWDOWN:
                     name = f" {self.motion.name!r}" if self.motion.name else ""
                     raise BmcError(
                         f"retime: move{name}: joint {j + 1} needs {r:.3g} x its torque limit "
