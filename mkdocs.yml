@@ -46,6 +46,7 @@ nav:
   - Robust composition and the band: robust.md
   - Model structures: structures.md
   - Designing a basis: design.md
+  - Fastest timing (retime): retime.md
   - Results: results.md
   - Simulated plants and benchmarks: plants.md
   - Conventions: conventions.md
@@ -57,6 +58,7 @@ nav:
       - bmc.compose: reference/compose.md
       - bmc.robust: reference/robust.md
       - bmc.uncertainty: reference/uncertainty.md
+      - bmc.retime: reference/retime.md
       - bmc.identify: reference/identify.md
       - bmc.ilc: reference/ilc.md
       - bmc.design: reference/design.md

@@ -202,7 +202,7 @@ def test_learned_composed_optimum_is_within_3_percent_of_the_true_model(learned,
 def test_the_designed_basis_is_within_3_percent_in_both_families(learned_designed, pick3):
     """The demo's designed basis under the model structure (viscous and Coulomb columns, seven
     motions): both families within 3 % of the true model's optimum under Stribeck friction too
-    (measured within 0.3 %)."""
+    (measured: the same durations to one control period)."""
     name, _, table, plant, _ = learned_designed
     need = true_need(plant)
     for seg in pick3.segments:
