@@ -167,7 +167,7 @@ def _add_retime(sub) -> None:
     )  # fmt: skip
     p.add_argument(
         "--torque-limit",
-        type=_positive_rate_list,
+        type=_positive_list,
         metavar="NM,NM,...",
         help="drive torque limits per joint, N·m (default: the manifest's torque_limit_Nm)",
     )
