@@ -227,15 +227,21 @@ def test_motors_listed_in_another_order_drive_their_own_joints(tmp_path):
 
 
 def test_a_runaway_state_is_caught_without_mujocos_warnings():
-    """The control step itself refuses a state beyond 1e10 (MuJoCo may not warn first)."""
+    """The control step itself refuses a state beyond 1e10 (MuJoCo may not warn first), and a
+    state after one of the warnings it is given to watch (and only those)."""
     from bmc.plants.mujoco import _control_step
 
     refs, gains, noise = np.zeros((1, 3, 1)), np.ones((5, 1)), np.zeros((1, 1))
     log, force, motors = np.empty((1, 6, 1)), np.zeros(1), np.zeros(1, dtype=np.int64)
-    args = (refs, gains, noise, 0.0, 0.0, False, log, force, motors)
+    warnings, kinds = np.zeros(7, dtype=np.int32), np.array([3, 4, 5, 6])
+    args = (refs, gains, noise, 0.0, 0.0, False, log, force, motors, warnings, kinds)
     assert _control_step(0, np.array([1.0]), np.array([2.0]), *args)
     assert not _control_step(0, np.array([1.0]), np.array([2e10]), *args)
     assert not _control_step(0, np.array([np.nan]), np.array([0.0]), *args)
+    warnings[2] = 1  # a warning not watched
+    assert _control_step(0, np.array([1.0]), np.array([2.0]), *args)
+    warnings[5] = 1
+    assert not _control_step(0, np.array([1.0]), np.array([2.0]), *args)
 
 
 def test_model_inertia_guess_reads_continuous_joints_and_caches_safely(tmp_path):

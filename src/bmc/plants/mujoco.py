@@ -188,7 +188,7 @@ _STATE_BOUND = 1e10
 
 @njit(cache=True)
 def _control_step(
-    k, x, v, refs, gains, noise, q_step, v_step, sensed, log, force, motors
+    k, x, v, refs, gains, noise, q_step, v_step, sensed, log, force, motors, warnings, kinds
 ):  # pragma: no cover
     """Eq. (2) at control instant ``k`` for every joint: log the instant, set the actuators.
 
@@ -197,9 +197,14 @@ def _control_step(
     and velocity, the feedback and the torque (rows); joint ``j``'s torque goes to
     ``force[motors[j]]``. The same :func:`feedback_law`, :func:`saturate` and :func:`measure` as
     the analytic plant's compiled loop. Returns False when the state is not finite or beyond
-    :data:`_STATE_BOUND`.
+    :data:`_STATE_BOUND`, or when MuJoCo counted one of the warnings ``kinds`` (indices into
+    ``warnings``, the live view ``MjData.warning.number``): checked here rather than by Python
+    after each step, whose attribute reads cost a quarter of a physics step.
     """
     ok = True
+    for w in kinds:
+        if warnings[w] != 0:
+            ok = False
     for j in range(x.size):
         xj, vj = x[j], v[j]
         if not (abs(xj) <= _STATE_BOUND and abs(vj) <= _STATE_BOUND):
@@ -465,8 +470,12 @@ class MujocoPlant(OracleFromInverseDynamics):
         force = data.qfrc_applied if self._gears is None else data.ctrl
         qpos, qvel = data.qpos, data.qvel
         warn = mujoco.mjtWarning
-        kinds = (warn.mjWARN_BADQPOS, warn.mjWARN_BADQVEL, warn.mjWARN_BADQACC, warn.mjWARN_BADCTRL)
-        warnings = [data.warning[w] for w in kinds]
+        kinds = np.array(
+            [warn.mjWARN_BADQPOS, warn.mjWARN_BADQVEL, warn.mjWARN_BADQACC, warn.mjWARN_BADCTRL],
+            dtype=np.int64,
+        )
+        warnings = data.warning.number  # a live view: MuJoCo's counts as it steps
+        v_step = q_step / dt
         motors = self._motors
         self._set_friction(self.friction_factors(trial))
         try:
@@ -474,10 +483,10 @@ class MujocoPlant(OracleFromInverseDynamics):
                 # MuJoCo zeroes a huge control and resets the state after a huge acceleration,
                 # position or velocity, and only warns: catch those and a state run away.
                 ok = _control_step(
-                    k, qpos, qvel, refs, gains, noise, q_step, q_step / dt, sensed, log, force,
-                    motors,
+                    k, qpos, qvel, refs, gains, noise, q_step, v_step, sensed, log, force,
+                    motors, warnings, kinds,
                 )  # fmt: skip
-                if not ok or any(w.number for w in warnings):
+                if not ok:
                     raise BmcError(
                         f"run_trial: the simulated state became non-finite or unbounded at t = "
                         f"{reference.t[k]:.4g} s; expected a feedforward the arm can follow "
