@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["INTERPRETED", "njit", "prange"]
+__all__ = ["INTERPRETED", "frozen", "njit", "prange"]
 
 #: Whether kernels run as plain Python (``NUMBA_DISABLE_JIT=1`` in the environment at import).
 INTERPRETED = os.environ.get("NUMBA_DISABLE_JIT", "0") == "1"
@@ -41,3 +41,26 @@ def njit(*args, **options):
     import numba
 
     return numba.njit(*args, **options)
+
+
+def frozen(array):
+    """A read-only view of ``array`` (the array itself if it is read-only already).
+
+    numba compiles a kernel once per argument type, and a read-only array is another type than a
+    writable one: a kernel that receives both (arrays held by frozen dataclasses, and fresh ones)
+    is compiled twice, ~0.5 s of CPU each on a clean cache. Callers that see both pass this.
+
+    Parameters
+    ----------
+    array : numpy.ndarray
+
+    Returns
+    -------
+    numpy.ndarray
+        The same data, not writable.
+    """
+    if not array.flags.writeable:
+        return array
+    view = array.view()
+    view.flags.writeable = False
+    return view

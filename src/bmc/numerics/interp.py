@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from bmc.errors import BmcError
-from bmc.numerics.compiled import njit
+from bmc.numerics.compiled import frozen, njit
 
 __all__ = ["Stencil", "linear", "mid_period", "stencil", "uniform_stencil_at"]
 
@@ -160,8 +160,8 @@ class Stencil:
         """
         y = np.asarray(y, dtype=float)
         if y.ndim == 1:
-            return _apply(self.index, self.weight, y[:, None])[:, 0]
-        return _apply(self.index, self.weight, np.ascontiguousarray(y))
+            return _apply(self.index, self.weight, frozen(y[:, None]))[:, 0]
+        return _apply(self.index, self.weight, frozen(np.ascontiguousarray(y)))
 
 
 def stencil(x: np.ndarray, xq: np.ndarray) -> Stencil:
@@ -181,6 +181,8 @@ def stencil(x: np.ndarray, xq: np.ndarray) -> Stencil:
     x = np.ascontiguousarray(x, dtype=float)
     if x.size < 6:
         raise BmcError(f"interpolation: expected at least 6 samples, got {x.size}")
+    if not x.flags.writeable:
+        x = x.copy()  # one argument type for the kernel, as linear() gives _intervals (frozen())
     return Stencil(*_locate(x, np.ascontiguousarray(xq, dtype=float)))
 
 
