@@ -298,13 +298,20 @@ class ModelStructure(Structure):
         yg = np.zeros((size, n, cols if self._heavy is not None else 0))
         zero = np.zeros(n)
         regressor = pin.computeJointTorqueRegressor
+        # The loop runs ~10^6 times in a design search: what does not change is looked up once.
+        angles = self.model.nq == self.model.nv  # configuration(q) is q itself
+        one_scale = np.ndim(s) == 1
+        si = np.ascontiguousarray(scales[0]) if one_scale and size else None
+        heavy, hdata = self._heavy if self._heavy is not None else (None, None)
+        ym_free = ym[:, :, :cols]
         for i in range(size):
-            qi = self._configuration(q[i])
-            si = np.ascontiguousarray(scales[i])
-            ym[i, :, :cols] = regressor(free, fdata, qi, zero, si)
+            qi = q[i] if angles else self._configuration(q[i])
+            if not one_scale:
+                si = np.ascontiguousarray(scales[i])
+            ym_free[i] = regressor(free, fdata, qi, zero, si)
             yc[i] = regressor(free, fdata, qi, si, zero)
-            if self._heavy is not None:
-                yg[i] = regressor(*self._heavy, qi, zero, zero)
+            if heavy is not None:
+                yg[i] = regressor(heavy, hdata, qi, zero, zero)
         if rotor:
             # I_r,j q̈_j: joint j's row, rotor column j, coefficient s_j.
             idx = np.arange(n)
