@@ -23,7 +23,7 @@ from bmc.errors import BmcError, DegenerateBasisError, OutsideClassError
 from bmc.motion.motion import Motion, real_time_grid
 from bmc.motion.primitive import Primitive
 from bmc.motion.program import Program
-from bmc.numerics.compiled import njit
+from bmc.numerics.compiled import INTERPRETED, njit
 from bmc.numerics.interp import stencil
 from bmc.structure import Structure
 from bmc.validation import finite_array, integer, number
@@ -436,6 +436,12 @@ def _general_eq27(table: PTable, target: Motion, prim: np.ndarray):
     """Eq. (27) at primitive times ``prim`` by the structure's regressors: ``(tau, condition)``."""
     at = stencil(table.t, prim)
     stacked = table.structure.stacked_regressors(target, prim)
+    if INTERPRETED:
+        # The kernel's loops as plain Python take seconds for six joints (3,000 samples times
+        # 180 columns); numpy does the same sums in milliseconds.
+        row = np.einsum("sa,sac->sc", at.weight, table.series[at.index])
+        tau = (stacked @ row[:, :, None])[:, :, 0]
+        return tau, np.sum(at.weight * table.condition[at.index], axis=1)
     return _eq27(at.index, at.weight, table.series, table.condition, stacked)
 
 

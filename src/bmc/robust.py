@@ -216,21 +216,33 @@ def _fit(b, y, shapes, w, rows, f=None):
     return both[: b.shape[2]], both[b.shape[2] :]
 
 
-def _ridge(b, y, shapes, w, c, scale, weight, rows, sensitivities=False):
-    """The per-instant minimiser of the objective (module note) for a fixed ``c``.
+def _normal(b, y, w, rows):
+    """The weighted normal equations of the given rows at every instant: ``(BᵀB, Bᵀy, B)``.
 
-    With ``sensitivities``, also ``∂p/∂y`` (of the weighted rows) and ``∂p/∂c``.
+    They do not depend on the regularisation weight: computed once for all candidate weights.
     """
     bw = b[:, rows] * w[:, None, None]
-    yw = y[:, rows] * w[:, None]
+    bt = np.swapaxes(bw, 1, 2)
+    # Batched matrix products, not einsum: einsum does not use BLAS here, ~10x slower for the
+    # ~100 x 90 matrices of a six-joint arm.
+    return bt @ bw, (bt @ (y[:, rows] * w[:, None])[:, :, None])[:, :, 0], bw
+
+
+def _ridge(normal, shapes, w, c, scale, weight, sensitivities=False):
+    """The per-instant minimiser of the objective (module note) for a fixed ``c``.
+
+    ``normal`` is :func:`_normal`'s. With ``sensitivities``, also ``∂p/∂y`` (of the weighted
+    rows) and ``∂p/∂c``.
+    """
+    gram, bty, bw = normal
     d = (weight / scale) ** 2
-    lhs = np.einsum("nij,nik->njk", bw, bw) + np.diag(d)[None]
-    rhs = np.einsum("nij,ni->nj", bw, yw) + d * shapes * c
+    lhs = gram + np.diag(d)[None]
+    rhs = bty + d * shapes * c
     p = np.linalg.solve(lhs, rhs[..., None])[..., 0]
     if not sensitivities:
         return p
     inv = np.linalg.inv(lhs)
-    dp_dy = np.einsum("njk,nik->nji", inv, bw) * w[:, None, None]
+    dp_dy = (inv @ np.swapaxes(bw, 1, 2)) * w[:, None, None]
     dp_dc = inv * (d * shapes)[:, None, :]
     return p, dp_dy, dp_dc
 
@@ -367,10 +379,11 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         c, theta = _fit(b, y, shapes, w, rest, f)
         y_rigid = y if theta is None else y - f @ theta
         scale = _scale(c, shapes)
+        normal = _normal(b, y_rigid, w, rest)
         for k, weight in enumerate(settings.weights):
-            p = _ridge(b, y_rigid, shapes, w, c, scale, weight, rest)
+            p = _ridge(normal, shapes, w, c, scale, weight)
             # Residuals in N·m of the raw torque (the rows carry their weights).
-            res = (np.einsum("nij,nj->ni", b[:, held], p) - y_rigid[:, held]) / rw[held]
+            res = ((b[:, held] @ p[:, :, None])[:, :, 0] - y_rigid[:, held]) / rw[held]
             residuals[k][:, held] = res
             # The score weighs rows as the fit does: a noisy motion's own noise must not drown it.
             sq[k] += np.sum((w[:, None] * res * rw[held]) ** 2)
@@ -385,7 +398,8 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     c, theta = _fit(b, y, shapes, w, every, f)
     y_rigid = y if theta is None else y - f @ theta
     scale = _scale(c, shapes)
-    p, dp_dyw, dp_dc = _ridge(b, y_rigid, shapes, w, c, scale, settings.weights[best], every, True)
+    normal = _normal(b, y_rigid, w, every)
+    p, dp_dyw, dp_dc = _ridge(normal, shapes, w, c, scale, settings.weights[best], True)
     errors = ErrorModel(
         sensitivity=dp_dyw * rw[None, None, :],
         row_error=sigma,
