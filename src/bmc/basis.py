@@ -29,6 +29,7 @@ __all__ = [
     "basis_coverage",
     "basis_system",
     "beyond_basis",
+    "beyond_motions",
     "check_conditioning",
     "fit_friction",
     "friction_system",
@@ -453,7 +454,24 @@ def beyond_basis(basis: BasisSet, target: Motion) -> list[tuple[str, float]]:
         One line and its factor (target over basis, > 1) per joint and quantity beyond the
         basis, largest factor first; empty when the target stays within.
     """
-    motions = [b.motion for b in basis.motions]
+    return beyond_motions([b.motion for b in basis.motions], target)
+
+
+def beyond_motions(motions: Sequence[Motion], target: Motion) -> list[tuple[str, float]]:
+    """:func:`beyond_basis` from the basis motions alone (a saved table keeps no torques).
+
+    Parameters
+    ----------
+    motions : sequence of Motion
+        The basis motions.
+    target : Motion
+        A motion of their class.
+
+    Returns
+    -------
+    list of (str, float)
+        As :func:`beyond_basis`.
+    """
     found = []
     quantities = (
         ("|scale|", "", np.max([np.abs(m.scales) for m in motions], axis=0), np.abs(target.scales)),

@@ -244,23 +244,30 @@ def _structure(
     kind = table.get("kind", "string", kinds)
     if kind not in ("paper_two_link", "time_scale_only", "model"):
         raise FileFormatError(f"{path} structure.kind: expected {kinds}, got {kind!r}")
-    friction = _friction(table, path, kind)
     if kind == "model":
-        model = table.get("model", "string", "a .urdf or .xml (MJCF) file relative to the manifest")
-        switches = {
-            k: table.get(k, "boolean", default=True, required=False) for k in _MODEL_SWITCHES
-        }
-        table.done()
-        try:
-            return ModelStructure.from_file(
-                (folder or path.parent) / model, **switches, friction=friction
-            )
-        except BmcError as exc:
-            raise FileFormatError(f"{path}: {exc}") from None
+        return _model_structure(table, path, folder=folder)
+    friction = _friction(table, path, kind)
     table.done()
     if kind == "paper_two_link":
         return PaperTwoLink(friction)
     return TimeScaleOnly(motions[0])
+
+
+def _model_structure(
+    table: _Table, path: Path, reduction: dict | None = None, folder: Path | None = None
+) -> ModelStructure:
+    """A ``kind = "model"`` ``[structure]`` table (its reduction given by a saved p-table)."""
+    table.get("kind", "string")
+    friction = _friction(table, path, "model")
+    model = table.get("model", "string", "a .urdf or .xml (MJCF) file relative to the manifest")
+    switches = {k: table.get(k, "boolean", default=True, required=False) for k in _MODEL_SWITCHES}
+    table.done()
+    try:
+        return ModelStructure.from_file(
+            (folder or path.parent) / model, **switches, friction=friction, reduction=reduction
+        )
+    except BmcError as exc:
+        raise FileFormatError(f"{path}: {exc}") from None
 
 
 def _friction(table: _Table, path: Path, kind: str) -> FrictionDictionary | None:

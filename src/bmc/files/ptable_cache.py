@@ -22,8 +22,15 @@ Design:
 - **Writing.** Whole or not at all: a temporary file in the same folder, then a rename. A folder
   that cannot be written (a read-only basis) leaves the composition uncached.
 - **Scope.** Bases whose reprs are exact: the quintic primitive, linear and polynomial time
-  scales, the ``paper_two_link`` and ``time_scale_only`` structures. Others (user callables,
-  kinematic models) are computed every time.
+  scales, the ``paper_two_link`` and ``time_scale_only`` structures, and the ``model`` structure
+  read from a file (keyed by the SHA-256 of the model file's bytes, its switches and friction
+  columns: the structure is a function of them). Others (user callables, models built in code)
+  are computed every time.
+- **Saved tables.** :func:`save_table` writes the same fields to a file of the user's choice
+  (``bmc table``), with what composing needs without the basis: the primitive, the structure
+  (its model file named by absolute path and digest), the basis motions' parameters (for the
+  warnings of a target beyond them), the manifest's path and the SHA-256 of the basis' files.
+  :func:`load_table` checks them (``bmc compose --table``).
 
 The cached table is the computed one, array for array: composing from it gives the same torque.
 """
@@ -35,6 +42,7 @@ import hashlib
 import io
 import os
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -47,15 +55,27 @@ from bmc.basis import BasisSet, ErrorModel
 from bmc.compose import PTable, p_table
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
+from bmc.files.target import _motion_table, _primitive_table
+from bmc.files.toml import _load_toml, _toml_text
 from bmc.motion import primitive, time_scale
 from bmc.motion.primitive import Quintic
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.numerics import interp, poly
 from bmc.robust import RobustSettings, RobustTable, robust_p_table
-from bmc.structure import PaperTwoLink, TimeScaleOnly, friction, two_link
+from bmc.structure import ModelStructure, PaperTwoLink, TimeScaleOnly, friction, two_link
 from bmc.structure import base as structure_base
+from bmc.structure import model as structure_model
 
-__all__ = ["cache_path", "cached_p_table", "cached_robust_p_table", "table_key"]
+__all__ = [
+    "SavedTable",
+    "basis_digest",
+    "cache_path",
+    "cached_p_table",
+    "cached_robust_p_table",
+    "load_table",
+    "save_table",
+    "table_key",
+]
 
 # Bumped when the file's fields change, so that older files read as stale.
 _FORMAT = "bmc-ptable-1"
@@ -112,7 +132,7 @@ def table_key(basis: BasisSet, solver: str, settings: object = None) -> str | No
     digest = hashlib.sha256()
     for part in (_FORMAT, __version__, _code_digest(), solver, repr(settings)):
         digest.update(part.encode() + b"\0")
-    for part in (repr(basis.structure), repr(basis.hold_rate_hz)):
+    for part in (_structure_key(basis.structure), repr(basis.hold_rate_hz)):
         digest.update(part.encode() + b"\0")
     digest.update(repr(basis.primitive).encode() + b"\0")
     for b in basis.motions:
@@ -182,11 +202,29 @@ def _keyable(basis: BasisSet) -> bool:
     exact_time_scales = all(
         isinstance(b.motion.time_scale, (Linear, Polynomial)) for b in basis.motions
     )
+    structure = basis.structure
+    from_file = isinstance(structure, ModelStructure) and structure.source is not None
     return (
         isinstance(basis.primitive, Quintic)
-        and isinstance(basis.structure, (PaperTwoLink, TimeScaleOnly))
+        and (isinstance(structure, (PaperTwoLink, TimeScaleOnly)) or from_file)
         and exact_time_scales
     )
+
+
+def _structure_key(structure) -> str:
+    """The structure's part of the key: its repr, or for a model its file's digest and options
+    (a model's repr would print the Pinocchio object, not what the structure derives from)."""
+    if not isinstance(structure, ModelStructure):
+        return repr(structure)
+    options = [getattr(structure, k) for k in ("rotor_inertia", "viscous", "coulomb", "gravity")]
+    return f"model {_file_digest(structure.source)} {options} {structure.friction!r}"
+
+
+def _file_digest(path) -> str:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise BmcError(f"{path}: cannot read it ({exc.strerror or exc})") from None
 
 
 def _bytes(array) -> bytes:
@@ -228,7 +266,7 @@ def _read(
         return None
 
 
-def _write(path: Path, key: str | None, table: PTable, extra: dict) -> None:
+def _write(path: Path, key: str | None, table: PTable, extra: dict, quiet: bool = True) -> None:
     if key is None:
         return
     arrays = {"key": np.array(key), "t": table.t, "series": table.series}
@@ -246,7 +284,9 @@ def _write(path: Path, key: str | None, table: PTable, extra: dict) -> None:
     try:
         atomic_write(path, buffer.getvalue())
     except OSError:
-        pass  # a folder that cannot be written leaves the composition uncached, nothing else
+        if not quiet:
+            raise
+        # A folder that cannot be written leaves the composition uncached, nothing else.
 
 
 @functools.cache
@@ -257,7 +297,242 @@ def _code_digest() -> str:
     (the solve of eq. 26, the integral, the cross-validation, a default grid) under one version.
     """
     digest = hashlib.sha256()
-    modules = (basis_module, compose_module, robust_module, structure_base, two_link, friction)
+    modules = (
+        basis_module,
+        compose_module,
+        robust_module,
+        structure_base,
+        two_link,
+        friction,
+        structure_model,
+    )
     for module in (*modules, time_scale, primitive, interp, poly):
         digest.update(Path(module.__file__).read_bytes())
     return digest.hexdigest()
+
+
+# -- saved tables (bmc table, bmc compose --table) -------------------------------------------------
+
+_SAVED_FORMAT = "bmc-table-1"
+# Digits of the motions' parameters in a saved table: a double's round trip.
+_EXACT_DIGITS = 17
+
+
+@dataclass(frozen=True, eq=False)
+class SavedTable:
+    """A p-table read back by :func:`load_table`, with what composing from it needs.
+
+    Parameters
+    ----------
+    table : PTable
+        The table (its error model only when asked for).
+    motions : tuple of Motion
+        The basis motions' parameters (no torques): what :func:`bmc.basis.beyond_motions`
+        compares a target with.
+    solver : str
+        ``"plain"`` or ``"robust"``.
+    weight : float or None
+        The robust composition's weight, N·m (``None`` for the plain solve).
+    manifest : str
+        The basis manifest the table was made from, as :func:`save_table` was given it
+        (resolved).
+    """
+
+    table: PTable
+    motions: tuple
+    solver: str
+    weight: float | None
+    manifest: str
+
+
+def basis_digest(manifest: str | os.PathLike) -> str:
+    """SHA-256 of the bytes of a basis' files: the manifest, each motion's CSV and its model.
+
+    Parameters
+    ----------
+    manifest : path-like
+        The basis manifest.
+
+    Returns
+    -------
+    str
+        Hex digest; any edit of any of the files changes it.
+
+    Raises
+    ------
+    BmcError
+        If a file cannot be read.
+    """
+    from bmc.files.basis import basis_files
+
+    digest = hashlib.sha256()
+    files = list(basis_files(manifest))
+    structure = _load_toml(Path(manifest)).get("structure", {})
+    if isinstance(structure, dict) and isinstance(structure.get("model"), str):
+        files.append(Path(manifest).parent / structure["model"])
+    for path in files:
+        digest.update(_file_digest(path).encode() + b"\0")
+    return digest.hexdigest()
+
+
+def save_table(
+    path: str | os.PathLike,
+    basis: BasisSet,
+    manifest: str | os.PathLike,
+    table: PTable,
+    robust: RobustTable | None = None,
+) -> None:
+    """Write a p-table to ``path`` (``.npz``) with what composing from it needs (module note).
+
+    Parameters
+    ----------
+    path : path-like
+        The file to write, whole or not at all.
+    basis : BasisSet
+        The basis the table was computed from (loaded from ``manifest``).
+    manifest : path-like
+        Its manifest: its path and :func:`basis_digest` are stored.
+    table : PTable
+        The table (plain or ``robust.table``).
+    robust : RobustTable, optional
+        The robust composition that made ``table``.
+
+    Raises
+    ------
+    BmcError
+        If the basis cannot be keyed (a structure built in code, a primitive or time scale
+        without an exact form), or the file cannot be written.
+    """
+    from bmc.files.basis import _structure_table
+
+    solver = "plain" if robust is None else "robust"
+    settings = None if robust is None else RobustSettings()
+    key = table_key(basis, solver, settings)
+    if key is None:
+        raise BmcError(
+            "bmc table: this basis has no exact file form (a quintic primitive, linear or "
+            "polynomial time scales and a structure from a file are needed)"
+        )
+    path = Path(path)
+    doc: dict = {"primitive": _primitive_table(basis.primitive)}
+    structure = _structure_table(basis.structure, path)
+    if structure is not None:
+        if "model" in structure:  # wherever the table goes, the model stays where it is
+            structure["model"] = Path(basis.structure.source).resolve().as_posix()
+        doc["structure"] = structure
+    doc["motion"] = [_motion_table(b.motion, _EXACT_DIGITS) for b in basis.motions]
+    extra = {
+        "format": np.array(_SAVED_FORMAT),
+        "solver": np.array(solver),
+        "manifest": np.array(str(Path(manifest).resolve())),
+        "basis_digest": np.array(basis_digest(manifest)),
+        "description": np.array(_toml_text(doc)),
+    }
+    if isinstance(basis.structure, ModelStructure):
+        extra["model_digest"] = np.array(_file_digest(basis.structure.source))
+        # The reduction the table was solved with: reading it back skips deriving it again.
+        reduction = basis.structure.reduction_arrays().items()
+        extra.update({f"reduction_{k}": v for k, v in reduction})
+    if basis.hold_rate_hz is not None:
+        extra["hold_rate_hz"] = np.array(basis.hold_rate_hz)
+    if robust is not None:
+        extra["weight"] = np.array(robust.weight)
+    try:
+        _write(path, key, table, extra, quiet=False)
+    except OSError as exc:
+        raise BmcError(f"{path}: cannot write the table ({exc.strerror or exc})") from None
+
+
+def load_table(
+    path: str | os.PathLike, *, manifest: str | os.PathLike | None = None, errors: bool = False
+) -> SavedTable:
+    """Read a table :func:`save_table` wrote, checking that it still belongs to its basis.
+
+    Only the fields composing needs are read (``numpy.load``, ``allow_pickle=False``): the
+    error model, the largest part, only with ``errors``.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.npz`` file.
+    manifest : path-like, optional
+        The basis manifest the table must come from: its files' digest must be the stored one.
+        Without it, the stored manifest is checked when it still exists (a table may travel
+        without its basis).
+    errors : bool, optional
+        Read the error model too (for a band).
+
+    Returns
+    -------
+    SavedTable
+
+    Raises
+    ------
+    BmcError
+        If the file is not such a table, its model file changed, or its basis' files differ
+        from those it was made from.
+    """
+    import tomllib
+
+    from bmc.files.basis import _model_structure, _structure
+    from bmc.files.target import _motion, _primitive
+    from bmc.files.toml import _Table
+
+    path = Path(path)
+    where = f"--table {path}"
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise BmcError(f"{where}: not a table bmc table wrote ({exc})") from None
+    with data:
+        names = set(data.files)
+        needed = {"format", "key", "t", "series", "condition", "description", "basis_digest"}
+        try:
+            if not needed <= names or str(data["format"]) != _SAVED_FORMAT:
+                raise ValueError
+            fields = {n: data[n] for n in names if errors or n not in _ERROR_FIELDS}
+        except (ValueError, KeyError, zipfile.BadZipFile, OSError):
+            raise BmcError(
+                f"{where}: not a table bmc table wrote (format {_SAVED_FORMAT})"
+            ) from None
+    stored = Path(str(fields["manifest"]))
+    check = Path(manifest) if manifest is not None else (stored if stored.is_file() else None)
+    if check is not None and basis_digest(check) != str(fields["basis_digest"]):
+        raise BmcError(
+            f"{where}: made from another basis than {check}, or its files changed since: "
+            "rerun bmc table"
+        )
+    doc = _Table(tomllib.loads(str(fields["description"])), where)
+    primitive = _primitive(doc.get("primitive", "table"))
+    structure_table = doc.get("structure", "table", required=False)
+    motions = [
+        _motion(m, primitive, where, m.get("name", "string")) for m in doc.get("motion", "tables")
+    ]
+    if structure_table is not None and "model_digest" in fields:
+        model = Path(structure_table.data.get("model", ""))
+        if not model.is_file() or _file_digest(model) != str(fields["model_digest"]):
+            raise BmcError(f"{where}: its model {model} is missing or changed: rerun bmc table")
+    if "model_digest" in fields:
+        reduction = {k[10:]: v for k, v in fields.items() if k.startswith("reduction_")}
+        structure = _model_structure(structure_table, path, reduction)
+    else:
+        structure = _structure(structure_table, motions, path)
+    hold = float(fields["hold_rate_hz"]) if "hold_rate_hz" in fields else None
+    errors_model = None
+    if errors and "sensitivity" in fields:
+        errors_model = ErrorModel(**{f: fields.get(f) for f in _ERROR_FIELDS})
+    try:
+        table = PTable(
+            structure,
+            primitive,
+            fields["t"],
+            fields["series"],
+            fields["condition"],
+            errors_model,
+            fields.get("friction_coefficients"),
+            hold,
+        )
+    except BmcError as exc:
+        raise BmcError(f"{where}: {exc}") from None
+    weight = float(fields["weight"]) if "weight" in fields else None
+    return SavedTable(table, tuple(motions), str(fields["solver"]), weight, str(stored))

@@ -51,7 +51,7 @@ Pinocchio is imported lazily, only when a :class:`ModelStructure` is built.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -83,6 +83,9 @@ RANK_SAMPLES = 40
 
 # The ten dynamic parameters of a body, in Pinocchio's order (Inertia.toDynamicParameters).
 _PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+# The blocks of p, in order (reduction_arrays' names).
+_BLOCKS = ("inertia", "coriolis", "gravity")
 
 # Largest residual of a dependent column against its base columns, relative to the block's
 # largest singular value: above it the rank decision and the QR disagree.
@@ -226,6 +229,11 @@ class ModelStructure(Structure):
         The file the model was read from, for :func:`bmc.files.basis.save_basis`.
     friction : FrictionDictionary, optional
         Friction columns beyond the viscous and Coulomb entries (:mod:`bmc.structure.friction`).
+    reduction : dict of str to numpy.ndarray, optional
+        The reduction to base parameters, as :meth:`reduction_arrays` gives it for the same
+        model and switches: used instead of sampling the blocks again (a saved p-table keeps the
+        reduction it was solved with, and reading it back skips ~0.1-2 s of factorisations).
+        Computed when absent.
 
     Notes
     -----
@@ -240,6 +248,7 @@ class ModelStructure(Structure):
     gravity: bool = True
     source: str | None = None
     friction: FrictionDictionary | None = None
+    reduction: dict | None = field(default=None, repr=False)
     kind = "model"
 
     def __post_init__(self) -> None:
@@ -316,11 +325,14 @@ class ModelStructure(Structure):
         rng = np.random.default_rng(0)  # seeded: the same model gives the same structure
         q = rng.uniform(-np.pi, np.pi, (RANK_SAMPLES, n))
         s = rng.uniform(0.5, 1.5, (RANK_SAMPLES, n)) * rng.choice((-1.0, 1.0), (RANK_SAMPLES, n))
-        blocks = self._sample(q, s)
-        stacked = [b.reshape(b.shape[0] * n, b.shape[2]) for b in blocks]
-        top = max((np.linalg.norm(w, 2) for w in stacked if w.size), default=0.0)
-        floor = RANK_RTOL * top
-        reduced = tuple(_reduce(w, floor) for w in stacked)
+        if self.reduction is not None:
+            reduced = self._given_reduction()
+        else:
+            blocks = self._sample(q, s)
+            stacked = [b.reshape(b.shape[0] * n, b.shape[2]) for b in blocks]
+            top = max((np.linalg.norm(w, 2) for w in stacked if w.size), default=0.0)
+            floor = RANK_RTOL * top
+            reduced = tuple(_reduce(w, floor) for w in stacked)
         set_fields(self, _blocks=reduced)
         joints = [self.model.names[k] for k in range(1, self.model.njoints)]
         theta = [f"{p}[{j}]" for j in joints for p in _PARAMETERS]
@@ -333,11 +345,56 @@ class ModelStructure(Structure):
         if self.coulomb:
             unknowns += [f"rho[{j}]*sgn(eta_dot)" for j in joints]
         set_fields(self, _unknowns=tuple(unknowns))
+        if self.reduction is not None:
+            set_fields(self, _n_base=int(self.reduction["n_base"]))
+            return
         # The physical regressor's own rank (for identification), at random states likewise.
         x = rng.uniform(-np.pi, np.pi, (3, RANK_SAMPLES, n))
         y = self.torque_regressor(*x).reshape(RANK_SAMPLES * n, -1)
         sv = np.linalg.svd(y / np.maximum(np.linalg.norm(y, axis=0), 1e-300), compute_uv=False)
         set_fields(self, _n_base=int(np.count_nonzero(sv > RANK_RTOL * sv[0])))
+
+    def reduction_arrays(self) -> dict[str, np.ndarray]:
+        """The reduction to base parameters, as arrays a file can hold (``reduction``).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Per block ``b`` of ``inertia``, ``coriolis``, ``gravity``: ``b_keep``, ``b_drop``
+            (column indices) and ``b_combination``; and ``n_base``.
+        """
+        out: dict[str, np.ndarray] = {"n_base": np.array(self._n_base)}
+        for name, block in zip(_BLOCKS, self._blocks, strict=True):
+            out[f"{name}_keep"] = block.keep
+            out[f"{name}_drop"] = block.drop
+            out[f"{name}_combination"] = block.combination
+        return out
+
+    def _given_reduction(self) -> tuple[_Block, ...]:
+        """The ``reduction`` given, checked against the model's columns."""
+        given = self.reduction
+        cols = 10 * (self.model.njoints - 1)
+        widths = (cols + (self.model.nv if self.rotor_inertia else 0), cols, cols)
+        blocks = []
+        try:
+            int(given["n_base"])
+            for name, width in zip(_BLOCKS, widths, strict=True):
+                keep = np.asarray(given[f"{name}_keep"], dtype=int)
+                drop = np.asarray(given[f"{name}_drop"], dtype=int)
+                combination = np.asarray(given[f"{name}_combination"], dtype=float)
+                together = np.sort(np.concatenate((keep, drop)))
+                if (
+                    not np.array_equal(together, np.arange(width))
+                    or combination.shape != (keep.size, drop.size)
+                    or not np.all(np.isfinite(combination))
+                ):
+                    raise ValueError(name)
+                blocks.append(_Block(keep, drop, combination))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise BmcError(
+                f"ModelStructure.reduction: not a reduction of this model and its switches ({exc})"
+            ) from None
+        return tuple(blocks)
 
     # -- the Structure interface -----------------------------------------------------------------
 
@@ -604,6 +661,7 @@ class ModelStructure(Structure):
         coulomb: bool = True,
         gravity: bool = True,
         friction: FrictionDictionary | None = None,
+        reduction: dict | None = None,
     ) -> ModelStructure:
         """The structure of the arm in a URDF (``.urdf``) or MJCF (``.xml``) file.
 
@@ -615,6 +673,8 @@ class ModelStructure(Structure):
             The switches of :class:`ModelStructure`.
         friction : FrictionDictionary, optional
             Its friction columns.
+        reduction : dict, optional
+            A reduction :meth:`reduction_arrays` gave for the same file and switches.
 
         Returns
         -------
@@ -629,4 +689,5 @@ class ModelStructure(Structure):
             gravity,
             source=str(Path(path).resolve()),
             friction=friction,
+            reduction=reduction,
         )
