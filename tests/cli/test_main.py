@@ -145,7 +145,7 @@ def test_every_command_is_dispatched():
     [
         ([], "bmc: error: bmc: the following arguments are required: command"),
         (["frob"], "bmc: error: bmc: argument command: invalid choice: 'frob'"),
-        (["compose"], "bmc: error: bmc compose: the following arguments are required: --basis"),
+        (["compose"], "bmc: error: bmc compose: the following arguments are required: --out"),
         (
             ["compose", "--basis", "b", "--target", "t", "--out", "o", "--rate", "nan"],
             "bmc: error: bmc compose: argument --rate: expected a positive number of Hz, got 'nan'",

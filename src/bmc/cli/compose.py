@@ -18,12 +18,16 @@ INTERPRETED_MAX_RATE_HZ = 2000.0
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``bmc compose --basis B --target T --out CSV [--rate HZ] [--solver S] [--band]``.
+    """Run ``bmc compose --basis B | --table T --target T --out CSV [--rate HZ] [--solver S]``.
+
+    ``--table`` composes from a table ``bmc table`` saved, without solving the basis (and
+    without reading it: with ``--basis`` too, the table is checked to be that basis').
 
     Parameters
     ----------
     args : argparse.Namespace
-        The parsed ``basis``, ``target``, ``out`` (paths), ``rate`` (Hz), ``solver`` and ``band``.
+        The parsed ``basis``, ``table``, ``target`` or ``program``, ``out`` (paths), ``rate``
+        (Hz), ``solver`` and ``band``.
 
     Returns
     -------
@@ -51,23 +55,43 @@ def run(args: argparse.Namespace) -> int:
         if interpret:  # read at import; a process this one starts decides for itself
             del os.environ["NUMBA_DISABLE_JIT"]
 
-    basis = load_basis(args.basis)
     source = args.target if args.target is not None else args.program
-    refuse_overwriting(args.out, [source, *basis_files(args.basis)])
-    table, robust = solver_table(basis, args.solver, args.basis)
-    if robust is not None and relative_cv_error(basis, robust) > INCONSISTENT_LEVEL:
-        print(
-            f"bmc: warning: {args.basis}: the basis motions do not explain one another "
-            f"(leave-one-motion-out error {relative_cv_error(basis, robust):.1%} of their "
-            f"torques, limit {INCONSISTENT_LEVEL:.0%}); bmc check names the motion",
-            file=sys.stderr,
+    if args.table is not None:
+        from bmc.files.ptable_cache import load_table
+
+        refuse_overwriting(args.out, [source, args.table])
+        saved = load_table(args.table, manifest=args.basis, errors=args.band)
+        table, motions = saved.table, saved.motions
+        solver = (
+            "plain eq. (26)" if saved.weight is None else f"robust (weight {saved.weight:.3g} N·m)"
         )
-    if args.program is not None:
-        comp, half, what = _program(args, basis, table)
+        solver += f" from {args.table}"
+    elif args.basis is None:
+        raise BmcError("--basis or --table: expected one (a basis manifest, or a saved p-table)")
     else:
-        target = load_target(args.target, basis.primitive)
+        from threadpoolctl import threadpool_limits
+
+        # One BLAS thread: the table's thousands of ~100 x 90 factorisations gain nothing from
+        # more, and on a loaded 2-core machine threads made a six-joint table 5x slower.
+        with threadpool_limits(limits=1, user_api="blas"):
+            basis = load_basis(args.basis)
+            refuse_overwriting(args.out, [source, *basis_files(args.basis)])
+            table, robust = solver_table(basis, args.solver, args.basis)
+        motions = [b.motion for b in basis.motions]
+        if robust is not None and relative_cv_error(basis, robust) > INCONSISTENT_LEVEL:
+            print(
+                f"bmc: warning: {args.basis}: the basis motions do not explain one another "
+                f"(leave-one-motion-out error {relative_cv_error(basis, robust):.1%} of their "
+                f"torques, limit {INCONSISTENT_LEVEL:.0%}); bmc check names the motion",
+                file=sys.stderr,
+            )
+        solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
+    if args.program is not None:
+        comp, half, what = _program(args, motions, table)
+    else:
+        target = load_target(args.target, table.primitive)
         comp = compose(table, target, args.rate)
-        _warn_beyond(basis, target, f"target {target.name!r}")
+        _warn_beyond(motions, target, f"target {target.name!r}")
         half, what = None, ""
         if args.band:
             from bmc.uncertainty import band  # scipy.stats: only when the band is asked for
@@ -75,7 +99,6 @@ def run(args: argparse.Namespace) -> int:
             half = band(table, comp)
     extra = {} if half is None else {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
     write_torque(args.out, comp, extra)
-    solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
     print(
         f"{args.out}: {comp.t.size} samples over {comp.t[-1]:.6g} s at {args.rate:g} Hz{what}; "
         f"{solver}; max cond B {comp.condition.max():.3g}"
@@ -83,15 +106,15 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _program(args: argparse.Namespace, basis, table):
+def _program(args: argparse.Namespace, motions, table):
     """``--program``: the whole program's composition, its band if asked, and its summary."""
     from bmc.compose import compose_program
     from bmc.files.program import load_program
 
-    program = load_program(args.program, basis.primitive)
+    program = load_program(args.program, table.primitive)
     comp = compose_program(table, program, args.rate)
     for i, seg in enumerate(program.segments, start=1):
-        _warn_beyond(basis, seg.motion, f"segment {i} ({seg.motion.name!r})")
+        _warn_beyond(motions, seg.motion, f"segment {i} ({seg.motion.name!r})")
     half = None
     if args.band:
         from bmc.uncertainty import program_band
@@ -100,8 +123,8 @@ def _program(args: argparse.Namespace, basis, table):
     return comp, half, f", {len(program.segments)} segments"
 
 
-def _warn_beyond(basis, motion, label: str) -> None:
-    from bmc.basis import beyond_basis
+def _warn_beyond(motions, motion, label: str) -> None:
+    from bmc.basis import beyond_motions
 
-    for line, _ in beyond_basis(basis, motion):
+    for line, _ in beyond_motions(motions, motion):
         print(f"bmc: warning: {label}: {line}: extrapolated", file=sys.stderr)

@@ -30,7 +30,7 @@ class Solver(StrEnum):
 
 
 #: The subcommands; ``bmc.cli.<name>.run(args)`` runs each.
-COMMANDS = ("compose", "check", "design", "bench", "demo", "learn", "ilc")
+COMMANDS = ("compose", "check", "design", "bench", "demo", "learn", "ilc", "table")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_demo(sub)
     _add_learn(sub)
     _add_ilc(sub)
+    _add_table(sub)
     return parser
 
 
@@ -112,7 +113,12 @@ class _Parser(argparse.ArgumentParser):
 
 def _add_compose(sub) -> None:
     p = sub.add_parser("compose", help="compose a target's feedforward torque from a basis set")
-    p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
+    p.add_argument("--basis", type=Path, help="basis manifest (TOML); or --table")
+    p.add_argument(
+        "--table", type=Path,
+        help="p-table saved by bmc table (.npz), instead of solving the basis (with --basis: "
+        "checked to be that basis')",
+    )  # fmt: skip
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--target", type=Path, help="target motion (TOML)")
     what.add_argument("--program", type=Path, help="program of point-to-point moves (TOML)")
@@ -205,6 +211,13 @@ def _add_ilc(sub) -> None:
     q = ilc.add_parser("step", help="read a trial's log, write the next feedforward")
     q.add_argument("--state", required=True, type=Path, help="session folder")
     q.add_argument("--log", required=True, type=Path, help="measured log CSV of the trial")
+
+
+def _add_table(sub) -> None:
+    p = sub.add_parser("table", help="solve a basis' p-table once and save it for bmc compose")
+    p.add_argument("--basis", required=True, type=Path, help="basis manifest (TOML)")
+    p.add_argument("--out", required=True, type=Path, help="table to write (.npz)")
+    _solver_argument(p)
 
 
 def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
