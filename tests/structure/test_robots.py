@@ -1,0 +1,199 @@
+"""Arms nobody here modelled (issue 15): the UR5 and the Panda of example-robot-data.
+
+Exact basis torques (Pinocchio's RNEA under gravity, plus viscous and Coulomb friction) compose
+a random 3 s target with a polynomial time scale through the files and the CLI, from the basis
+and from a table saved by ``bmc table``; the saved table refuses a basis or model that changed;
+MuJoCo's inverse dynamics of each compiled arm-only URDF equal Pinocchio's RNEA.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import shutil
+
+import numpy as np
+import pytest
+
+from bmc.cli import main
+from bmc.experiments.exact import exact_basis, exact_torque
+from bmc.files.basis import save_basis
+from bmc.files.columns import joint_columns, read_csv
+from bmc.files.ptable_cache import cache_path
+from bmc.files.target import save_target
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE
+from bmc.motion.time_scale import Linear, Polynomial
+from bmc.structure import ModelStructure
+from helpers import relative_error
+
+pin = pytest.importorskip("pinocchio")
+try:
+    importlib.metadata.distribution("example-robot-data")
+except importlib.metadata.PackageNotFoundError:
+    pytest.skip("example-robot-data (the robots extra) is not installed", allow_module_level=True)
+
+from bmc.files.robots import write_arm_urdf  # noqa: E402
+
+# Composition from exact basis torques, through files (17 digits) and the CLI: 1 kHz records
+# interpolated by cubics and Simpson's rule on the 1 ms p-table grid, times cond B (~1.5e4 on
+# the UR5's seeded basis): measured 1.8e-12 of peak on the UR5. The issue asks for 1e-8.
+EXACT = 1e-8
+
+# MuJoCo's and Pinocchio's inverse dynamics are both exact recursions in double precision on
+# the same inertials: they differ by rounding (measured 3e-14 N·m for the torques, 4e-15 for the
+# mass matrices, on both arms). The issue asks for 1e-9 N·m: rounding's margin is 30,000x, and a
+# wrong inertial or frame would be off by far more.
+INVERSE = 1e-9
+
+
+class RneaArm:
+    """Pinocchio's RNEA of a model under its gravity, plus viscous and Coulomb friction."""
+
+    def __init__(self, model, viscous, coulomb):
+        self.model, self.data = model, model.createData()
+        self.viscous, self.coulomb = np.asarray(viscous), np.asarray(coulomb)
+
+    def inverse_dynamics(self, q, qd, qdd):
+        tau = np.array([pin.rnea(self.model, self.data, *x) for x in zip(q, qd, qdd, strict=True)])
+        return tau + self.viscous * qd + self.coulomb * np.sign(qd)
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda"])
+def robot_files(request, tmp_path_factory):
+    """An exact basis (the minimum bmc check names plus three linear motions) and a 3 s target
+    with a polynomial time scale, written beside the arm-only URDF."""
+    name = request.param
+    root = tmp_path_factory.mktemp(name)
+    s = ModelStructure.from_file(write_arm_urdf(name, root / f"{name}.urdf"))
+    n = s.n_joints
+    rng = np.random.default_rng(5)
+    arm = RneaArm(s.model, rng.uniform(0.5, 3.0, n), rng.uniform(0.5, 3.0, n))
+    motions = []
+    for i in range(s.required_motions() + 3):
+        scales = rng.uniform(0.5, 1.3, n) * rng.choice((-1.0, 1.0), n)
+        start = np.deg2rad(rng.uniform(-60.0, 60.0, n))
+        rate = round(float(rng.uniform(0.6, 1.6)), 1)  # r(T) a whole number of 1 kHz periods
+        motions.append(Motion(PRIMITIVE, scales, start, Linear(rate), f"b{i}"))
+    save_basis(root / "basis.toml", exact_basis(arm, motions, structure=s))
+    # r(t) = 1.5 t - 0.6 t² + 0.3 t³: r(2 s) = 3 s, its rate between 1.1 and 3.9.
+    target = Motion(
+        PRIMITIVE,
+        rng.uniform(0.5, 1.0, n) * rng.choice((-1.0, 1.0), n),
+        np.deg2rad(rng.uniform(-40.0, 40.0, n)),
+        Polynomial((0.0, 1.5, -0.6, 0.3)),
+        "t3",
+    )
+    save_target(root / "target.toml", target)
+    return root, n, exact_torque(arm, target)[1]
+
+
+def _torque(path, n):
+    cols = read_csv(path, ["t_s", *joint_columns("tau", "Nm", n)])
+    return np.column_stack([cols[f"tau{j}_Nm"] for j in range(1, n + 1)])
+
+
+def test_compose_exact_from_basis_and_saved_table(robot_files, capsys):
+    root, n, exact = robot_files
+    basis, target = str(root / "basis.toml"), str(root / "target.toml")
+    assert main(["compose", "--basis", basis, "--target", target, "--out",
+                 str(root / "cold.csv"), "--solver", "plain"]) == 0  # fmt: skip
+    # Model structures from a file are cached beside the manifest now.
+    assert cache_path(root / "basis.toml", "plain").is_file()
+    assert main(["table", "--basis", basis, "--out", str(root / "T.npz"), "--solver", "plain"]) == 0
+    assert main(["compose", "--table", str(root / "T.npz"), "--target", target, "--out",
+                 str(root / "saved.csv")]) == 0  # fmt: skip
+    # With --basis too, the table is checked to be that basis'.
+    assert main(["compose", "--table", str(root / "T.npz"), "--basis", basis, "--target", target,
+                 "--out", str(root / "checked.csv")]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "3001 samples over 3 s" in out and "from " in out
+    cold, saved = _torque(root / "cold.csv", n), _torque(root / "saved.csv", n)
+    assert relative_error(cold, exact) < EXACT
+    # The saved table is the computed one, array for array: the same torque to the last digit.
+    np.testing.assert_array_equal(saved, cold)
+    np.testing.assert_array_equal(_torque(root / "checked.csv", n), cold)
+
+
+def test_saved_table_refuses_what_changed(robot_files, tmp_path, capsys):
+    root, _, _ = robot_files
+    for f in root.iterdir():
+        if f.suffix in (".toml", ".csv", ".urdf"):
+            shutil.copy(f, tmp_path / f.name)
+    basis, target = str(tmp_path / "basis.toml"), str(tmp_path / "target.toml")
+    table = str(tmp_path / "T.npz")
+    assert main(["table", "--basis", basis, "--out", table, "--solver", "plain"]) == 0
+    capsys.readouterr()
+
+    def refused(*extra):
+        code = main(["compose", "--table", table, *extra, "--target", target, "--out",
+                     str(tmp_path / "x.csv")])  # fmt: skip
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and not (tmp_path / "x.csv").exists()
+        return err
+
+    # The same basis copied elsewhere is the same basis: its files' bytes are.
+    assert main(["compose", "--table", table, "--basis", str(root / "basis.toml"), "--target",
+                 target, "--out", str(tmp_path / "copy.csv")]) == 0  # fmt: skip
+    capsys.readouterr()
+    # A basis record edited since the table was saved: named with --basis, and found again
+    # through the table's own manifest without it.
+    csv = tmp_path / "b0.csv"
+    csv.write_text(csv.read_text() + "\n")  # any byte: the digest is of the files' bytes
+    assert "made from another basis than" in refused("--basis", basis)
+    assert "its files changed since: rerun bmc table" in refused()
+    # The model edited: the structure the table was solved for is gone.
+    (tmp_path / "basis.toml").unlink()  # no manifest to check: the model still is
+    urdf = next(tmp_path.glob("*.urdf"))
+    urdf.write_text(urdf.read_text().replace("<robot", "<!-- edited -->\n<robot", 1))
+    assert "is missing or changed: rerun bmc table" in refused()
+    # Not a table at all.
+    (tmp_path / "T.npz").write_bytes(b"not a zip")
+    assert "not a table bmc table wrote" in refused()
+
+
+def test_table_needs_basis_or_table(robot_files, capsys):
+    root, _, _ = robot_files
+    code = main(["compose", "--target", str(root / "target.toml"), "--out", str(root / "y.csv")])
+    assert code == 2 and "--basis or --table: expected one" in capsys.readouterr().err
+
+
+# -- MuJoCo's inverse dynamics of the compiled URDF ------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_mujoco_inverse_dynamics_equal_rnea(name, tmp_path):
+    mujoco = pytest.importorskip("mujoco")
+    urdf = write_arm_urdf(name, tmp_path / f"{name}.urdf")
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    mj = mujoco.MjModel.from_xml_path(str(urdf))
+    # The URDF's <dynamics damping> becomes MuJoCo's passive joint damping; RNEA has none.
+    mj.dof_damping[:] = 0.0
+    mj.dof_frictionloss[:] = 0.0
+    assert mj.nv == model.nv
+    md = mujoco.MjData(mj)
+
+    def inverse(q, qd, qdd):
+        md.qpos[:], md.qvel[:], md.qacc[:] = q, qd, qdd
+        mujoco.mj_inverse(mj, md)
+        return md.qfrc_inverse.copy()
+
+    rng = np.random.default_rng(0)
+    worst_tau = worst_mass = 0.0
+    zero, eye = np.zeros(model.nv), np.eye(model.nv)
+    for _ in range(20):
+        # Postures inside the joint limits: outside, MuJoCo's limit constraints act (the Panda's
+        # joint 4 lies in [-3.07, -0.07] rad: at 0 its limit pushes with ~480 N·m).
+        low, high = model.lowerPositionLimit, model.upperPositionLimit
+        q = low + (high - low) * rng.uniform(0.05, 0.95, model.nv)
+        qd, qdd = rng.uniform(-2.0, 2.0, (2, model.nv))
+        worst_tau = max(
+            worst_tau, np.abs(inverse(q, qd, qdd) - pin.rnea(model, data, q, qd, qdd)).max()
+        )
+        # MuJoCo's mass matrix column by column: inverse dynamics at rest, less gravity.
+        rest = inverse(q, zero, zero)
+        mass = np.column_stack([inverse(q, zero, e) - rest for e in eye])
+        upper = pin.crba(model, data, q)  # Pinocchio fills the upper triangle
+        crba = np.triu(upper) + np.triu(upper, 1).T
+        worst_mass = max(worst_mass, np.abs(mass - crba).max())
+    assert worst_tau <= INVERSE and worst_mass <= INVERSE
