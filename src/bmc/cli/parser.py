@@ -49,12 +49,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_compose(sub)
     _add_check(sub)
     _add_retime(sub)
+    _add_table(sub)
     add_design_parser(sub)
     _add_bench(sub)
     _add_demo(sub)
     _add_learn(sub)
     _add_ilc(sub)
-    _add_table(sub)
     return parser
 
 
