@@ -460,21 +460,35 @@ class ProgramComposition:
         its dwell.
     condition : numpy.ndarray, shape (M,)
         ``cond B`` where each sample was composed.
-    segment : numpy.ndarray, shape (M,)
-        Index of the segment each sample belongs to (its move or its dwell).
-    moving : numpy.ndarray, shape (M,)
-        Whether the sample is in its segment's move (not its dwell).
-    parts : tuple of Composition
-        Each segment's move composed alone on its own grid (for bands and margins).
+    primitive_time : numpy.ndarray, shape (M,)
+        Where in its move each sample was composed, s (``T`` in a dwell).
     """
 
     program: Program
     t: np.ndarray
     tau: np.ndarray
     condition: np.ndarray
-    segment: np.ndarray
-    moving: np.ndarray
-    parts: tuple[Composition, ...]
+    primitive_time: np.ndarray
+
+    @property
+    def segment(self) -> np.ndarray:
+        """Index of the segment each sample belongs to (its move or its dwell).
+
+        Returns
+        -------
+        numpy.ndarray of int, shape (M,)
+        """
+        return self.program.locate(self.t)[0]
+
+    @property
+    def moving(self) -> np.ndarray:
+        """Whether each sample is in its segment's move (not its dwell).
+
+        Returns
+        -------
+        numpy.ndarray of bool, shape (M,)
+        """
+        return self.program.locate(self.t)[2]
 
 
 def compose_program(table: PTable, program: Program, rate_hz: float = 1000.0) -> ProgramComposition:
@@ -508,7 +522,7 @@ def compose_program(table: PTable, program: Program, rate_hz: float = 1000.0) ->
     t = _output_grid(program.duration, rate_hz, "program")
     segment, local, moving = program.locate(t)
     tau, condition = np.empty((t.size, program.n_joints)), np.empty(t.size)
-    parts = []
+    prim = np.empty(t.size)
     for i, seg in enumerate(program.segments):
         motion = seg.motion
         rows, rest = (
@@ -517,14 +531,13 @@ def compose_program(table: PTable, program: Program, rate_hz: float = 1000.0) ->
         )
         try:
             _check_target(table, motion)
-            parts.append(compose(table, motion, rate_hz))
             acts = _acting(table, motion, local[rows], rate_hz)
-            _, tau[rows], condition[rows] = _evaluate(table, motion, acts)
-            _, at_rest, cond_rest = _evaluate(table, motion, np.array([motion.duration]))
+            prim[rows], tau[rows], condition[rows] = _evaluate(table, motion, acts)
+            end, at_rest, cond_rest = _evaluate(table, motion, np.array([motion.duration]))
         except BmcError as exc:
             raise type(exc)(f"program segment {i + 1} ({motion.name!r}): {exc}") from None
-        tau[rest], condition[rest] = at_rest[0], cond_rest[0]
-    return ProgramComposition(program, t, tau, condition, segment, moving, tuple(parts))
+        prim[rest], tau[rest], condition[rest] = end[0], at_rest[0], cond_rest[0]
+    return ProgramComposition(program, t, tau, condition, prim)
 
 
 def compose_many(

@@ -192,11 +192,13 @@ def program_band(table: PTable, comp: ProgramComposition, coverage: float = 0.9)
         Half-width, N·m, on the program's grid.
     """
     out = np.empty_like(comp.tau)
-    segment, local, moving = comp.program.locate(comp.t)
-    for i, part in enumerate(comp.parts):
-        half = band(table, part, coverage)
-        rows = np.flatnonzero((segment == i) & moving)
-        for j in range(half.shape[1]):
-            out[rows, j] = np.interp(local[rows], part.t, half[:, j])
-        out[(segment == i) & ~moving] = half[-1]
+    segment = comp.segment
+    for i, seg in enumerate(comp.program.segments):
+        rows = segment == i
+        # The segment's samples as a composition of its move: band needs where each was composed.
+        part = Composition(
+            seg.motion, comp.t[rows], comp.primitive_time[rows], comp.tau[rows],
+            comp.condition[rows],
+        )  # fmt: skip
+        out[rows] = band(table, part, coverage)
     return out
