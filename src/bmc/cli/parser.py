@@ -333,22 +333,21 @@ def _margin(text: str) -> str | float:
     return value
 
 
-def _non_negative(text: str) -> int:
+def _integer_from(text: str, low: int) -> int:
+    """An integer >= ``low`` from the command line."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}") from None
+    if value < low:
+        raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}")
     return value
+
+
+def _non_negative(text: str) -> int:
+    return _integer_from(text, 0)
 
 
 def _positive_int(text: str) -> int:
     # A trial budget of 0 learns nothing: the bound named for -1 is the same as for 0.
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
+    return _integer_from(text, 1)
