@@ -68,9 +68,11 @@ __all__ = [
 ]
 
 #: Leave-one-motion-out error, relative to the RMS of the basis torques, above which a basis
-#: is inconsistent (a motion's torque the others cannot explain): 10 %. The demo's learned
-#: bases, in every condition, structure error included, stay at or below 6.3 %; one motion's
-#: torque scaled by 1.2 raises it to 12-16 %, by 2 to 41-55 %, by 10 to 96-155 %.
+#: is inconsistent (a motion's torque the others cannot explain): 10 %. Measured on the demo's
+#: 18 learned bases at seeds 0-4 (90 bases, structure errors included): at most 9.2 %
+#: (``realistic``'s designed basis, 8.8-9.2 %), the others at most 6.3 %. One motion's torque
+#: scaled by 1.2 raises it to 12.1-16.7 % (three bases at five seeds), by 2 to 41-55 % and by
+#: 10 to 96-155 % (nine bases, seed 0). The gap around 10 % is narrow at the low end.
 INCONSISTENT_LEVEL = 0.1
 
 

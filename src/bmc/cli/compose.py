@@ -78,10 +78,11 @@ def run(args: argparse.Namespace) -> int:
             refuse_overwriting(args.out, [source, *basis_files(args.basis)])
             table, robust = solver_table(basis, args.solver, args.basis)
         motions = [b.motion for b in basis.motions]
-        if robust is not None and relative_cv_error(basis, robust) > INCONSISTENT_LEVEL:
+        level = 0.0 if robust is None else relative_cv_error(basis, robust)
+        if level > INCONSISTENT_LEVEL:
             print(
                 f"bmc: warning: {args.basis}: the basis motions do not explain one another "
-                f"(leave-one-motion-out error {relative_cv_error(basis, robust):.1%} of their "
+                f"(leave-one-motion-out error {level:.1%} of their "
                 f"torques, limit {INCONSISTENT_LEVEL:.0%}); bmc check names the motion",
                 file=sys.stderr,
             )
