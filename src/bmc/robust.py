@@ -27,7 +27,8 @@ same weighted fit, and ``p`` is solved for the torques less ``F θ``. The fit us
 not only the rows beyond ``p(t)``'s unknowns as the plain solve must
 (:func:`bmc.basis.fit_friction`), and does not fade the near-rest instants, where friction
 shows: on the demo's learned ``friction`` basis this cut the composed velocity error of every
-Table II case 2.8–8.1-fold against the projection's constants (seed 0).
+Table II case 2.8–8.1-fold against the projection's constants (the condition has no noise
+or drift: every seed gives these figures).
 Optionally the basis torques are low-pass filtered (zero-phase) first.
 
 The table's error model (:class:`~bmc.compose.ErrorModel`) carries what

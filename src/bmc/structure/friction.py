@@ -23,7 +23,8 @@ the viscous and Coulomb terms stay the structure's. On speeds a factor 2 apart f
 0.5 rad/s (:data:`DEFAULT_SPEEDS_RAD_S`), the dictionary represents a Stribeck law of any
 characteristic speed in that range to about 2 % of its static excess, and in combination with the
 exponentials far better (the tests measure it); closer speeds fit better but make the fit of
-``θ`` ill conditioned (condition ~1e8 at a factor of √2 against ~1e3 at 2).
+``θ`` ill conditioned (measured on Table I plus one to four motions: condition 7e7-1e11 at a
+factor of √2 against 9e2-1e3 at 2).
 """
 
 from __future__ import annotations
