@@ -39,14 +39,17 @@ def test_report_embeds_every_figure(demo_out):
     html = (demo_out / "report.html").read_text()
     images = re.findall(r'<img [^>]*src="data:image/png;base64,[A-Za-z0-9+/=]{1000,}"', html)
     md = (demo_out / "report.md").read_text()
-    assert len(images) == md.count("![") == 7
-    assert "BMC beats CTM in" in md  # the plain comparison, per condition
+    assert len(images) == md.count("![") == 8  # the overview and DEMO_FIGURES
+    # The answer first: the overview's figure and table, a row per condition.
+    assert md.index("## The answer") < md.index("The paper's experiment")
+    assert re.search(r"^\| paper +\| [0-9.,]+ \([0-9.,]+\) +\|.* [0-5]/5 +\|$", md, flags=re.M)
 
 
 def test_physics_in_the_paper_condition(demo_out):
     """With the paper's structure and no noise, learning on the target itself beats the paper's
-    composition (eq. 26 as written), CTM and PD, and feedback alone is worst. (Robust composition
-    may beat ILC where ILC's 100 trials have not reached its floor: Case 1's slow ending.)"""
+    composition (eq. 26 as written), CTM and PD, and feedback alone is worst of the methods with
+    a structure or a model (GP, which has neither, may be worse). (Robust composition may beat ILC
+    where ILC's 100 trials have not reached its floor: Case 1's slow ending.)"""
     paper = json.loads((demo_out / "metrics.json").read_text())["conditions"]["paper"]
     cases = paper["cases"]
     # The predicted band covers the difference to ILC's torque (measured 0.952-0.997).
@@ -55,7 +58,7 @@ def test_physics_in_the_paper_condition(demo_out):
         for key in ("vel_rms", "pos_rms"):
             for other in ("BMC_plain", "CTM", "PD"):
                 assert row["ILC"][key] <= row[other][key], (case, key, other)
-            assert row["PD"][key] == max(row[m][key] for m in METHODS), (case, key)
+            assert row["PD"][key] == max(row[m][key] for m in METHODS if m != "GP"), (case, key)
 
 
 def test_robust_composition_in_the_stribeck_condition():

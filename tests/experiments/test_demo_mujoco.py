@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -105,7 +106,7 @@ def test_demo_mujoco_rows(demo_out, mujoco_demo):
 
 def test_demo_mujoco_report(demo_out):
     md = (demo_out / "report.md").read_text()
-    assert f"**{MUJOCO_CONDITION}**: BMC beats CTM in" in md
+    assert re.search(rf"^\| {MUJOCO_CONDITION} +\| .* [0-5]/5 +\|$", md, flags=re.M)
     assert f"**{MUJOCO_CONDITION}** runs the same pipeline on MuJoCo" in md
     assert md.count(f"### {MUJOCO_CONDITION}\n") == 2  # velocity and angle tables
     assert f"\n| {MUJOCO_CONDITION} " in md  # a row of CTM's constants (columns padded)
@@ -114,12 +115,14 @@ def test_demo_mujoco_report(demo_out):
 
 
 def test_demo_mujoco_physics(demo_out):
-    """Feedback alone is the worst method in every case, on MuJoCo as on the analytic arm."""
+    """Feedback alone is the worst method with a structure or a model in every case, on MuJoCo as
+    on the analytic arm (GP, which has neither, may be worse)."""
     conds = json.loads((demo_out / "metrics.json").read_text())["conditions"]
     for name, cond in conds.items():
         for case, row in cond["cases"].items():
             for key in ("vel_rms", "pos_rms"):
-                assert row["PD"][key] == max(row[m][key] for m in METHODS), (name, case, key)
+                worst = max(row[m][key] for m in METHODS if m != "GP")
+                assert row["PD"][key] == worst, (name, case, key)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -15,8 +15,15 @@ import pytest
 from bmc.errors import BmcError
 from bmc.experiments.demo import METHODS, CaseRun, ConditionResult, DemoResult, tracking_metrics
 from bmc.ilc.record import TrialErrors
+from bmc.report import figures, overview
 from bmc.report.arm import ARM_FIGURES, arm_section
-from bmc.report.demo import DEMO_FIGURES, figures_section, report_methods, write_demo_report
+from bmc.report.demo import (
+    DEMO_FIGURES,
+    figures_section,
+    plot_demo_figures,
+    report_methods,
+    write_demo_report,
+)
 from bmc.report.document import (
     markdown_figure,
     markdown_table,
@@ -24,6 +31,8 @@ from bmc.report.document import (
     render_html,
     write_document,
 )
+from bmc.report.figures import MIN_TEXT_PX, REPORT_WIDTH_IN, save_figure, smallest_text_px
+from bmc.report.overview import OVERVIEW_FIGURE, beats, overview_section, relative_errors
 from bmc.report.summary import (
     comparison_sentence,
     designed_basis_section,
@@ -201,25 +210,70 @@ def test_introduction_describes_only_mujoco_conditions():
     assert "`two_link.xml`" in paragraphs[2] and "/some/where" not in paragraphs[2]
 
 
-def test_summary_section_per_condition_and_structure_cost():
-    cases = _cases({"1": _row(BMC_plain=8.0, BMC=2.0, ILC=0.5, oracle=0.25),
-                    "2": _row(BMC_plain=4.0, BMC=1.0, ILC=1.0, oracle=1.0)})  # fmt: skip
-    paper = summary_section({"paper": _condition_metrics(cases)}, ["BMC_plain", "BMC", "CTM"])
+def test_summary_section_says_what_the_structure_buys():
+    cases = _cases({"1": _row(BMC_plain=8.0, BMC=2.0, ILC=0.5, oracle=0.25, GP=30.0, PD=20.0),
+                    "2": _row(BMC_plain=4.0, BMC=1.0, ILC=1.0, oracle=1.0, GP=5.0, PD=20.0)})  # fmt: skip
+    # Neither GP nor a broken structure: nothing to say.
+    assert summary_section({"paper": _condition_metrics(cases)}, ["BMC_plain", "BMC", "CTM"]) == ""
+    paper = summary_section({"paper": _condition_metrics(cases)}, ["BMC", "GP", "PD"])
     blocks = paper.split("\n\n")
-    assert blocks[0] == "## Summary, per condition" and len(blocks) == 2
-    # The worst cases: 8 against 2, a 4-fold cut; BMC at most 4x ILC (case 1: 2 / 0.5).
-    assert "cuts the worst case's velocity RMS error 4-fold" in blocks[1]
-    assert "(8.00e+00 → 2.00e+00 rad/s)" in blocks[1] and "within 4x of ILC" in blocks[1]
-    assert "designed basis" not in blocks[1]
+    assert blocks[0] == "## What the structure buys" and len(blocks) == 2
+    # GP 30 and 5 against BMC 2 and 1: 5-15x BMC's error, worse than PD (20) in case 1 only.
+    assert "at 5–30 rad/s against BMC's 1–2 rad/s, 5–15x BMC's" in blocks[1]
+    assert "worse than PD alone in 1 of 2 cases" in blocks[1]
     both = summary_section(
         {"paper": _condition_metrics(cases), "rotor": _condition_metrics(cases)}, list(METHODS)
     ).split("\n\n")
-    assert len(both) == 4 and "From the designed basis" in both[1]
-    assert both[3].startswith("Where the paper's structure is wrong")
+    assert len(both) == 3 and both[2].startswith("Where the paper's structure is wrong")
     # BMC against the oracle: 2 / 0.25 = 8 in case 1, against ILC 4; BMC_designed_rotor (1.0
     # in both cases) against ILC: 1 / 0.5 = 2.
-    assert "rotor: BMC's worst case is 8x the oracle's error, at most 4.00x ILC's" in both[3]
-    assert "(BMC_designed_rotor) at most 2.00x ILC's" in both[3]
+    assert "rotor: BMC's worst case is 8x the oracle's error, at most 4.00x ILC's" in both[2]
+    assert "(BMC_designed_rotor) at most 2.00x ILC's" in both[2]
+
+
+def test_overview_ratios_table_and_wins():
+    cases = _cases({"1": _row(BMC=2.0, CTM=3.0, ILC=0.5), "2": _row(BMC=4.0, CTM=2.0, ILC=1.0),
+                    "3": _row(BMC=1.0, CTM=1.5, ILC=1.0)})  # fmt: skip
+    conditions = {"paper": _condition_metrics(cases)}
+    ratios = relative_errors(conditions, ["BMC", "CTM"])
+    np.testing.assert_array_equal(ratios["paper"]["BMC"], [4.0, 4.0, 1.0])
+    np.testing.assert_array_equal(ratios["paper"]["CTM"], [6.0, 2.0, 1.5])
+    assert beats(cases, "BMC", "CTM") == 2 and beats(cases, "CTM", "BMC") == 1
+    blocks = overview_section(conditions, ["BMC", "CTM", "ILC"], "figs").split("\n\n")
+    assert blocks[0] == "## The answer"
+    assert blocks[1].startswith(f"![{OVERVIEW_FIGURE[1]}](figs/{OVERVIEW_FIGURE[0]}.png)")
+    header, _, row = blocks[-1].splitlines()
+    assert [c.strip() for c in header.strip("|").split("|")] == ["condition", "BMC", "CTM",
+                                                                 "BMC beats CTM"]  # fmt: skip
+    # Median (worst): BMC 4 (4), CTM 2 (6); two wins of three.
+    assert [c.strip() for c in row.strip("|").split("|")][1:] == ["4.0 (4.0)", "2.0 (6.0)", "2/3"]
+
+
+def test_every_report_figure_is_legible_at_the_report_width(monkeypatch, tmp_path):
+    """Every text of every figure the demo report draws is at least MIN_TEXT_PX tall where the
+    HTML shows it (the old Fig. 8 had 5 px legends), for six conditions and seven motions."""
+    seen = []
+
+    def record(fig, path):
+        fig.canvas.draw()
+        seen.append((Path(path).name, smallest_text_px(fig), fig.get_figwidth()))
+        return save_figure(fig, path)
+
+    for module in (figures, overview):
+        monkeypatch.setattr(module, "save_figure", record)
+    rng = np.random.default_rng(1)
+    conditions = {name: _condition(name, rng) for name in
+                  ("paper", "noise", "stribeck", "rotor", "realistic", "friction")}  # fmt: skip
+    metrics = {n: _condition_metrics({k: r.metrics for k, r in c.cases.items()})
+               for n, c in conditions.items()}  # fmt: skip
+    plot_demo_figures(DemoResult(None, conditions, 1e-9, {"conditions": metrics}), "paper",
+                      tmp_path)  # fmt: skip
+    records = {f"m{k}": conditions["paper"].basis_learning["a"].record for k in range(7)}
+    figures.plot_learning_curves(records, tmp_path / "seven")
+    assert len(seen) == len(DEMO_FIGURES) + 2
+    for name, px, width in seen:
+        assert px >= MIN_TEXT_PX, (name, px)
+        assert width <= REPORT_WIDTH_IN + 1e-9, name
 
 
 def test_designed_basis_section_gives_both_condition_ranges():
@@ -366,7 +420,7 @@ def test_demo_report_writes_exactly_the_files_it_returns(report):
     on_disk = sorted(p for p in report.out.rglob("*") if p.is_file())
     assert sorted(report.files) == on_disk  # no temporary file left, nothing unlisted
     assert len(report.files) == len(set(report.files))
-    stems = [s for s, _ in DEMO_FIGURES] + [s for s, _ in ARM_FIGURES]
+    stems = [OVERVIEW_FIGURE[0]] + [s for s, _ in DEMO_FIGURES] + [s for s, _ in ARM_FIGURES]
     assert sorted(p.name for p in report.files if p.parent.name == "figures") == sorted(
         f"{s}.{ext}" for s in stems for ext in ("png", "svg")
     )
@@ -379,7 +433,9 @@ def test_demo_report_is_its_sections(report):
     assert "a stale report" not in md
     methods = report_methods(report.metrics)
     assert methods == list(METHODS)
+    assert md.startswith("# bmc demo: the paper's experiment in simulation\n\n## The answer\n\n")
     for section in (
+        overview_section(report.metrics, methods, "figures"),
         introduction(report.metrics, 4.7e-11),
         summary_section(report.metrics, methods),
         band_coverage_section(report.metrics),
@@ -397,9 +453,9 @@ def test_demo_report_html_embeds_every_figure_and_table(report):
     md = (report.out / "report.md").read_text()
     parsed = _elements((report.out / "report.html").read_text())
     images = parsed.attrs["img"]
-    assert len(images) == md.count("![") == len(DEMO_FIGURES) + len(ARM_FIGURES)
+    assert len(images) == md.count("![") == 1 + len(DEMO_FIGURES) + len(ARM_FIGURES)
     assert all(img["src"].startswith("data:image/png;base64,") for img in images)
     # One <table> per Markdown table: the header rule of each.
     rules = re.findall(r"^\| --- +\|", md, flags=re.M)
-    assert len(parsed.text["table"]) == len(rules) == 1 + 1 + 2 * 2 + 1 + 1
+    assert len(parsed.text["table"]) == len(rules) == 1 + 1 + 1 + 2 * 2 + 1 + 1
     assert parsed.text["h1"] == ["bmc demo: the paper's experiment in simulation"]

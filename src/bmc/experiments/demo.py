@@ -26,6 +26,10 @@ the five Table II targets are then run with these feedforwards, each evaluated o
 ``CTM``
     the computed-torque method, eq. (5) with constants identified by least squares from the
     basis-motion trial logs — the very trials whose torques BMC composes, so both see the same data;
+``GP``
+    a learned inverse-dynamics model with no structure (:mod:`bmc.identify.learned`:
+    Gaussian-process regression from ``(q, q̇, q̈)`` to torque), fitted to the Table I basis
+    motions' references and learned torques — BMC's own data;
 ``ILC``
     learned directly on the target with the same learner (what learning reaches on it);
 ``PD``
@@ -69,6 +73,7 @@ from bmc.experiments.learn import check_joints, make_plant, model_file
 from bmc.files.basis import save_basis
 from bmc.files.spec import default_spec_path, load_spec
 from bmc.identify.ctm import ctm_torque
+from bmc.identify.learned import LearnedDynamics, fit_learned_dynamics, learned_torque
 from bmc.identify.paper import THETA_NAMES, Identification, estimate
 from bmc.ilc.laws import torque_error
 from bmc.ilc.learner import Learner, LearningResult
@@ -114,8 +119,8 @@ _CONDITION_PLANTS = {name: ("analytic", name) for name in CONDITIONS} | {
 
 #: Feedforwards compared on every target.
 METHODS = (
-    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "ILC", "PD",
-    "oracle", "oracle_instants",
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "GP", "ILC",
+    "PD", "oracle", "oracle_instants",
 )  # fmt: skip
 
 #: Half-width of the predicted band in standard deviations: 90 % two-sided (Gaussian).
@@ -438,7 +443,9 @@ def run_targets(name, targets, plant, spec, learner, tables, identification, log
     return target_learning, cases
 
 
-def evaluate_target(name, target, learned, plant, spec, tables, identification, log_line):
+def evaluate_target(
+    name, target, learned, plant, spec, tables, identification, log_line, *, dynamics=None
+):
     """Compose one target and run every method on :data:`EVALUATION_TRIAL`.
 
     Parameters
@@ -459,11 +466,14 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
         CTM's estimate.
     log_line : callable
         Receives one line.
+    dynamics : LearnedDynamics, optional
+        The learned inverse-dynamics model of method ``GP``; none: no ``GP``.
 
     Returns
     -------
     CaseRun
-        The composed methods, ``CTM``, ``ILC``, ``PD``, ``oracle`` and ``oracle_instants``.
+        The composed methods, ``CTM``, ``GP``, ``ILC``, ``PD``, ``oracle`` and
+        ``oracle_instants``.
     """
     ref, ilc, ilc_log = learned
     comps = {
@@ -478,6 +488,8 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
         "oracle": plant.oracle(ref),
         "oracle_instants": plant.oracle_at_instants(ref),
     }
+    if dynamics is not None:
+        feedforwards["GP"] = learned_torque(dynamics, ref)
     runs = {
         method: plant.run_trial(ref, tau, spec.controller, trial=EVALUATION_TRIAL)
         for method, tau in feedforwards.items()
@@ -546,7 +558,11 @@ def _task(context: _Context, name: str, part: str) -> tuple[dict, list[str], flo
         with_friction = context.friction_structures[name]
         done["friction"] = robust_p_table(replace(basis, structure=with_friction))
     if part == "basis":
-        done |= {"table": p_table(basis), "identification": estimate(logs)}
+        done |= {
+            "table": p_table(basis),
+            "identification": estimate(logs),
+            "dynamics": _learned_dynamics(basis, spec),
+        }
     return done, lines, time.perf_counter() - start
 
 
@@ -575,6 +591,7 @@ def _condition(
             tables,
             basis["identification"],
             log_line,
+            dynamics=basis["dynamics"],
         )
         for target in targets
     }
@@ -593,6 +610,12 @@ def _condition(
         cases,
         time.perf_counter() - start,
     )
+
+
+def _learned_dynamics(basis: BasisSet, spec: IlcSpec) -> LearnedDynamics:
+    """Method ``GP``'s model, fitted to the basis motions' references and learned torques."""
+    references = [spec.reference(record.motion) for record in basis.motions]
+    return fit_learned_dynamics(references, [record.tau for record in basis.motions])
 
 
 def _shared(context: _Context, targets: Sequence) -> list:

@@ -1,7 +1,14 @@
-"""Identification of the arm's constants for the computed-torque baseline (CTM)."""
+"""The baselines that identify or learn the arm: the computed-torque method's constants (CTM) and
+a learned inverse-dynamics model (GP)."""
 
 from bmc.identify.ctm import (
     ctm_torque,
+)
+from bmc.identify.learned import (
+    FIT_SAMPLES,
+    LearnedDynamics,
+    fit_learned_dynamics,
+    learned_torque,
 )
 from bmc.identify.model import (
     ModelIdentification,
@@ -28,9 +35,11 @@ from bmc.identify.signals import (
 
 __all__ = [
     "DEFAULT_MIN_SPEED",
+    "FIT_SAMPLES",
     "THETA_NAMES",
     "DifferentiationFilter",
     "Identification",
+    "LearnedDynamics",
     "LogSignals",
     "ModelIdentification",
     "RecursiveIdentification",
@@ -38,7 +47,9 @@ __all__ = [
     "estimate",
     "estimate_model",
     "estimate_recursive",
+    "fit_learned_dynamics",
     "from_theta",
+    "learned_torque",
     "log_signals",
     "regressor",
     "to_theta",

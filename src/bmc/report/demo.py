@@ -1,8 +1,9 @@
 """The demo's report: its figures, and its sections assembled into one document.
 
-The sections are built by :mod:`bmc.report.summary` (prose), :mod:`bmc.report.tables` (tables)
-and :mod:`bmc.report.arm` (the three-joint arm); this module plots the paper's figures (Figs. 5-8
-and the band, conditioning and learning figures) and writes the document
+The sections are built by :mod:`bmc.report.overview` (the answer first: a figure and a table),
+:mod:`bmc.report.summary` (prose), :mod:`bmc.report.tables` (tables) and :mod:`bmc.report.arm`
+(the three-joint arm); this module plots the overview and the paper's figures (Figs. 5-8 and the
+band, conditioning and learning figures) and writes the document
 (:func:`bmc.report.document.write_document`).
 """
 
@@ -24,6 +25,13 @@ from bmc.report.figures import (
     plot_learning_curves,
     plot_torque_split,
     plot_tracking,
+)
+from bmc.report.overview import (
+    OVERVIEW_FIGURE,
+    OVERVIEW_METHODS,
+    overview_section,
+    plot_overview,
+    relative_errors,
 )
 from bmc.report.summary import designed_basis_section, introduction, summary_section
 from bmc.report.tables import (
@@ -52,8 +60,8 @@ FIGURE_FOLDER = "figures"
 
 #: The order of the methods in the report's tables.
 METHOD_ORDER = (
-    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "ILC", "PD",
-    "oracle", "oracle_instants",
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "GP", "ILC",
+    "PD", "oracle", "oracle_instants",
 )  # fmt: skip
 
 #: The demo's figures: file stem and caption, in the report's order.
@@ -92,7 +100,7 @@ def report_methods(conditions: Mapping) -> list[str]:
 def plot_demo_figures(
     result, shown: str, folder: str | os.PathLike, *, workers: int = 1
 ) -> list[Path]:
-    """The figures of :data:`DEMO_FIGURES` (PNG + SVG) that the result has the runs for.
+    """The overview and the figures of :data:`DEMO_FIGURES` (PNG + SVG) the result has runs for.
 
     Parameters
     ----------
@@ -117,7 +125,14 @@ def plot_demo_figures(
     def bmc_runs(names):
         return [(n, c.cases[n].reference, c.cases[n].logs["BMC"]) for n in names if n in c.cases]
 
+    overview = relative_errors(
+        result.metrics["conditions"], [m for m in OVERVIEW_METHODS if m in methods]
+    )
     jobs = [
+        (
+            folder / OVERVIEW_FIGURE[0],
+            lambda: plot_overview(overview, folder / OVERVIEW_FIGURE[0]),
+        ),
         (
             folder / "fig5_cases123",
             lambda: plot_tracking(
@@ -125,7 +140,7 @@ def plot_demo_figures(
                 folder / "fig5_cases123",
                 f"Fig. 5 — BMC, Cases 1–3 ({shown})",
             ),
-        )
+        ),
     ]
     if "1" in c.cases:
         jobs.append((
@@ -234,6 +249,7 @@ def write_demo_report(result, out: str | os.PathLike, arm=None, *, workers: int 
     methods = report_methods(conditions)
     written = plot_demo_figures(result, shown, figures, workers=workers)
     sections = [
+        overview_section(conditions, methods, FIGURE_FOLDER),
         introduction(conditions, result.exact_error),
         summary_section(conditions, methods),
         designed_basis_section(c.designed.table.condition, c.table.condition)

@@ -25,13 +25,25 @@ from markdown.util import AMP_SUBSTITUTE
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
 
-__all__ = ["markdown_figure", "markdown_table", "markdown_text", "render_html", "write_document"]
+__all__ = [
+    "CONTENT_WIDTH_PX",
+    "markdown_figure",
+    "markdown_table",
+    "markdown_text",
+    "render_html",
+    "write_document",
+]
 
 # Characters Python-Markdown reads as inline markup, or as a cell border inside a table.
 _MARKUP = frozenset("\\`*_[]|")
 
+#: Width of the HTML page's content, px: the width every figure is drawn for
+#: (:data:`bmc.report.figures.REPORT_WIDTH_IN`).
+CONTENT_WIDTH_PX = 1068
+
 _STYLE = (
-    "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
+    f"body{{font-family:sans-serif;max-width:{CONTENT_WIDTH_PX}px;margin:2em auto;"
+    "padding:0 16px;color:#222}"
     "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
     "text-align:right}th{background:#eee}img{max-width:100%}code{background:#f3f3f3;padding:0 3px}"
 )

@@ -16,9 +16,12 @@ import numpy as np
 from bmc.compose import PTable
 from bmc.files.atomic import atomic_write
 from bmc.parallel import TaskPool
+from bmc.report.document import CONTENT_WIDTH_PX
 
 __all__ = [
     "METHOD_STYLE",
+    "MIN_TEXT_PX",
+    "REPORT_WIDTH_IN",
     "draw_figures",
     "plot_bands",
     "plot_conditioning",
@@ -27,7 +30,19 @@ __all__ = [
     "plot_torque_split",
     "plot_tracking",
     "save_figure",
+    "smallest_text_px",
 ]
+
+#: Resolution of the PNG files, dots per inch.
+DPI = 120
+
+#: Width of every figure, in: the width the HTML report shows it at (its content width), so that a
+#: figure is shown at its own size and a font's points are its pixels there (8 pt = 13 px).
+REPORT_WIDTH_IN = CONTENT_WIDTH_PX / DPI
+
+#: The smallest text a figure may show, px at the report's width: tick labels and legends read
+#: at 10 px, and about half of that (the old Fig. 8's 5 px) does not.
+MIN_TEXT_PX = 10.0
 
 
 def draw_figures(
@@ -94,7 +109,7 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     png, svg = path.with_suffix(".png"), path.with_suffix(".svg")
     # Lay the figure out once for both formats, at the resolution the PNG is drawn at (the layout
     # depends on it); a constrained layout costs as much as drawing.
-    fig.set_dpi(_DPI)
+    fig.set_dpi(DPI)
     engine = fig.get_layout_engine()
     if engine is not None:
         engine.execute(fig)  # what drawing does first; the drawings below then keep it
@@ -104,7 +119,7 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
             if _ONLY_FORMAT not in (None, final.suffix):
                 continue
             buffer = io.BytesIO()
-            fig.savefig(buffer, format=final.suffix[1:], dpi=_DPI)
+            fig.savefig(buffer, format=final.suffix[1:], dpi=DPI)
             atomic_write(final, buffer.getvalue())
     finally:
         plt.close(fig)
@@ -131,11 +146,8 @@ def plot_learning_curves(
     -------
     list of pathlib.Path
     """
-    n = len(records)
-    fig, axes = plt.subplots(
-        1, n, figsize=(3.2 * n, 3.0), sharey=True, constrained_layout=True, squeeze=False
-    )
-    for ax, (name, record) in zip(axes[0], records.items(), strict=True):
+    fig, panels = _panel_grid(len(records), 1, 2.6, sharey=True)
+    for (ax,), (name, record) in zip(panels, records.items(), strict=True):
         trials = [r.trial for r in record]
         for j in range(len(record[0].qd_rms)):
             ax.semilogy(
@@ -155,8 +167,9 @@ def plot_learning_curves(
         ax.set_title(f"motion {name}", fontsize=9, loc="left", y=_TITLE_Y)
         ax.set_xlabel("trial")
         ax.grid(alpha=0.3, which="both")
-    axes[0, 0].set_ylabel("RMS velocity error [rad/s]")
-    axes[0, 0].legend(fontsize=6)
+    for (ax,) in panels[::_COLUMNS]:
+        ax.set_ylabel("RMS velocity error [rad/s]")
+    panels[0][0].legend(fontsize=8)
     return save_figure(fig, path)
 
 
@@ -167,10 +180,14 @@ METHOD_STYLE = {
     "BMC_plain": {"color": "C9", "ls": "--"},
     "BMC": {"color": "C0"},
     "BMC_designed": {"color": "C4"},
+    "BMC_designed_rotor": {"color": "C8"},
+    "BMC_friction": {"color": "C1"},
     "CTM": {"color": "C3"},
+    "GP": {"color": "C5"},
     "ILC": {"color": "C2"},
     "PD": {"color": "C7"},
     "oracle": {"color": "k", "ls": ":"},
+    "oracle_instants": {"color": "0.4", "ls": ":"},
 }
 
 
@@ -196,25 +213,23 @@ def plot_tracking(runs: Sequence[tuple], path: str | os.PathLike, title: str) ->
     -------
     list of pathlib.Path
     """
-    n = len(runs)
-    fig, axes = plt.subplots(2, n, figsize=(3.4 * n, 5.0), constrained_layout=True, squeeze=False)
-    for col, (case, ref, log) in enumerate(runs):
+    fig, panels = _panel_grid(len(runs), 2, 2.2)
+    for (top, bottom), (case, ref, log) in zip(panels, runs, strict=True):
         for j in range(ref.q.shape[1]):
             kw = {"color": f"C{j}"}
             k = _thin(ref.t.size)
-            axes[0, col].plot(ref.t[k], np.rad2deg(ref.q[k, j]), lw=4, alpha=0.25, **kw)
-            axes[0, col].plot(
-                log.t[k], np.rad2deg(log.q_true[k, j]), lw=1, label=f"joint {j + 1}", **kw
-            )
-            axes[1, col].plot(ref.t[k], ref.qd[k, j], lw=4, alpha=0.25, **kw)
-            axes[1, col].plot(log.t[k], log.qd_true[k, j], lw=1, **kw)
-        axes[0, col].set_title(f"Case {case}", fontsize=9, y=_TITLE_Y)
-        axes[1, col].set_xlabel("time [s]")
-        for ax in axes[:, col]:
+            top.plot(ref.t[k], np.rad2deg(ref.q[k, j]), lw=4, alpha=0.25, **kw)
+            top.plot(log.t[k], np.rad2deg(log.q_true[k, j]), lw=1, label=f"joint {j + 1}", **kw)
+            bottom.plot(ref.t[k], ref.qd[k, j], lw=4, alpha=0.25, **kw)
+            bottom.plot(log.t[k], log.qd_true[k, j], lw=1, **kw)
+        top.set_title(f"Case {case}", fontsize=9, y=_TITLE_Y)
+        bottom.set_xlabel("time [s]")
+        for ax in (top, bottom):
             ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel("angle [deg]")
-    axes[1, 0].set_ylabel("velocity [rad/s]")
-    axes[0, 0].legend(fontsize=7, title="wide: desired", title_fontsize=7)
+    for top, bottom in panels[::_COLUMNS]:
+        top.set_ylabel("angle [deg]")
+        bottom.set_ylabel("velocity [rad/s]")
+    panels[0][0].legend(fontsize=8, title="wide: desired", title_fontsize=8)
     fig.suptitle(title, fontsize=10)
     return save_figure(fig, path)
 
@@ -236,7 +251,9 @@ def plot_torque_split(log, path: str | os.PathLike, title: str) -> list[Path]:
     list of pathlib.Path
     """
     nj = log.feedforward.shape[1]
-    fig, axes = plt.subplots(nj, 1, figsize=(7, 2.3 * nj), constrained_layout=True, sharex=True)
+    fig, axes = plt.subplots(
+        nj, 1, figsize=(REPORT_WIDTH_IN, 2.0 * nj), constrained_layout=True, sharex=True
+    )
     for j, ax in enumerate(axes):
         k = _thin(log.t.size)
         ax.plot(log.t[k], log.feedforward[k, j], color="C0", label="feedforward")
@@ -269,9 +286,8 @@ def plot_error_norms(
     -------
     list of pathlib.Path
     """
-    n = len(panels)
-    fig, axes = plt.subplots(1, n, figsize=(3.3 * n, 3.0), constrained_layout=True, squeeze=False)
-    for ax, (name, ref, logs) in zip(axes[0], panels, strict=True):
+    fig, grid = _panel_grid(len(panels), 1, 2.6)
+    for (ax,), (name, ref, logs) in zip(grid, panels, strict=True):
         for method, log in logs.items():
             err = np.linalg.norm(log.qd_true - ref.qd, axis=1)
             k = _thin(err.size)
@@ -281,8 +297,9 @@ def plot_error_norms(
         ax.set_title(name, fontsize=9, y=_TITLE_Y)
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3, which="both")
-    axes[0, 0].set_ylabel("|velocity error| [rad/s]")
-    axes[0, 0].legend(fontsize=7)
+    for (ax,) in grid[::_COLUMNS]:
+        ax.set_ylabel("|velocity error| [rad/s]")
+    grid[0][0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     return save_figure(fig, path)
 
@@ -301,7 +318,7 @@ def plot_conditioning(tables: Mapping[str, PTable], path: str | os.PathLike) -> 
     -------
     list of pathlib.Path
     """
-    fig, ax = plt.subplots(figsize=(6, 3), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(REPORT_WIDTH_IN, 3.2), constrained_layout=True)
     for label, table in tables.items():
         ax.semilogy(table.t, table.condition, lw=1, label=label)
     ax.set_xlabel("primitive time t [s]")
@@ -328,35 +345,79 @@ def plot_bands(runs: Sequence[tuple], path: str | os.PathLike, title: str) -> li
     -------
     list of pathlib.Path
     """
-    n = len(runs)
     nj = runs[0][2].shape[1]
-    fig, axes = plt.subplots(
-        nj, n, figsize=(3.3 * n, 2.4 * nj), constrained_layout=True, squeeze=False, sharex="col"
-    )
-    for col, (case, t, diff, half) in enumerate(runs):
+    fig, panels = _panel_grid(len(runs), nj, 1.8)
+    for col, (axes, (case, t, diff, half)) in enumerate(zip(panels, runs, strict=True)):
         for j in range(nj):
-            ax = axes[j, col]
+            ax = axes[j]
             k = _thin(t.size)
             ax.fill_between(
                 t[k], -half[k, j], half[k, j], color="C0", alpha=0.25, lw=0, label="band"
             )
             ax.plot(t[k], diff[k, j], color="k", lw=0.8, label="difference")
             ax.grid(alpha=0.3)
-            if col == 0:
+            if col % _COLUMNS == 0:
                 ax.set_ylabel(f"joint {j + 1} [N·m]")
-        axes[0, col].set_title(f"Case {case}", fontsize=9, y=_TITLE_Y)
-        axes[-1, col].set_xlabel("time [s]")
-    axes[0, 0].legend(fontsize=7)
+        axes[0].set_title(f"Case {case}", fontsize=9, y=_TITLE_Y)
+        axes[-1].set_xlabel("time [s]")
+    panels[0][0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     return save_figure(fig, path)
 
+
+def smallest_text_px(fig) -> float:
+    """The height of the figure's smallest visible text where the HTML report shows it, px.
+
+    A figure wider than the report's content is scaled down to fit it; a narrower one is shown
+    at its own size.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+
+    Returns
+    -------
+    float
+        Font size of the smallest visible, non-empty text, px (infinite if there is none).
+    """
+    shown = min(1.0, CONTENT_WIDTH_PX / (fig.get_figwidth() * DPI))
+    sizes = [
+        text.get_fontsize() * DPI / 72.0 * shown
+        for text in fig.findobj(matplotlib.text.Text)
+        if text.get_visible() and text.get_text().strip()
+    ]
+    return min(sizes, default=float("inf"))
+
+
+def _panel_grid(n: int, rows_per_panel: int, row_height_in: float, **kw):
+    """A figure of ``n`` panels, :data:`_COLUMNS` to a row, each ``rows_per_panel`` axes tall.
+
+    The figure is :data:`REPORT_WIDTH_IN` wide, so that it is shown at its own size; axes the
+    last row leaves over are hidden. Returns the figure and, per panel, its axes top to bottom.
+    """
+    columns = min(n, _COLUMNS)
+    rows = -(-n // columns)
+    fig, axes = plt.subplots(
+        rows * rows_per_panel, columns, figsize=(REPORT_WIDTH_IN, row_height_in * rows *
+        rows_per_panel), constrained_layout=True, squeeze=False, **kw,
+    )  # fmt: skip
+    panels = [
+        tuple(axes[(i // columns) * rows_per_panel + r, i % columns] for r in range(rows_per_panel))
+        for i in range(n)
+    ]
+    for i in range(n, rows * columns):
+        for r in range(rows_per_panel):
+            axes[(i // columns) * rows_per_panel + r, i % columns].set_visible(False)
+    return fig, panels
+
+
+# Panels to a row: three fit the report's width with readable ticks.
+_COLUMNS = 3
 
 # The formats every figure is saved in, and the one a drawing process of draw_figures renders
 # (None: both, in this process).
 _FORMATS = (".png", ".svg")
 _ONLY_FORMAT: str | None = None
-# Resolution of the PNG files, dots per inch.
-_DPI = 120
 # Panel titles at the top of their axes, where no ticks or labels are: given, matplotlib need not
 # measure every tick label at each drawing to place them (the pixels are the same).
 _TITLE_Y = 1.0

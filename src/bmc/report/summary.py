@@ -1,4 +1,4 @@
-"""The demo report's prose: what was run, the per-condition summary and the designed basis.
+"""The demo report's prose: what was run, what the structure buys and the designed basis.
 
 Each section is built from the ``metrics.json`` document's ``conditions`` (``{condition: {"plant",
 "model", "cases": {case: {method: {metric: value}}}, ...}}``) and returned as Markdown.
@@ -139,7 +139,7 @@ def introduction(conditions: Mapping, exact_error: float) -> str:
 
 
 def summary_section(conditions: Mapping, methods: Sequence[str]) -> str:
-    """A paragraph per condition comparing the methods, and what a wrong structure costs.
+    """What the structure buys: against a model with none, and where the paper's is wrong.
 
     Parameters
     ----------
@@ -151,14 +151,15 @@ def summary_section(conditions: Mapping, methods: Sequence[str]) -> str:
     Returns
     -------
     str
-        Markdown.
+        Markdown; empty when the demo ran neither ``GP`` nor a condition that breaks eq. (4).
     """
-    blocks = ["## Summary, per condition"]
-    blocks += [_condition_paragraph(name, m["cases"], methods) for name, m in conditions.items()]
+    blocks = []
+    if "GP" in methods:
+        blocks.append(_learned_dynamics_paragraph(conditions))
     broken = [n for n in conditions if n in _STRUCTURE_BROKEN or "mujoco" in n]
     if broken:
         blocks.append(_structure_paragraph({n: conditions[n]["cases"] for n in broken}, methods))
-    return "\n\n".join(blocks)
+    return "\n\n".join(["## What the structure buys", *blocks]) if blocks else ""
 
 
 def designed_basis_section(designed_condition: np.ndarray, basis_condition: np.ndarray) -> str:
@@ -205,28 +206,23 @@ def _mujoco_paragraph(name: str, model: str) -> str:
     )
 
 
-def _condition_paragraph(name: str, cases: Mapping, methods: Sequence[str]) -> str:
-    gain = worst_error(cases, "BMC_plain") / worst_error(cases, "BMC")
-    text = (
-        f"**{markdown_text(name)}**: " + comparison_sentence(cases, "BMC", "CTM") + " Robust "
-        f"composition cuts the worst case's velocity RMS error {gain:.3g}-fold against BMC_plain "
-        f"({worst_error(cases, 'BMC_plain'):.2e} → {worst_error(cases, 'BMC'):.2e} rad/s); BMC "
-        f"is within {worst_ratio(cases, 'BMC', 'ILC'):.2g}x of ILC on the target in every case. "
-        + comparison_sentence(cases, "BMC_plain", "CTM")
+def _learned_dynamics_paragraph(conditions: Mapping) -> str:
+    rows = [row for m in conditions.values() for row in m["cases"].values()]
+    gp = np.array([row["GP"]["vel_rms"] for row in rows])
+    bmc = np.array([row["BMC"]["vel_rms"] for row in rows])
+    pd = np.array([row["PD"]["vel_rms"] for row in rows])
+    ratio = gp / bmc
+    return (
+        "**GP**, a learned inverse-dynamics model with no structure (Gaussian-process "
+        "regression from (q, q̇, q̈) to torque), is fitted to BMC's own data: the Table I basis "
+        "motions' references and learned torques. Over every condition and case it tracks the "
+        f"targets at {gp.min():.2g}–{gp.max():.2g} rad/s against BMC's "
+        f"{bmc.min():.2g}–{bmc.max():.2g} rad/s, {ratio.min():.3g}–{ratio.max():.3g}x BMC's "
+        f"error, and worse than PD alone in {int(np.sum(gp > pd))} of {gp.size} cases. Four "
+        "basis motions sample a thin set of states; a model without structure does not reach "
+        "from them to the targets, where composition, which knows that every motion of the class "
+        "shares one primitive (eq. 27), does."
     )
-    if "BMC_designed" in methods:
-        text += (
-            " From the designed basis, robust composition is within "
-            f"{worst_ratio(cases, 'BMC_designed', 'ILC'):.2g}x of ILC in every case; "
-            + comparison_sentence(cases, "BMC_designed", "BMC")
-        )
-    if "BMC_friction" in methods:
-        text += (
-            " With friction columns as well (BMC_friction), composition is within "
-            f"{worst_ratio(cases, 'BMC_friction', 'ILC'):.2g}x of ILC in every case; "
-            + comparison_sentence(cases, "BMC_friction", "CTM")
-        )
-    return text
 
 
 def _structure_paragraph(broken: Mapping[str, Mapping], methods: Sequence[str]) -> str:

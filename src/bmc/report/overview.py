@@ -1,0 +1,189 @@
+"""The report's answer, first: each method's error relative to ILC on the target, per condition.
+
+One figure and one short table, built from ``metrics.json``'s ``conditions`` (``{condition:
+{"cases": {case: {method: {metric: value}}}, ...}}``): for every condition and method, the ratio
+of the method's velocity RMS error to that of ILC learned on the same target, one value per case.
+ILC on the target is what learning reaches when the target itself may be trialled; a ratio of 1
+is as good as that. A sweep over seeds (``bmc sweep``) adds each ratio's 10-90 % range.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from bmc.report.document import markdown_figure, markdown_table, markdown_text
+from bmc.report.figures import METHOD_STYLE, REPORT_WIDTH_IN, save_figure
+
+__all__ = [
+    "OVERVIEW_FIGURE",
+    "OVERVIEW_METHODS",
+    "beats",
+    "overview_section",
+    "plot_overview",
+    "relative_errors",
+]
+
+#: The methods the overview compares with ILC on the target, in its order.
+OVERVIEW_METHODS = (
+    "BMC_plain", "BMC", "BMC_designed", "BMC_designed_rotor", "BMC_friction", "CTM", "GP", "PD",
+    "oracle",
+)  # fmt: skip
+
+#: The overview figure's file stem and caption.
+OVERVIEW_FIGURE = (
+    "overview",
+    "Velocity RMS error relative to ILC learned on each target (log scale): a dot per case, a "
+    "bar at the median.",
+)
+
+# The table's columns: the methods a user chooses between (the full set is in the figure).
+_TABLE_METHODS = ("BMC", "BMC_friction", "CTM", "GP", "PD")
+
+
+def relative_errors(
+    conditions: Mapping, methods: Sequence[str], *, key: str = "vel_rms"
+) -> dict[str, dict[str, np.ndarray]]:
+    """Each method's error over ILC-on-target's, per condition and case.
+
+    Parameters
+    ----------
+    conditions : mapping
+        ``metrics.json``'s ``conditions``.
+    methods : sequence of str
+        The methods to compare (each must be in every case, with ``ILC``).
+    key : str, optional
+        Metric.
+
+    Returns
+    -------
+    dict of str to dict of str to numpy.ndarray, shape (n_cases,)
+        ``{condition: {method: ratio per case}}``, in the cases' order.
+    """
+    return {
+        name: {
+            method: np.array([row[method][key] / row["ILC"][key] for row in m["cases"].values()])
+            for method in methods
+        }
+        for name, m in conditions.items()
+    }
+
+
+def beats(cases: Mapping, method: str, baseline: str, *, key: str = "vel_rms") -> int:
+    """In how many cases ``method``'s error is below ``baseline``'s.
+
+    Parameters
+    ----------
+    cases : mapping
+        ``{case: {method: {metric: value}}}`` as in ``metrics.json``.
+    method, baseline : str
+        Methods compared.
+    key : str, optional
+        Metric.
+
+    Returns
+    -------
+    int
+    """
+    return sum(row[method][key] < row[baseline][key] for row in cases.values())
+
+
+def plot_overview(
+    ratios: Mapping[str, Mapping[str, np.ndarray]],
+    path: str | os.PathLike,
+    *,
+    ranges: Mapping[str, Mapping[str, tuple[float, float]]] | None = None,
+) -> list[Path]:
+    """The overview figure: per condition, each method's ratio to ILC-on-target, log scale.
+
+    Parameters
+    ----------
+    ratios : mapping
+        :func:`relative_errors`: ``{condition: {method: ratio per case}}``.
+    path : path-like
+        Destination without extension.
+    ranges : mapping, optional
+        ``{condition: {method: (low, high)}}``: a sweep's 10-90 % range of the ratio, drawn as a
+        bar behind the cases.
+
+    Returns
+    -------
+    list of pathlib.Path
+    """
+    names = list(ratios)
+    methods = list(next(iter(ratios.values())))
+    width = 0.8 / len(methods)
+    fig, ax = plt.subplots(figsize=(REPORT_WIDTH_IN, 4.2), constrained_layout=True)
+    for i, method in enumerate(methods):
+        style = METHOD_STYLE.get(method, {})
+        color = style.get("color", f"C{i % 10}")
+        x0 = np.arange(len(names)) - 0.4 + width * (i + 0.5)
+        for x, name in zip(x0, names, strict=True):
+            values = ratios[name][method]
+            span = (ranges or {}).get(name, {}).get(method)
+            if span is not None:
+                ax.plot([x, x], span, color=color, lw=5, alpha=0.3, solid_capstyle="butt")
+            ax.plot(np.full(values.size, x), values, "o", ms=3, color=color, alpha=0.8)
+            ax.plot([x - 0.4 * width, x + 0.4 * width], [np.median(values)] * 2, color=color, lw=2)
+        ax.plot([], [], "o-", ms=4, color=color, label=method)
+    ax.axhline(1.0, color=METHOD_STYLE["ILC"]["color"], lw=1, ls="--")
+    ax.set_yscale("log")
+    ax.set_xticks(np.arange(len(names)), [str(n) for n in names])
+    ax.set_xlim(-0.5, len(names) - 0.5)
+    ax.set_ylabel("vel_rms / ILC on the target")
+    ax.grid(alpha=0.3, which="major", axis="y")
+    ax.legend(fontsize=8, ncol=5, loc="lower left", bbox_to_anchor=(0.0, 1.0), frameon=False)
+    return save_figure(fig, path)
+
+
+def overview_section(conditions: Mapping, methods: Sequence[str], folder: str) -> str:
+    """The report's first section: the overview figure and its table.
+
+    Parameters
+    ----------
+    conditions : mapping
+        ``metrics.json``'s ``conditions``.
+    methods : sequence of str
+        The methods the demo ran.
+    folder : str
+        The figures' folder, relative to the document.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
+    shown = [m for m in _TABLE_METHODS if m in methods]
+    ratios = relative_errors(conditions, shown)
+    rows = []
+    for name, m in conditions.items():
+        cells = [
+            f"{_ratio(np.median(ratios[name][k]))} ({_ratio(np.max(ratios[name][k]))})"
+            for k in shown
+        ]
+        wins = f"{beats(m['cases'], 'BMC', 'CTM')}/{len(m['cases'])}"
+        rows.append([markdown_text(name), *cells, wins])
+    table = markdown_table(["condition", *shown, "BMC beats CTM"], rows)
+    stem, caption = OVERVIEW_FIGURE
+    return "\n\n".join([
+        "## The answer",
+        markdown_figure(f"{folder}/{stem}.png", caption),
+        "Velocity RMS error over that of ILC learned on the same target: the median over the "
+        "cases, and the worst in brackets (1 is as good as learning on the target). "
+        "The last column counts the cases where BMC's error is below CTM's.",
+        table,
+    ])  # fmt: skip
+
+
+def _ratio(value: float) -> str:
+    # Two significant digits, without an exponent: 0.88, 12, 1,900.
+    digits = max(0, 1 - int(np.floor(np.log10(value)))) if value > 0 else 0
+    rounded = float(f"{value:.2g}")
+    return f"{rounded:,.{digits}f}"
