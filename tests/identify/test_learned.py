@@ -31,20 +31,20 @@ def _relative_error(tau, exact) -> float:
 
 
 def test_the_gp_interpolates_the_motions_it_was_fitted_to(fitted):
-    """Between its 200 training samples (about every 50th), on the same four motions, the GP
-    reproduces the exact torque (measured RMS 0.65-0.77 % of peak). The bound 2 % is what a
+    """Between its 150 training samples (about every 60th), on the same four motions, the GP
+    reproduces the exact torque (measured RMS 0.51-0.64 % of peak). The bound 2 % is what a
     feedforward needs to beat PD by an order of magnitude; a fit that failed would be off by its
     whole range."""
     _, _, refs, torques, model = fitted
-    assert isinstance(model, LearnedDynamics) and model.n_joints == 2 and model.samples <= 210
+    assert isinstance(model, LearnedDynamics) and model.n_joints == 2 and model.samples <= 160
     for ref, exact in zip(refs, torques, strict=True):
         assert _relative_error(learned_torque(model, ref), exact) < 0.02
 
 
 def test_the_gp_does_not_reach_the_targets(fitted):
     """Off the basis motions' states (the Table II targets) the same model is far off: worse
-    than on its own data by more than 10x in the worst target (measured RMS 3.7-36 % of peak
-    against at most 0.77 %), the gap composition's structure closes."""
+    than on its own data by more than 10x in the worst target (measured RMS 4.3-33 % of peak
+    against at most 0.64 %), the gap composition's structure closes."""
     spec, plant, refs, torques, model = fitted
     on_data = max(
         _relative_error(learned_torque(model, r), t) for r, t in zip(refs, torques, strict=True)

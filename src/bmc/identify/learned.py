@@ -10,7 +10,7 @@ computed-torque method is (:func:`bmc.identify.ctm.ctm_torque`).
 One GP per joint, an anisotropic squared-exponential kernel over the standardised inputs plus
 white noise, hyperparameters by maximum marginal likelihood. Exact GP regression costs ``O(n³)``
 in the number of training samples, so the model is fitted to evenly spaced samples of the basis
-motions (:data:`FIT_SAMPLES` in all: about every 50th sample of Table I's four motions);
+motions (:data:`FIT_SAMPLES` in all: about every 60th sample of Table I's four motions);
 neighbouring samples 1 ms apart carry almost the same state.
 """
 
@@ -31,10 +31,10 @@ __all__ = ["FIT_SAMPLES", "LearnedDynamics", "fit_learned_dynamics", "learned_to
 
 #: Training samples of the GP over all basis motions. On Table I's motions (the ``paper`` and
 #: ``stribeck`` conditions, seed 0) 150, 200 and 400 samples track the Table II targets alike
-#: (within 0.6-2.1x of each other, no size best in every case), while the fit's ``O(n³)`` cost
-#: grows from ~0.3 s to 4-8 s for the two joints; samples ~50 ms apart still resolve 1-3 s of
-#: motion.
-FIT_SAMPLES = 200
+#: (within 0.6-2.1x of each other, no size best in every case), while the fit of the two joints
+#: takes 0.5 s at 150 and 1.3 s at 200 (one BLAS thread; ``O(n³)``); samples ~60 ms apart still
+#: resolve 1-3 s of motion.
+FIT_SAMPLES = 150
 
 
 @dataclass(frozen=True, eq=False)

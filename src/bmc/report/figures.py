@@ -11,6 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import matplotlib.ticker
 import numpy as np
 
 from bmc.compose import PTable
@@ -110,6 +111,7 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     # Lay the figure out once for both formats, at the resolution the PNG is drawn at (the layout
     # depends on it); a constrained layout costs as much as drawing.
     fig.set_dpi(DPI)
+    _decade_ticks(fig)
     engine = fig.get_layout_engine()
     if engine is not None:
         engine.execute(fig)  # what drawing does first; the drawings below then keep it
@@ -387,6 +389,19 @@ def smallest_text_px(fig) -> float:
         if text.get_visible() and text.get_text().strip()
     ]
     return min(sizes, default=float("inf"))
+
+
+def _decade_ticks(fig) -> None:
+    """Log axes spanning two decades or more: ticks at the decades only.
+
+    Eight minor ticks a decade, each laid out at every drawing, were half of a log figure's
+    drawing time (Fig. 8: 2.9 -> 0.8 s); over two decades or more the decades alone read well.
+    """
+    for ax in fig.axes:
+        for axis, limits in ((ax.yaxis, ax.get_ylim()), (ax.xaxis, ax.get_xlim())):
+            low, high = sorted(limits)
+            if axis.get_scale() == "log" and low > 0 and high / low >= 100.0:
+                axis.set_minor_locator(matplotlib.ticker.NullLocator())
 
 
 def _panel_grid(n: int, rows_per_panel: int, row_height_in: float, **kw):
