@@ -78,6 +78,7 @@ from bmc.motion.paper import table_ii
 from bmc.parallel import TaskPool, usable_cores
 from bmc.plants.conditions import ALL_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION
 from bmc.plants.conditions import DEMO_CONDITIONS as CONDITIONS
+from bmc.plants.perturbation import Perturbation
 from bmc.plants.two_link import TwoLinkArm
 from bmc.robust import RobustTable, robust_p_table
 from bmc.structure import FrictionDictionary, ModelStructure, PaperTwoLink
@@ -122,7 +123,8 @@ METHODS = (
 BAND_Z = 1.6448536269514722
 
 #: The trial index every method is evaluated on: no learning run reaches it, and the plant keys
-#: noise and drift by trial, so every method meets the same disturbance.
+#: noise and drift by trial, so every method meets the same disturbance. With several evaluation
+#: trials (``evaluation_trials=K``) they are ``EVALUATION_TRIAL + i``, ``i < K``, each its own draw.
 EVALUATION_TRIAL = 1_000_000
 
 
@@ -281,8 +283,14 @@ class DemoResult:
     metrics: dict
 
 
-def condition_plant(name: str, seed: int = 0, model: str | os.PathLike | None = None) -> Plant:
-    """The plant of a demo condition.
+def condition_plant(
+    name: str,
+    seed: int = 0,
+    model: str | os.PathLike | None = None,
+    *,
+    perturbation: Perturbation | None = None,
+) -> Plant:
+    """The plant of a demo condition, perturbed if asked.
 
     Parameters
     ----------
@@ -293,22 +301,39 @@ def condition_plant(name: str, seed: int = 0, model: str | os.PathLike | None = 
     model : path-like, optional
         The MJCF of the ``mujoco`` condition (two hinge joints); ``None`` for the shipped one.
         Ignored by the analytic conditions.
+    perturbation : Perturbation, optional
+        Scale the analytic arm's constants (:meth:`Perturbation.apply`); ``None`` or the
+        identity leave the condition's arm as it is.
 
     Returns
     -------
     Plant
-        :func:`bmc.experiments.learn.make_plant` of the condition's plant and plant condition.
+        :func:`bmc.experiments.learn.make_plant` of the condition's plant and plant condition,
+        its arm perturbed.
 
     Raises
     ------
     BmcError
-        If ``name`` is not a condition, or the MJCF is refused.
+        If ``name`` is not a condition, the MJCF is refused, or a perturbation other than the
+        identity is asked of the ``mujoco`` condition (its dynamics are the MJCF's).
     """
     if name not in _CONDITION_PLANTS:
         raise BmcError(f"demo condition: expected one of {', '.join(ALL_CONDITIONS)}, got {name!r}")
+    if perturbation is not None and not isinstance(perturbation, Perturbation):
+        raise BmcError(
+            f"demo perturbation: expected a Perturbation, got {type(perturbation).__name__}"
+        )
     plant, condition = _CONDITION_PLANTS[name]
     model = model if plant == "mujoco" else None
-    return make_plant(plant, condition=condition, seed=seed, model=model)
+    made = make_plant(plant, condition=condition, seed=seed, model=model)
+    if perturbation is None or perturbation.is_identity:
+        return made
+    if plant != "analytic":
+        raise BmcError(
+            f"demo perturbation: expected none for the {name!r} condition (a MuJoCo model's "
+            f"dynamics are its MJCF's), got {perturbation}"
+        )
+    return replace(made, arm=perturbation.apply(made.arm))
 
 
 def learn_basis(name, motions, plant, spec, learner, log_line, *, label="basis", structure=None):
@@ -398,7 +423,9 @@ def learned_run(name, motion, plant, spec, learner) -> tuple[Reference, Learning
     return ref, result, plant.run_trial(ref, result.tau, spec.controller, trial=result.best_trial)
 
 
-def run_targets(name, targets, plant, spec, learner, tables, identification, log_line):
+def run_targets(
+    name, targets, plant, spec, learner, tables, identification, log_line, *, evaluation_trials=1
+):
     """Learn each target by ILC, compose it, and run every method on :data:`EVALUATION_TRIAL`.
 
     Parameters
@@ -420,6 +447,8 @@ def run_targets(name, targets, plant, spec, learner, tables, identification, log
         CTM's estimate.
     log_line : callable
         Receives one line per target.
+    evaluation_trials : int, optional
+        Evaluation trials per method, >= 1 (:func:`evaluate_target`).
 
     Returns
     -------
@@ -433,13 +462,23 @@ def run_targets(name, targets, plant, spec, learner, tables, identification, log
         learned = learned_run(name, target, plant, spec, learner)
         target_learning[target.name] = learned[1]
         cases[target.name] = evaluate_target(
-            name, target, learned, plant, spec, tables, identification, log_line
+            name,
+            target,
+            learned,
+            plant,
+            spec,
+            tables,
+            identification,
+            log_line,
+            evaluation_trials=evaluation_trials,
         )
     return target_learning, cases
 
 
-def evaluate_target(name, target, learned, plant, spec, tables, identification, log_line):
-    """Compose one target and run every method on :data:`EVALUATION_TRIAL`.
+def evaluate_target(
+    name, target, learned, plant, spec, tables, identification, log_line, *, evaluation_trials=1
+):
+    """Compose one target and run every method on :data:`EVALUATION_TRIAL` (and the next ones).
 
     Parameters
     ----------
@@ -459,12 +498,23 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
         CTM's estimate.
     log_line : callable
         Receives one line.
+    evaluation_trials : int, optional
+        Trials per method, >= 1: ``EVALUATION_TRIAL + i`` for ``i < evaluation_trials``, each with
+        its own noise and drift draw; the metrics are their mean. 1 (default) is the demo's one
+        trial, its figures bit for bit.
 
     Returns
     -------
     CaseRun
-        The composed methods, ``CTM``, ``ILC``, ``PD``, ``oracle`` and ``oracle_instants``.
+        The composed methods, ``CTM``, ``ILC``, ``PD``, ``oracle`` and ``oracle_instants``; the
+        logs are those of :data:`EVALUATION_TRIAL`.
+
+    Raises
+    ------
+    BmcError
+        If ``evaluation_trials`` is not an integer >= 1.
     """
+    trials = [EVALUATION_TRIAL + i for i in range(_evaluation_trials(evaluation_trials))]
     ref, ilc, ilc_log = learned
     comps = {
         method: compose(getattr(table, "table", table), target, spec.rate_hz)
@@ -483,6 +533,14 @@ def evaluate_target(name, target, learned, plant, spec, tables, identification, 
         for method, tau in feedforwards.items()
     }
     metrics = {method: tracking_metrics(log, ref) for method, log in runs.items()}
+    if len(trials) > 1:
+        for method, tau in feedforwards.items():
+            more = [
+                tracking_metrics(plant.run_trial(ref, tau, spec.controller, trial=trial), ref)
+                for trial in trials[1:]
+            ]
+            each = [metrics[method], *more]
+            metrics[method] = {key: float(np.mean([m[key] for m in each])) for key in each[0]}
     # The band of the difference to ILC's torque: composition's band and ILC's own error.
     ilc_error = torque_error(spec.learner.law, ref, ilc_log.q, ilc_log.qd)
     half = np.sqrt(band(tables["BMC"].table, comps["BMC"]) ** 2 + (BAND_Z * ilc_error) ** 2)
@@ -505,6 +563,7 @@ class _Context:
     friction_structures: dict[str, object]
     trials: int
     out: Path | None
+    evaluation_trials: int
 
     def learner(self) -> Learner:
         settings = replace(self.spec.learner.settings, max_trials=self.trials)
@@ -575,6 +634,7 @@ def _condition(
             tables,
             basis["identification"],
             log_line,
+            evaluation_trials=context.evaluation_trials,
         )
         for target in targets
     }
@@ -617,6 +677,8 @@ def run(
     model: str | os.PathLike | None = None,
     *,
     workers: int | None = None,
+    perturbation: Perturbation | None = None,
+    evaluation_trials: int = 1,
 ) -> DemoResult:
     """Run the paper's experiment on the default arm for every condition.
 
@@ -642,6 +704,12 @@ def run(
     workers : int, optional
         Worker processes, >= 1; by default one per usable core (at most one per task); 1 runs
         everything in this process.
+    perturbation : Perturbation, optional
+        Every analytic condition's arm with its constants scaled (:func:`condition_plant`);
+        ``None``: the default arm.
+    evaluation_trials : int, optional
+        Evaluation trials per method and target, >= 1, their metrics averaged
+        (:func:`evaluate_target`); 1 by default.
 
     Returns
     -------
@@ -651,8 +719,10 @@ def run(
     ------
     BmcError
         On an unknown or empty list of conditions, an MJCF without the ``mujoco`` condition or
-        one that is refused, or a learning run that fails.
+        one that is refused, a perturbation of the ``mujoco`` condition, a bad number of
+        evaluation trials, or a learning run that fails.
     """
+    evaluation_trials = _evaluation_trials(evaluation_trials)
     spec = spec if spec is not None else load_spec(default_spec_path())
     unknown = [c for c in conditions if c not in ALL_CONDITIONS]
     if unknown or not conditions:
@@ -665,7 +735,9 @@ def run(
             f"run the MJCF on, got {', '.join(conditions)}"
         )
     # Every plant first, so that a refused MJCF fails before minutes of learning.
-    plants = {name: condition_plant(name, seed, model) for name in conditions}
+    plants = {
+        name: condition_plant(name, seed, model, perturbation=perturbation) for name in conditions
+    }
     for plant in plants.values():
         check_joints(spec, plant, "demo")
     targets = table_ii()
@@ -690,7 +762,9 @@ def run(
     friction_structures = {
         name: replace(s, friction=FrictionDictionary()) for name, s in structures.items()
     }
-    context = _Context(spec, plants, motions, structures, friction_structures, trials, out)
+    context = _Context(
+        spec, plants, motions, structures, friction_structures, trials, out, evaluation_trials
+    )
     keys = [(name, part) for name in conditions for part in _TASKS]
     workers = min(usable_cores(), len(keys)) if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -732,3 +806,10 @@ def run(
         "evaluation_trial": EVALUATION_TRIAL,
     }
     return DemoResult(spec, results, exact, metrics)
+
+
+def _evaluation_trials(value) -> int:
+    """The number of evaluation trials, checked: an integer >= 1."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise BmcError(f"demo evaluation_trials: expected an integer >= 1, got {value!r}")
+    return int(value)
