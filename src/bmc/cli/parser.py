@@ -30,7 +30,9 @@ class Solver(StrEnum):
 
 
 #: The subcommands; ``bmc.cli.<name>.run(args)`` runs each.
-COMMANDS = ("compose", "check", "retime", "table", "design", "bench", "demo", "learn", "ilc")
+COMMANDS = (
+    "compose", "check", "retime", "table", "design", "bench", "demo", "sweep", "learn", "ilc",
+)  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -53,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_design_parser(sub)
     _add_bench(sub)
     _add_demo(sub)
+    _add_sweep(sub)
     _add_learn(sub)
     _add_ilc(sub)
     return parser
@@ -208,6 +211,28 @@ def _add_demo(sub) -> None:
         f"run the {MUJOCO_CONDITION} condition and the three-joint arm under gravity too "
         "(~30-50 ms a trial)",
     )
+
+
+def _add_sweep(sub) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="the demo's experiment over seeds and perturbed arms, on a Dask cluster",
+        description="Run one task per (condition, seed, perturbed arm) of SWEEP (TOML; "
+        "docs/formats.md) on Dask distributed: a local cluster of one worker process per core, "
+        "or an existing scheduler. Each task's records are written to DIR/records/ as it ends; "
+        "rerun the same command to resume. Writes DIR/summary.json, summary.md, summary.html.",
+    )
+    p.add_argument("sweep", type=Path, help="sweep file (TOML)")
+    p.add_argument("--out", required=True, type=Path, help="output folder (DIR)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--scheduler", metavar="ADDRESS",
+        help="an existing Dask scheduler, tcp://host:port (default: a local cluster)",
+    )  # fmt: skip
+    where.add_argument(
+        "--workers", type=_positive_int, metavar="N",
+        help="worker processes of the local cluster (default: one per core)",
+    )  # fmt: skip
 
 
 def _add_learn(sub) -> None:
