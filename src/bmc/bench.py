@@ -19,8 +19,11 @@ from bmc.motion.time_scale import Linear
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.c_reference import compile_trial_loop
 from bmc.plants.mujoco import MujocoPlant, default_model_path
+from bmc.plants.perturbation import Perturbation
 from bmc.plants.two_link import TwoLinkArm
 from bmc.retime import retime_segment
+from bmc.sweep.engine import local_cluster
+from bmc.sweep.tasks import Task, run_task
 from bmc.trial import quintic_reference
 from bmc.validation import integer
 
@@ -28,6 +31,13 @@ __all__ = ["c_trial_ms", "demo_timing", "einsum_eq27_operands", "median_seconds"
 
 # Targets per timed batch of the composition benchmark and of its einsum reference.
 _BATCH = 200
+
+# The sweep benchmark: tasks per timed sweep, and their learning budgets (full, quick). At 12
+# trials every learning run of the paper condition spends its whole budget (none converges
+# sooner), so the tasks of different seeds cost the same; 12 is the fewest that learn the Table I
+# basis within its path tolerance.
+_SWEEP_TASKS = 4
+_SWEEP_TRIALS = (30, 12)
 
 
 def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
@@ -227,6 +237,14 @@ def run(quick: bool = False) -> dict:
         limits (60, 20) N·m with the band as margin (:func:`bmc.retime.retime_segment`,
         ``polynomial=False``): the move from (-40, 10)° to (20, 45)° given 1.6 s, 1 kHz
         control grid, from the same p-table, median.
+        ``sweep_speedup``: wall time of a 4-task sweep (the ``paper`` condition, seeds 0-3, 30
+        learning trials; 12 with ``quick``) on one worker of a two-worker ``LocalCluster``
+        over its time on both workers (:mod:`bmc.sweep.engine`), the workers warmed up first.
+        ``sweep_task_s``: one such task run alone in this process (:func:`bmc.sweep.tasks.run_task`,
+        the mean over the four; over the first with ``quick``), s. ``sweep_overhead``: the
+        engine's overhead per task as a share of a task's time, ``(one-worker sweep / 4 −
+        sweep_task_s) / sweep_task_s``; it may be below 0 on a loaded machine, and is reported as
+        measured, floored at 1e-6.
         ``c_trial_ms``: the trial of ``trial_ms`` in plain C (:func:`c_trial_ms`), median; left
         out, with a line on stderr, when there is no C compiler.
     """
@@ -252,7 +270,48 @@ def run(quick: bool = False) -> dict:
         "mujoco_trial_ms": _trial_s(MujocoPlant(), case2, paper, 2 if quick else 20) * 1e3,
         "mujoco_trial3_ms": _arm_trial_s(2 if quick else 20) * 1e3,
     }
-    return figures | _c_trial_figure(10 if quick else 200)
+    return figures | _sweep_figures(quick) | _c_trial_figure(10 if quick else 200)
+
+
+def _sweep_figures(quick: bool) -> dict:
+    """The sweep engine's speed-up on two workers over one, and its overhead per task."""
+    trials = _SWEEP_TRIALS[quick]
+    tasks = [Task("paper", seed, None, Perturbation(), 1, trials) for seed in range(_SWEEP_TASKS)]
+    texts = [task.text() for task in tasks]
+    _warm_worker()
+    alone = []
+    for text in texts[: 1 if quick else _SWEEP_TASKS]:
+        start = time.perf_counter()
+        run_task(text)
+        alone.append(time.perf_counter() - start)
+    task_s = float(np.mean(alone))
+    with local_cluster(2) as client:
+        client.run(_warm_worker)
+        first = sorted(client.scheduler_info()["workers"])[0]
+
+        def sweep(**where) -> float:
+            start = time.perf_counter()
+            futures = [client.submit(run_task, t, pure=False, **where) for t in texts]
+            client.gather(futures)
+            return time.perf_counter() - start
+
+        one_s = sweep(workers=[first], allow_other_workers=False)
+        two_s = sweep()
+    overhead = (one_s / len(texts) - task_s) / task_s
+    return {
+        "sweep_speedup": one_s / two_s,
+        "sweep_task_s": task_s,
+        "sweep_overhead": max(overhead, 1e-6),
+    }
+
+
+def _warm_worker() -> None:
+    """Load what a sweep task runs: the demo's modules and the plant's compiled trial loop."""
+    from bmc.experiments import demo
+
+    plant = demo.condition_plant("paper")
+    reference = quintic_reference()
+    plant.run_trial(reference, plant.oracle(reference), HybridController())
 
 
 def _c_trial_figure(repeats: int) -> dict:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -32,7 +33,7 @@ from bmc.progress import progress_bar
 from bmc.report.sweep import write_sweep_summary
 from bmc.sweep.tasks import Task, expected_cases, run_task, sweep_tasks
 
-__all__ = ["RETRIES", "SweepResult", "record_path", "run_sweep"]
+__all__ = ["RETRIES", "SweepResult", "local_cluster", "record_path", "run_sweep"]
 
 #: Times the scheduler runs a task again after it raised (a worker's death is counted apart, by
 #: the scheduler's ``distributed.scheduler.allowed-failures``).
@@ -223,31 +224,53 @@ def _records(out: Path, task: Task, expected) -> list[dict] | None:
 
 
 @contextlib.contextmanager
-def _client(scheduler: str | None, workers: int):
-    """A Dask client: to ``scheduler``, or to a local cluster of ``workers`` processes."""
+def local_cluster(workers: int):
+    """A ``LocalCluster`` of ``workers`` single-threaded processes and a client to it.
+
+    No dashboard; the scheduler's HTTP endpoint takes a free port without a warning when 8787
+    is taken; Dask's logs below errors are silenced.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes, >= 1.
+
+    Yields
+    ------
+    distributed.Client
+        Connected to the cluster; both are closed when the context ends.
+    """
     from distributed import Client, LocalCluster
 
-    quiet = logging.ERROR
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout=_CONNECT_TIMEOUT_S)
-        except (OSError, TimeoutError, ValueError, TypeError) as exc:
-            raise BmcError(
-                f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({_one_line(exc)})"
-            ) from None
-        with client:
-            yield client
-        return
-    with (
-        LocalCluster(
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+        cluster = LocalCluster(
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
-            silence_logs=quiet,
-        ) as cluster,
-        Client(cluster) as client,
-    ):
+            silence_logs=logging.ERROR,
+        )
+    with cluster, Client(cluster) as client:
+        yield client
+
+
+@contextlib.contextmanager
+def _client(scheduler: str | None, workers: int):
+    """A Dask client: to ``scheduler``, or to a local cluster of ``workers`` processes."""
+    if scheduler is None:
+        with local_cluster(workers) as client:
+            yield client
+        return
+    from distributed import Client
+
+    try:
+        client = Client(scheduler, timeout=_CONNECT_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise BmcError(
+            f"--scheduler {scheduler}: cannot reach a Dask scheduler there ({_one_line(exc)})"
+        ) from None
+    with client:
         yield client
 
 
