@@ -40,7 +40,7 @@ __all__ = ["RETRIES", "SweepResult", "local_cluster", "record_path", "run_sweep"
 RETRIES = 2
 
 # How long a client waits for an existing scheduler before it gives up, s.
-_CONNECT_TIMEOUT_S = 20
+_CONNECT_TIMEOUT_S = 10
 
 
 @dataclass(frozen=True, eq=False)
