@@ -220,7 +220,7 @@ def load_sweep(path: str | os.PathLike) -> SweepSpec:
         raise FileFormatError(f"{path}: {_file_field(str(exc))}") from None
 
 
-def claim_folder(out: str | os.PathLike, spec: SweepSpec) -> bool:
+def claim_folder(out: str | os.PathLike, spec: SweepSpec, *, write: bool = True) -> bool:
     """Make ``out`` a sweep's folder, or check that it is this sweep's.
 
     Parameters
@@ -229,6 +229,9 @@ def claim_folder(out: str | os.PathLike, spec: SweepSpec) -> bool:
         The sweep's output folder.
     spec : SweepSpec
         The sweep.
+    write : bool, optional
+        Write ``out/sweep.json`` when it is missing; False only checks (a run checks before it
+        starts its cluster, and writes once the cluster is up).
 
     Returns
     -------
@@ -261,8 +264,9 @@ def claim_folder(out: str | os.PathLike, spec: SweepSpec) -> bool:
         return True
     if out.is_dir() and any(out.iterdir()):
         raise BmcError(f"--out {out}: expected a new or empty folder (it holds no sweep.json)")
-    text = json.dumps({"format": SWEEP_FORMAT, "sweep": spec.as_dict()}, indent=1) + "\n"
-    atomic_write(marker, text)
+    if write:
+        text = json.dumps({"format": SWEEP_FORMAT, "sweep": spec.as_dict()}, indent=1) + "\n"
+        atomic_write(marker, text)
     return False
 
 

@@ -138,7 +138,7 @@ def run_sweep(
         raise BmcError(f"--workers: expected an integer >= 1, got {workers}")
     out = Path(out)
     tasks = sweep_tasks(spec)
-    claim_folder(out, spec)
+    claim_folder(out, spec, write=False)  # refused before a cluster starts; written once it is up
     expected = expected_cases()
     todo = [task for task in tasks if _records(out, task, expected) is None]
     skipped = len(tasks) - len(todo)
@@ -155,8 +155,10 @@ def run_sweep(
             ) as bar,
             _client(scheduler, n) as client,
         ):
+            claim_folder(out, spec)
             failed = _run(client, todo, out, expected, bar, log_line)
     else:
+        claim_folder(out, spec)
         log_line(f"sweep: {len(tasks)} tasks, all done already")
     records = []
     for task in tasks:

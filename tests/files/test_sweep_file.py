@@ -1,0 +1,178 @@
+"""The sweep file, read strictly: the shipped example, seeds as a count or a list, and every bad
+input refused in one line naming the file and the field."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from bmc.errors import BmcError, FileFormatError
+from bmc.files.sweep import (
+    SweepSpec,
+    claim_folder,
+    load_sweep,
+    parse_records,
+    read_records,
+    records_text,
+)
+from bmc.plants.perturbation import PerturbationRanges
+from helpers import PACKAGE_DATA, assert_one_line_refusal
+
+GOOD = """\
+conditions = ["paper", "stribeck"]
+seeds = 3
+evaluation_trials = 2
+trials = 40
+
+[perturbations]
+draws = 2
+mass = 0.1
+inertia = 0.2
+friction = 0.3
+rotor = "either"
+"""
+
+
+def _load(tmp_path, text):
+    path = tmp_path / "sweep.toml"
+    path.write_text(text)
+    return load_sweep(path), path
+
+
+def test_a_full_file(tmp_path):
+    spec, _ = _load(tmp_path, GOOD)
+    assert spec.conditions == ("paper", "stribeck") and spec.seeds == (0, 1, 2)
+    assert (spec.evaluation_trials, spec.trials, spec.draws) == (2, 40, 2)
+    assert spec.ranges == PerturbationRanges(mass=0.1, inertia=0.2, friction=0.3, rotor="either")
+
+
+def test_defaults_and_a_list_of_seeds(tmp_path):
+    spec, _ = _load(tmp_path, 'conditions = ["noise"]\nseeds = [4, 2.0, 9]\n')
+    assert spec.seeds == (4, 2, 9)
+    assert (spec.evaluation_trials, spec.trials, spec.draws) == (1, 100, 0)
+    assert [p.is_identity for _, p in spec.perturbations(4)] == [True]
+
+
+def test_the_shipped_example():
+    spec = load_sweep(PACKAGE_DATA / "sweep_example.toml")
+    assert len(spec.seeds) == 20 and spec.draws == 1 and spec.evaluation_trials == 3
+
+
+BAD = [
+    ("not TOML", "conditions = [", "not valid TOML"),
+    ("no conditions", "seeds = 2\n", "missing key 'conditions'"),
+    ("no seeds", 'conditions = ["paper"]\n', "missing key 'seeds'"),
+    ("unknown key", 'conditions = ["paper"]\nseeds = 2\nseed = 3\n', "unknown key 'seed'"),
+    ("conditions not a list", 'conditions = "paper"\nseeds = 2\n', "conditions"),
+    ("no condition", "conditions = []\nseeds = 2\n", "conditions"),
+    ("unknown condition", 'conditions = ["papr"]\nseeds = 2\n', "conditions"),
+    ("mujoco", 'conditions = ["mujoco"]\nseeds = 2\n', "conditions"),
+    ("a repeated condition", 'conditions = ["paper", "paper"]\nseeds = 2\n', "conditions"),
+    ("zero seeds", 'conditions = ["paper"]\nseeds = 0\n', "seeds"),
+    ("a fractional count", 'conditions = ["paper"]\nseeds = 2.5\n', "seeds"),
+    ("a string count", 'conditions = ["paper"]\nseeds = "2"\n', "seeds"),
+    ("a boolean count", 'conditions = ["paper"]\nseeds = true\n', "seeds"),
+    ("a negative seed", 'conditions = ["paper"]\nseeds = [1, -1]\n', "seeds"),
+    ("a repeated seed", 'conditions = ["paper"]\nseeds = [1, 1]\n', "seeds"),
+    ("an empty list", 'conditions = ["paper"]\nseeds = []\n', "seeds"),
+    (
+        "no evaluation trial",
+        'conditions = ["paper"]\nseeds = 1\nevaluation_trials = 0\n',
+        "evaluation_trials",
+    ),
+    ("no learning trial", 'conditions = ["paper"]\nseeds = 1\ntrials = 0\n', "trials"),
+    ("nan trials", 'conditions = ["paper"]\nseeds = 1\ntrials = nan\n', "trials"),
+    (
+        "no draws",
+        'conditions = ["paper"]\nseeds = 1\n[perturbations]\nmass = 0.1\n',
+        "missing key 'draws'",
+    ),
+    ("negative draws", 'conditions = ["paper"]\nseeds = 1\n[perturbations]\ndraws = -1\n', "draws"),
+    (
+        "a range too wide",
+        'conditions = ["paper"]\nseeds = 1\n[perturbations]\ndraws = 1\nmass = 1.5\n',
+        "perturbations.mass",
+    ),
+    (
+        "a negative range",
+        'conditions = ["paper"]\nseeds = 1\n[perturbations]\ndraws = 1\nfriction = -0.1\n',
+        "perturbations.friction",
+    ),
+    (
+        "an infinite range",
+        'conditions = ["paper"]\nseeds = 1\n[perturbations]\ndraws = 1\ninertia = inf\n',
+        "perturbations.inertia",
+    ),
+    (
+        "a rotor choice",
+        'conditions = ["paper"]\nseeds = 1\n[perturbations]\ndraws = 1\nrotor = "maybe"\n',
+        "perturbations.rotor",
+    ),
+    (
+        "a rotor boolean",
+        'conditions = ["paper"]\nseeds = 1\n[perturbations]\ndraws = 1\nrotor = true\n',
+        "perturbations.rotor",
+    ),
+    (
+        "unknown perturbation key",
+        'conditions = ["paper"]\nseeds = 1\n[perturbations]\ndraws = 1\nmasses = 0.1\n',
+        "unknown key 'masses'",
+    ),
+    (
+        "perturbations not a table",
+        'conditions = ["paper"]\nseeds = 1\nperturbations = 2\n',
+        "perturbations",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("text", "field"), [case[1:] for case in BAD], ids=[case[0] for case in BAD]
+)
+def test_bad_input_is_refused_in_one_line(tmp_path, text, field):
+    path = tmp_path / "sweep.toml"
+    path.write_text(text)
+    with pytest.raises(FileFormatError) as info:
+        load_sweep(path)
+    assert_one_line_refusal(info, field, path)
+
+
+def test_a_spec_in_code_is_held_to_the_same_rules():
+    with pytest.raises(BmcError, match=r"SweepSpec\.seeds"):
+        SweepSpec(conditions=("paper",), seeds=(True,))
+    with pytest.raises(BmcError, match=r"SweepSpec\.ranges"):
+        SweepSpec(conditions=("paper",), seeds=(0,), ranges={"mass": 0.1})
+
+
+def test_a_folder_is_claimed_once_and_refused_to_another_sweep(tmp_path):
+    spec, _ = _load(tmp_path, GOOD)
+    out = tmp_path / "out"
+    assert claim_folder(out, spec) is False
+    assert json.loads((out / "sweep.json").read_text())["sweep"] == spec.as_dict()
+    assert claim_folder(out, spec) is True
+    other = SweepSpec(conditions=spec.conditions, seeds=(0, 1, 2, 3))
+    with pytest.raises(BmcError, match=r"different sweep file \(differs in seeds, evaluation"):
+        claim_folder(out, other)
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "report.html").write_text("")
+    with pytest.raises(BmcError, match="expected a new or empty folder"):
+        claim_folder(tmp_path / "busy", spec)
+    (tmp_path / "busy" / "sweep.json").write_text("{not json")
+    with pytest.raises(BmcError, match="is not a bmc sweep's"):
+        claim_folder(tmp_path / "busy", spec)
+
+
+def test_records_round_trip_and_corruption_is_refused(tmp_path):
+    records = [{"task": "a", "vel_rms": 0.1 + 0.2, "draw": None}, {"task": "a", "vel_rms": 1e-300}]
+    text = records_text(records)
+    assert parse_records(text, "x") == records  # floats exactly
+    path = tmp_path / "r.jsonl"
+    path.write_text(text)
+    assert read_records(path) == records
+    for bad in (text[:-1], text[:-5] + "\n", "[1, 2]\n", '{"vel_rms": NaN}\n', "\xff\n"):
+        path.write_text(bad, encoding="latin-1")
+        with pytest.raises(FileFormatError, match=str(path)):
+            read_records(path)
+    with pytest.raises(BmcError, match="finite"):
+        records_text([{"vel_rms": float("nan")}])
