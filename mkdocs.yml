@@ -48,6 +48,7 @@ nav:
   - Designing a basis: design.md
   - Fastest timing (retime): retime.md
   - Results: results.md
+  - Sweeps over seeds and arms: sweep.md
   - Simulated plants and benchmarks: plants.md
   - Conventions: conventions.md
   - Equations: equations.md
@@ -66,4 +67,5 @@ nav:
       - bmc.plants: reference/plants.md
       - bmc.trial: reference/trial.md
       - bmc.experiments: reference/experiments.md
+      - bmc.sweep: reference/sweep.md
       - bmc.errors, control, parameters: reference/core.md
