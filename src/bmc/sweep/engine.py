@@ -230,7 +230,10 @@ def local_cluster(workers: int):
     """A ``LocalCluster`` of ``workers`` single-threaded processes and a client to it.
 
     No dashboard; the scheduler's HTTP endpoint takes a free port without a warning when 8787
-    is taken; Dask's logs below errors are silenced.
+    is taken; Dask's logs below errors are silenced. The workers keep glibc's own malloc trim
+    threshold: the 64 KiB Dask's nanny sets by default (``MALLOC_TRIM_THRESHOLD_``, to return
+    memory sooner) made a task 11 % slower (CPU time of a 30-trial task, mean of six runs each
+    way), for memory a task does not need back.
 
     Parameters
     ----------
@@ -242,9 +245,13 @@ def local_cluster(workers: int):
     distributed.Client
         Connected to the cluster; both are closed when the context ends.
     """
+    import dask
     from distributed import Client, LocalCluster
 
-    with warnings.catch_warnings():
+    with (
+        warnings.catch_warnings(),
+        dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}),
+    ):
         warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
         cluster = LocalCluster(
             n_workers=workers,

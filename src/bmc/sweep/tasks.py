@@ -19,7 +19,9 @@ from dataclasses import dataclass
 from threadpoolctl import threadpool_limits
 
 from bmc.errors import BmcError
+from bmc.experiments import demo
 from bmc.files.sweep import SWEEP_FORMAT, SweepSpec, records_text
+from bmc.motion.paper import table_ii
 from bmc.plants.perturbation import Perturbation
 from bmc.validation import integer
 
@@ -231,10 +233,7 @@ def expected_cases() -> set[tuple[str, str]]:
     -------
     set of (str, str)
     """
-    from bmc.experiments.demo import METHODS
-    from bmc.motion.paper import table_ii
-
-    return {(m.name, method) for m in table_ii() for method in METHODS}
+    return {(m.name, method) for m in table_ii() for method in demo.METHODS}
 
 
 def run_task(text: str) -> str:
@@ -257,8 +256,6 @@ def run_task(text: str) -> str:
         If the definition is refused or the run fails (a learning run that does not converge
         within the budget).
     """
-    from bmc.experiments import demo  # the worker's import; the client's start stays light
-
     task = Task.from_text(text)
     # One BLAS thread: the worker processes are the parallelism, and the numbers do not depend
     # on the machine's thread count.
