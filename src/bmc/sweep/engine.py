@@ -39,6 +39,13 @@ __all__ = ["RETRIES", "SweepResult", "local_cluster", "record_path", "run_sweep"
 #: the scheduler's ``distributed.scheduler.allowed-failures``).
 RETRIES = 2
 
+# The local cluster's workers: glibc's own malloc trim threshold, and no statistical profiler
+# (local_cluster's notes).
+_WORKER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+}
+
 # How long a client waits for an existing scheduler before it gives up, s.
 _CONNECT_TIMEOUT_S = 10
 
@@ -230,10 +237,11 @@ def local_cluster(workers: int):
     """A ``LocalCluster`` of ``workers`` single-threaded processes and a client to it.
 
     No dashboard; the scheduler's HTTP endpoint takes a free port without a warning when 8787
-    is taken; Dask's logs below errors are silenced. The workers keep glibc's own malloc trim
-    threshold: the 64 KiB Dask's nanny sets by default (``MALLOC_TRIM_THRESHOLD_``, to return
-    memory sooner) made a task 11 % slower (CPU time of a 30-trial task, mean of six runs each
-    way), for memory a task does not need back.
+    is taken; Dask's logs below errors are silenced. The workers run without Dask's statistical
+    profiler, and keep glibc's own malloc trim threshold: the profiler, which samples the task's
+    stack every 10 ms, and the 64 KiB threshold Dask's nanny sets by default
+    (``MALLOC_TRIM_THRESHOLD_``) each made a task 5–11 % slower in CPU time (a 30-trial task,
+    means over four to six runs); with neither, a task costs in a worker what it costs alone.
 
     Parameters
     ----------
@@ -250,7 +258,7 @@ def local_cluster(workers: int):
 
     with (
         warnings.catch_warnings(),
-        dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}),
+        dask.config.set(_WORKER_CONFIG),
     ):
         warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
         cluster = LocalCluster(
