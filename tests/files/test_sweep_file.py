@@ -57,6 +57,7 @@ def test_defaults_and_a_list_of_seeds(tmp_path):
 def test_the_shipped_example():
     spec = load_sweep(PACKAGE_DATA / "sweep_example.toml")
     assert len(spec.seeds) == 20 and spec.draws == 1 and spec.evaluation_trials == 3
+    assert len(spec.conditions) == 6
 
 
 BAD = [
