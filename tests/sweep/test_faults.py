@@ -4,6 +4,7 @@ the undisturbed sweep's, byte for byte (tests/sweep/conftest.py)."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -94,6 +95,26 @@ def test_a_corrupt_record_is_recomputed(cluster, undisturbed, sweep_file, tmp_pa
     assert (result.skipped, result.computed, result.failed) == (1, 1, {})
     assert kept.stat().st_mtime_ns == stamp
     assert record_texts(out) == undisturbed.texts
+
+
+def test_a_failing_task_leaves_no_record(cluster, sweep_file, tmp_path, capsys):
+    # Two learning trials cannot learn the basis: each task raises (three times, with its
+    # retries), `bmc sweep` says so in one line and exits with 1; the summary has no task.
+    from bmc.cli import main
+
+    short = tmp_path / "short.toml"
+    short.write_text(sweep_file.read_text().replace("trials = 15", "trials = 2"))
+    out = tmp_path / "out"
+    assert main(["sweep", str(short), "--out", str(out), "--scheduler", cluster.address]) == 1
+    captured = capsys.readouterr()
+    err = captured.err.splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "bmc: error: 2 of 2 tasks failed (first: demo [paper]"
+    )
+    assert "is not learned in 2 trials" in err[0]
+    assert captured.out.count("sweep: task paper seed") == 2
+    assert record_texts(out) == {}
+    assert json.loads((out / "summary.json").read_text())["tasks"] == 0
 
 
 def test_a_killed_worker_loses_nothing(cluster, undisturbed, sweep_file, tmp_path):
