@@ -32,10 +32,9 @@ __all__ = ["c_trial_ms", "demo_timing", "einsum_eq27_operands", "median_seconds"
 # Targets per timed batch of the composition benchmark and of its einsum reference.
 _BATCH = 200
 
-# The sweep benchmark: tasks per timed sweep, and their learning budgets (full, quick). At 12
-# trials every learning run of the paper condition spends its whole budget (none converges
-# sooner), so the tasks of different seeds cost the same; 12 is the fewest that learn the Table I
-# basis within its path tolerance.
+# The sweep benchmark: tasks per timed sweep, and their learning budgets (full, quick). 12
+# trials learn the Table I basis of the paper condition within its path tolerance (8 do not):
+# the quick budget; 30 cost about 1.6 s a task on the 2-core machine (measured).
 _SWEEP_TASKS = 4
 _SWEEP_TRIALS = (30, 12)
 
