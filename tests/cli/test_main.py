@@ -30,7 +30,7 @@ ROOT = SRC.parent
 
 # Modules that a parser must not need: numpy and everything numerical of bmc (they cost seconds
 # on a loaded machine, where the interpreter starts in a fraction of one).
-HEAVY = ("numpy", "scipy", "numba", "matplotlib", "mujoco")
+HEAVY = ("numpy", "scipy", "numba", "matplotlib", "mujoco", "dask", "distributed")
 
 # Every path through the parser that prints a help text.
 HELP_PATHS = [[], *([c] for c in COMMANDS), ["ilc", "init"], ["ilc", "step"]]
@@ -118,6 +118,7 @@ def test_command_module_runs_parsed_arguments(command):
         ["design", "env.toml", "--out", "spec.toml"],
         ["bench", "--quick"],
         ["demo", "--trials", "3"],
+        ["sweep", "sweep.toml", "--out", "dir", "--workers", "2"],
         ["learn", "--out", "dir"],
         ["ilc", "init", "spec.toml", "--state", "dir"],
         ["ilc", "step", "--state", "dir", "--log", "log.csv"],

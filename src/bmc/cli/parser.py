@@ -222,8 +222,8 @@ def _add_sweep(sub) -> None:
         "or an existing scheduler. Each task's records are written to DIR/records/ as it ends; "
         "rerun the same command to resume. Writes DIR/summary.json, summary.md, summary.html.",
     )
-    p.add_argument("sweep", type=Path, help="sweep file (TOML)")
-    p.add_argument("--out", required=True, type=Path, help="output folder (DIR)")
+    p.add_argument("sweep", type=Path, metavar="SWEEP.toml", help="sweep file (TOML)")
+    p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--scheduler", metavar="ADDRESS",
