@@ -32,10 +32,10 @@ __all__ = ["c_trial_ms", "demo_timing", "einsum_eq27_operands", "median_seconds"
 # Targets per timed batch of the composition benchmark and of its einsum reference.
 _BATCH = 200
 
-# The sweep benchmark: tasks per timed sweep, and their learning budgets (full, quick). 12
+# The sweep benchmark: tasks per timed sweep and their learning budgets (full, quick). 12
 # trials learn the Table I basis of the paper condition within its path tolerance (8 do not):
 # the quick budget; 30 cost about 1.6 s a task on the 2-core machine (measured).
-_SWEEP_TASKS = 4
+_SWEEP_TASKS = (4, 2)
 _SWEEP_TRIALS = (30, 12)
 
 
@@ -237,13 +237,13 @@ def run(quick: bool = False) -> dict:
         ``polynomial=False``): the move from (-40, 10)° to (20, 45)° given 1.6 s, 1 kHz
         control grid, from the same p-table, median.
         ``sweep_speedup``: wall time of a 4-task sweep (the ``paper`` condition, seeds 0-3, 30
-        learning trials; 12 with ``quick``) on one worker of a two-worker ``LocalCluster``
-        over its time on both workers (:mod:`bmc.sweep.engine`), the workers warmed up first.
-        ``sweep_task_s``: one such task run alone in this process (:func:`bmc.sweep.tasks.run_task`,
-        the mean over the four; over the first with ``quick``), s. ``sweep_overhead``: the
-        engine's overhead per task as a share of a task's time, ``(one-worker sweep / 4 −
-        sweep_task_s) / sweep_task_s``; it may be below 0 on a loaded machine, and is reported as
-        measured, floored at 1e-6.
+        learning trials; with ``quick`` 2 tasks of 12 trials) on one worker of a two-worker
+        ``LocalCluster`` over its time on both workers (:mod:`bmc.sweep.engine`), the workers
+        warmed up first. ``sweep_task_s``: one such task run alone in this process
+        (:func:`bmc.sweep.tasks.run_task`, the mean over the four; the first with ``quick``),
+        s. ``sweep_overhead``: the engine's overhead per task as a share of a task's time,
+        ``(one-worker sweep / tasks − sweep_task_s) / sweep_task_s``; noise on a loaded machine
+        can make it negative: it is floored at 1e-6.
         ``c_trial_ms``: the trial of ``trial_ms`` in plain C (:func:`c_trial_ms`), median; left
         out, with a line on stderr, when there is no C compiler.
     """
@@ -274,12 +274,11 @@ def run(quick: bool = False) -> dict:
 
 def _sweep_figures(quick: bool) -> dict:
     """The sweep engine's speed-up on two workers over one, and its overhead per task."""
-    trials = _SWEEP_TRIALS[quick]
-    tasks = [Task("paper", seed, None, Perturbation(), 1, trials) for seed in range(_SWEEP_TASKS)]
-    texts = [task.text() for task in tasks]
+    trials, n = _SWEEP_TRIALS[quick], _SWEEP_TASKS[quick]
+    texts = [Task("paper", seed, None, Perturbation(), 1, trials).text() for seed in range(n)]
     _warm_worker()
     alone = []
-    for text in texts[: 1 if quick else _SWEEP_TASKS]:
+    for text in texts[: 1 if quick else n]:
         start = time.perf_counter()
         run_task(text)
         alone.append(time.perf_counter() - start)

@@ -143,9 +143,10 @@ def test_a_killed_worker_loses_nothing(cluster, undisturbed, sweep_file, tmp_pat
     assert record_texts(tmp_path) == undisturbed.texts
 
 
-def test_a_killed_sweep_resumes(undisturbed, sweep_file, tmp_path):
+def test_a_killed_sweep_resumes(cluster, undisturbed, sweep_file, tmp_path):
     # SIGKILL to `bmc sweep` and its local cluster (its own session) once one task's records are
-    # written, then the same command again: the written record is kept, the other computed.
+    # written, then the same sweep again (on the separate cluster, which costs no new worker):
+    # the written record is kept, the other computed.
     out = tmp_path / "sweep"
     process = subprocess.Popen(
         [sys.executable, "-m", "bmc", "sweep", str(sweep_file), "--out", str(out), "--workers", "1"],
@@ -159,7 +160,7 @@ def test_a_killed_sweep_resumes(undisturbed, sweep_file, tmp_path):
         process.wait()
     (written,) = sorted((out / "records").glob("*.jsonl"))
     stamp = written.stat().st_mtime_ns
-    result = run_sweep(load_sweep(sweep_file), out, workers=1, log_line=print)
+    result = run_sweep(load_sweep(sweep_file), out, scheduler=cluster.address, log_line=print)
     assert (result.skipped, result.computed, result.failed) == (1, 1, {})
     assert written.stat().st_mtime_ns == stamp
     assert record_texts(out) == undisturbed.texts
