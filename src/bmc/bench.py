@@ -239,11 +239,12 @@ def run(quick: bool = False) -> dict:
         ``sweep_speedup``: wall time of a 4-task sweep (the ``paper`` condition, seeds 0-3, 30
         learning trials; with ``quick`` 2 tasks of 12 trials) on one worker of a two-worker
         ``LocalCluster`` over its time on both workers (:mod:`bmc.sweep.engine`), the workers
-        warmed up first. ``sweep_task_s``: one such task run alone in this process
-        (:func:`bmc.sweep.tasks.run_task`, the mean over the four; the first with ``quick``),
-        s. ``sweep_overhead``: the engine's overhead per task as a share of a task's time,
-        ``(one-worker sweep / tasks − sweep_task_s) / sweep_task_s``; noise on a loaded machine
-        can make it negative: it is floored at 1e-6.
+        warmed up first, medians of three rounds (one with ``quick``). ``sweep_task_s``: one
+        such task run alone in this process (:func:`bmc.sweep.tasks.run_task`, the mean over
+        the four; the first with ``quick``), s, median of the rounds. ``sweep_overhead``: the
+        engine's overhead per task as a share of a task's time, ``(one-worker sweep / tasks −
+        sweep_task_s) / sweep_task_s``; noise on a loaded machine can make it negative: it is
+        floored at 1e-6.
         ``c_trial_ms``: the trial of ``trial_ms`` in plain C (:func:`c_trial_ms`), median; left
         out, with a line on stderr, when there is no C compiler.
     """
@@ -273,16 +274,16 @@ def run(quick: bool = False) -> dict:
 
 
 def _sweep_figures(quick: bool) -> dict:
-    """The sweep engine's speed-up on two workers over one, and its overhead per task."""
+    """The sweep engine's speed-up on two workers over one, and its overhead per task.
+
+    The task alone, the one-worker sweep and the two-worker sweep are timed in turn, three
+    rounds (one with ``quick``), and their medians compared, so that a shared machine's load
+    drifting during the benchmark weighs on all three alike.
+    """
     trials, n = _SWEEP_TRIALS[quick], _SWEEP_TASKS[quick]
     texts = [Task("paper", seed, None, Perturbation(), 1, trials).text() for seed in range(n)]
     _warm_worker()
-    alone = []
-    for text in texts[: 1 if quick else n]:
-        start = time.perf_counter()
-        run_task(text)
-        alone.append(time.perf_counter() - start)
-    task_s = float(np.mean(alone))
+    alone_s, one_s, two_s = [], [], []
     with local_cluster(2) as client:
         client.run(_warm_worker)
         first = sorted(client.scheduler_info()["workers"])[0]
@@ -293,11 +294,18 @@ def _sweep_figures(quick: bool) -> dict:
             client.gather(futures)
             return time.perf_counter() - start
 
-        one_s = sweep(workers=[first], allow_other_workers=False)
-        two_s = sweep()
-    overhead = (one_s / len(texts) - task_s) / task_s
+        for _ in range(1 if quick else 3):
+            alone = texts[:1] if quick else texts
+            start = time.perf_counter()
+            for text in alone:
+                run_task(text)
+            alone_s.append((time.perf_counter() - start) / len(alone))
+            one_s.append(sweep(workers=[first], allow_other_workers=False))
+            two_s.append(sweep())
+    task_s, one, two = (float(np.median(x)) for x in (alone_s, one_s, two_s))
+    overhead = (one / len(texts) - task_s) / task_s
     return {
-        "sweep_speedup": one_s / two_s,
+        "sweep_speedup": one / two,
         "sweep_task_s": task_s,
         "sweep_overhead": max(overhead, 1e-6),
     }
