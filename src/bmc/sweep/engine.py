@@ -81,6 +81,46 @@ class SweepResult:
     wall_s: float
 
 
+@contextlib.contextmanager
+def local_cluster(workers: int):
+    """A ``LocalCluster`` of ``workers`` single-threaded processes and a client to it.
+
+    No dashboard; the scheduler's HTTP endpoint takes a free port without a warning when 8787
+    is taken; Dask's logs below errors are silenced. The workers run without Dask's statistical
+    profiler, and keep glibc's own malloc trim threshold: the profiler, which samples the task's
+    stack every 10 ms, and the 64 KiB threshold Dask's nanny sets by default
+    (``MALLOC_TRIM_THRESHOLD_``) each made a task 5–11 % slower in CPU time (a 30-trial task,
+    means over four to six runs); with neither, a task costs in a worker what it costs alone.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes, >= 1.
+
+    Yields
+    ------
+    distributed.Client
+        Connected to the cluster; both are closed when the context ends.
+    """
+    import dask
+    from distributed import Client, LocalCluster
+
+    with (
+        warnings.catch_warnings(),
+        dask.config.set(_WORKER_CONFIG),
+    ):
+        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+        cluster = LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+    with cluster, Client(cluster) as client:
+        yield client
+
+
 def record_path(out: str | Path, task: Task) -> Path:
     """Where a task's records are: ``out/records/<task-id>.jsonl``.
 
@@ -230,46 +270,6 @@ def _records(out: Path, task: Task, expected) -> list[dict] | None:
     except (FileFormatError, OSError):
         return None
     return records if task.matches(records, expected) else None
-
-
-@contextlib.contextmanager
-def local_cluster(workers: int):
-    """A ``LocalCluster`` of ``workers`` single-threaded processes and a client to it.
-
-    No dashboard; the scheduler's HTTP endpoint takes a free port without a warning when 8787
-    is taken; Dask's logs below errors are silenced. The workers run without Dask's statistical
-    profiler, and keep glibc's own malloc trim threshold: the profiler, which samples the task's
-    stack every 10 ms, and the 64 KiB threshold Dask's nanny sets by default
-    (``MALLOC_TRIM_THRESHOLD_``) each made a task 5–11 % slower in CPU time (a 30-trial task,
-    means over four to six runs); with neither, a task costs in a worker what it costs alone.
-
-    Parameters
-    ----------
-    workers : int
-        Worker processes, >= 1.
-
-    Yields
-    ------
-    distributed.Client
-        Connected to the cluster; both are closed when the context ends.
-    """
-    import dask
-    from distributed import Client, LocalCluster
-
-    with (
-        warnings.catch_warnings(),
-        dask.config.set(_WORKER_CONFIG),
-    ):
-        warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
-    with cluster, Client(cluster) as client:
-        yield client
 
 
 @contextlib.contextmanager
