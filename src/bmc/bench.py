@@ -16,6 +16,7 @@ from bmc.files.spec import load_spec
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.program import move
 from bmc.motion.time_scale import Linear
+from bmc.parallel import TaskPool
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.c_reference import compile_trial_loop
 from bmc.plants.mujoco import MujocoPlant, default_model_path
@@ -37,6 +38,8 @@ _BATCH = 200
 # the quick budget; 30 cost about 1.6 s a task on the 2-core machine (measured).
 _SWEEP_TASKS = (4, 2)
 _SWEEP_TRIALS = (30, 12)
+# Iterations of the pure-Python loop that measures how many cores are free (about 0.5 s).
+_CORE_LOOP = 10_000_000
 
 
 def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
@@ -244,7 +247,10 @@ def run(quick: bool = False) -> dict:
         the four; the first with ``quick``), s, median of the rounds. ``sweep_overhead``: the
         engine's overhead per task as a share of a task's time, ``(one-worker sweep / tasks −
         sweep_task_s) / sweep_task_s``; noise on a loaded machine can make it negative: it is
-        floored at 1e-6.
+        floored at 1e-6. ``free_cores_speedup``: what the machine allowed meanwhile, the
+        throughput of two forked processes running a pure-Python loop (~0.5 s) at once over one
+        process's, measured in each round after the sweeps, median: near 2 on two free cores,
+        near 1 when other work holds one, the ceiling of ``sweep_speedup``.
         ``c_trial_ms``: the trial of ``trial_ms`` in plain C (:func:`c_trial_ms`), median; left
         out, with a line on stderr, when there is no C compiler.
     """
@@ -283,32 +289,58 @@ def _sweep_figures(quick: bool) -> dict:
     trials, n = _SWEEP_TRIALS[quick], _SWEEP_TASKS[quick]
     texts = [Task("paper", seed, None, Perturbation(), 1, trials).text() for seed in range(n)]
     _warm_worker()
-    alone_s, one_s, two_s = [], [], []
-    with local_cluster(2) as client:
-        client.run(_warm_worker)
-        first = sorted(client.scheduler_info()["workers"])[0]
+    alone_s, one_s, two_s, free = [], [], [], []
+    # The loop's two processes are forked first, before the cluster's client starts threads.
+    with TaskPool(_loop, None, (), 2) as pool:
+        _free_cores(pool)
+        with local_cluster(2) as client:
+            client.run(_warm_worker)
+            first = sorted(client.scheduler_info()["workers"])[0]
 
-        def sweep(**where) -> float:
-            start = time.perf_counter()
-            futures = [client.submit(run_task, t, pure=False, **where) for t in texts]
-            client.gather(futures)
-            return time.perf_counter() - start
+            def sweep(**where) -> float:
+                start = time.perf_counter()
+                futures = [client.submit(run_task, t, pure=False, **where) for t in texts]
+                client.gather(futures)
+                return time.perf_counter() - start
 
-        for _ in range(1 if quick else 3):
-            alone = texts[:1] if quick else texts
-            start = time.perf_counter()
-            for text in alone:
-                run_task(text)
-            alone_s.append((time.perf_counter() - start) / len(alone))
-            one_s.append(sweep(workers=[first], allow_other_workers=False))
-            two_s.append(sweep())
+            for _ in range(1 if quick else 3):
+                alone = texts[:1] if quick else texts
+                start = time.perf_counter()
+                for text in alone:
+                    run_task(text)
+                alone_s.append((time.perf_counter() - start) / len(alone))
+                one_s.append(sweep(workers=[first], allow_other_workers=False))
+                two_s.append(sweep())
+                free.append(_free_cores(pool))
     task_s, one, two = (float(np.median(x)) for x in (alone_s, one_s, two_s))
     overhead = (one / len(texts) - task_s) / task_s
     return {
         "sweep_speedup": one / two,
         "sweep_task_s": task_s,
         "sweep_overhead": max(overhead, 1e-6),
+        "free_cores_speedup": float(np.median(free)),
     }
+
+
+def _free_cores(pool: TaskPool) -> float:
+    """Two processes' throughput of a pure-Python loop over one's: how many cores are free.
+
+    The loop runs once in this process, then in both of ``pool``'s forked processes at once.
+    """
+    start = time.perf_counter()
+    _loop(None)
+    one = time.perf_counter() - start
+    start = time.perf_counter()
+    for future in [pool.submit(), pool.submit()]:
+        future.result()
+    return 2.0 * one / (time.perf_counter() - start)
+
+
+def _loop(context) -> int:
+    total = 0
+    for i in range(_CORE_LOOP):
+        total += i
+    return total
 
 
 def _warm_worker() -> None:
