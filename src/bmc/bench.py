@@ -16,11 +16,15 @@ from bmc.files.spec import load_spec
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.program import move
 from bmc.motion.time_scale import Linear
+from bmc.parallel import TaskPool
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.c_reference import compile_trial_loop
 from bmc.plants.mujoco import MujocoPlant, default_model_path
+from bmc.plants.perturbation import Perturbation
 from bmc.plants.two_link import TwoLinkArm
 from bmc.retime import retime_segment
+from bmc.sweep.engine import local_cluster
+from bmc.sweep.tasks import Task, run_task
 from bmc.trial import quintic_reference
 from bmc.validation import integer
 
@@ -28,6 +32,14 @@ __all__ = ["c_trial_ms", "demo_timing", "einsum_eq27_operands", "median_seconds"
 
 # Targets per timed batch of the composition benchmark and of its einsum reference.
 _BATCH = 200
+
+# The sweep benchmark: tasks per timed sweep and their learning budgets (full, quick). 12
+# trials learn the Table I basis of the paper condition within its path tolerance (8 do not):
+# the quick budget; 30 cost about 1.6 s a task on the 2-core machine (measured).
+_SWEEP_TASKS = (4, 2)
+_SWEEP_TRIALS = (30, 12)
+# Iterations of the pure-Python loop that measures how many cores are free (about 0.5 s).
+_CORE_LOOP = 10_000_000
 
 
 def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
@@ -227,6 +239,18 @@ def run(quick: bool = False) -> dict:
         limits (60, 20) N·m with the band as margin (:func:`bmc.retime.retime_segment`,
         ``polynomial=False``): the move from (-40, 10)° to (20, 45)° given 1.6 s, 1 kHz
         control grid, from the same p-table, median.
+        ``sweep_speedup``: wall time of a 4-task sweep (the ``paper`` condition, seeds 0-3, 30
+        learning trials; with ``quick`` 2 tasks of 12 trials) on one worker of a two-worker
+        ``LocalCluster`` over its time on both workers (:mod:`bmc.sweep.engine`), the workers
+        warmed up first, medians of three rounds (one with ``quick``). ``sweep_task_s``: one
+        such task run alone in this process (:func:`bmc.sweep.tasks.run_task`, the mean over
+        the four; the first with ``quick``), s, median of the rounds. ``sweep_overhead``: the
+        engine's overhead per task as a share of a task's time, ``(one-worker sweep / tasks −
+        sweep_task_s) / sweep_task_s``; noise on a loaded machine can make it negative: it is
+        floored at 1e-6. ``free_cores_speedup``: what the machine allowed meanwhile, the
+        throughput of two forked processes running a pure-Python loop (~0.5 s) at once over one
+        process's, measured in each round after the sweeps, median: near 2 on two free cores,
+        near 1 when other work holds one, the ceiling of ``sweep_speedup``.
         ``c_trial_ms``: the trial of ``trial_ms`` in plain C (:func:`c_trial_ms`), median; left
         out, with a line on stderr, when there is no C compiler.
     """
@@ -252,7 +276,80 @@ def run(quick: bool = False) -> dict:
         "mujoco_trial_ms": _trial_s(MujocoPlant(), case2, paper, 2 if quick else 20) * 1e3,
         "mujoco_trial3_ms": _arm_trial_s(2 if quick else 20) * 1e3,
     }
-    return figures | _c_trial_figure(10 if quick else 200)
+    return figures | _sweep_figures(quick) | _c_trial_figure(10 if quick else 200)
+
+
+def _sweep_figures(quick: bool) -> dict:
+    """The sweep engine's speed-up on two workers over one, and its overhead per task.
+
+    The task alone, the one-worker sweep and the two-worker sweep are timed in turn, three
+    rounds (one with ``quick``), and their medians compared, so that a shared machine's load
+    drifting during the benchmark weighs on all three alike.
+    """
+    trials, n = _SWEEP_TRIALS[quick], _SWEEP_TASKS[quick]
+    texts = [Task("paper", seed, None, Perturbation(), 1, trials).text() for seed in range(n)]
+    _warm_worker()
+    alone_s, one_s, two_s, free = [], [], [], []
+    # The loop's two processes are forked first, before the cluster's client starts threads.
+    with TaskPool(_loop, None, (), 2) as pool:
+        _free_cores(pool)
+        with local_cluster(2) as client:
+            client.run(_warm_worker)
+            first = sorted(client.scheduler_info()["workers"])[0]
+
+            def sweep(**where) -> float:
+                start = time.perf_counter()
+                futures = [client.submit(run_task, t, pure=False, **where) for t in texts]
+                client.gather(futures)
+                return time.perf_counter() - start
+
+            for _ in range(1 if quick else 3):
+                alone = texts[:1] if quick else texts
+                start = time.perf_counter()
+                for text in alone:
+                    run_task(text)
+                alone_s.append((time.perf_counter() - start) / len(alone))
+                one_s.append(sweep(workers=[first], allow_other_workers=False))
+                two_s.append(sweep())
+                free.append(_free_cores(pool))
+    task_s, one, two = (float(np.median(x)) for x in (alone_s, one_s, two_s))
+    overhead = (one / len(texts) - task_s) / task_s
+    return {
+        "sweep_speedup": one / two,
+        "sweep_task_s": task_s,
+        "sweep_overhead": max(overhead, 1e-6),
+        "free_cores_speedup": float(np.median(free)),
+    }
+
+
+def _free_cores(pool: TaskPool) -> float:
+    """Two processes' throughput of a pure-Python loop over one's: how many cores are free.
+
+    The loop runs once in this process, then in both of ``pool``'s forked processes at once.
+    """
+    start = time.perf_counter()
+    _loop(None)
+    one = time.perf_counter() - start
+    start = time.perf_counter()
+    for future in [pool.submit(), pool.submit()]:
+        future.result()
+    return 2.0 * one / (time.perf_counter() - start)
+
+
+def _loop(context) -> int:
+    total = 0
+    for i in range(_CORE_LOOP):
+        total += i
+    return total
+
+
+def _warm_worker() -> None:
+    """Load what a sweep task runs: the demo's modules and the plant's compiled trial loop."""
+    from bmc.experiments import demo
+
+    plant = demo.condition_plant("paper")
+    reference = quintic_reference()
+    plant.run_trial(reference, plant.oracle(reference), HybridController())
 
 
 def _c_trial_figure(repeats: int) -> dict:
