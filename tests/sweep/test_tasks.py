@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from bmc.errors import BmcError
+from bmc.experiments.demo import METHODS
 from bmc.files.sweep import SweepSpec
 from bmc.plants.perturbation import Perturbation, PerturbationRanges
 from bmc.sweep.tasks import METRICS, Task, expected_cases, sweep_tasks
@@ -72,7 +73,7 @@ def test_a_record_file_must_be_its_tasks_whole():
     task, other = sweep_tasks(_spec())[:2]
     expected = expected_cases()
     records = _records(task)
-    assert len(records) == 50 and task.matches(records, expected)
+    assert len(records) == 5 * len(METHODS) and task.matches(records, expected)
     assert not task.matches(_records(other), expected)
     assert not task.matches(records[:-1], expected)
     assert not task.matches([*records, records[0]], expected)

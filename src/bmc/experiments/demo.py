@@ -547,6 +547,8 @@ def evaluate_target(
     }
     if dynamics is not None:
         feedforwards["GP"] = learned_torque(dynamics, ref)
+    # In METHODS' order, the order of metrics.json and of a sweep's records.
+    feedforwards = {m: feedforwards[m] for m in METHODS if m in feedforwards}
     runs = {
         method: plant.run_trial(ref, tau, spec.controller, trial=EVALUATION_TRIAL)
         for method, tau in feedforwards.items()
