@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.metadata
 
+import numpy as np
 import pytest
 
 from bmc.errors import BmcError
@@ -51,3 +52,20 @@ def test_urdfs_found_and_reduced(name, joints, arm_joints, tmp_path):
     mass = sum(model.inertias[k].mass for k in range(1, model.njoints))
     full_mass = sum(full.inertias[k].mass for k in range(1, full.njoints))
     assert mass == pytest.approx(full_mass, rel=1e-12)
+
+
+def test_cad_guess_scales_masses_and_inertias(tmp_path):
+    """A guess of the arm: masses x1.2 and inertias about the centres of mass x0.8, centres kept."""
+    exact = pin.buildModelFromUrdf(str(write_arm_urdf("panda", tmp_path / "panda.urdf")))
+    guess = pin.buildModelFromUrdf(
+        str(write_arm_urdf("panda", tmp_path / "g.urdf", mass_scale=1.2, inertia_scale=0.8))
+    )
+    # The last body is the hand with the fixed fingers merged in: its inertia about the merged
+    # centre of mass holds parallel-axis terms, which scale with the masses, not the inertias.
+    for a, b in zip(exact.inertias[1:-1], guess.inertias[1:-1], strict=True):
+        # One rounding of each product, then Pinocchio's frame changes (~1e-16 relative).
+        assert b.mass == pytest.approx(1.2 * a.mass, rel=1e-12)
+        np.testing.assert_allclose(b.lever, a.lever, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(b.inertia, 0.8 * a.inertia, rtol=1e-9, atol=1e-15)
+    with pytest.raises(BmcError, match=r"write_arm_urdf\.mass_scale"):
+        write_arm_urdf("ur5", tmp_path / "x.urdf", mass_scale=0.0)

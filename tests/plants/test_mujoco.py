@@ -317,7 +317,7 @@ def test_bad_user_model_raises(tmp_path, text, message):
 
 
 def test_bad_arguments_raise(tmp_path):
-    with pytest.raises(BmcError, match=r"MujocoPlant\.model_path: expected an MJCF file"):
+    with pytest.raises(BmcError, match=r"MujocoPlant\.model_path: expected an MJCF or URDF file"):
         MujocoPlant(tmp_path / "missing.xml")
     with pytest.raises(BmcError, match=r"MujocoPlant\.model_path: expected a path"):
         MujocoPlant(3)

@@ -162,15 +162,21 @@ def test_table_needs_basis_or_table(robot_files, capsys):
 
 @pytest.mark.parametrize("name", ["ur5", "panda"])
 def test_mujoco_inverse_dynamics_equal_rnea(name, tmp_path):
+    """The URDF as the plant compiles it (motors added, RK4 at 1 ms): its inverse dynamics are
+    Pinocchio's RNEA plus the URDF's <dynamics damping> (UR5 0, Panda 0.003 N·m·s/rad)."""
     mujoco = pytest.importorskip("mujoco")
+    from bmc.plants.mujoco import URDF_TIMESTEP, MujocoPlant
+
     urdf = write_arm_urdf(name, tmp_path / f"{name}.urdf")
     model = pin.buildModelFromUrdf(str(urdf))
     data = model.createData()
-    mj = mujoco.MjModel.from_xml_path(str(urdf))
-    # The URDF's <dynamics damping> becomes MuJoCo's passive joint damping; RNEA has none.
-    mj.dof_damping[:] = 0.0
-    mj.dof_frictionloss[:] = 0.0
-    assert mj.nv == model.nv
+    plant = MujocoPlant(urdf)
+    mj = plant.model
+    assert plant.n_joints == model.nv and mj.nu == model.nv  # a motor on every arm joint
+    assert mj.opt.timestep == URDF_TIMESTEP and mj.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    damping = {"ur5": 0.0, "panda": 0.003}[name]  # the package's URDFs say so
+    np.testing.assert_array_equal(mj.dof_damping, damping)
+    np.testing.assert_array_equal(mj.dof_frictionloss, 0.0)
     md = mujoco.MjData(mj)
 
     def inverse(q, qd, qdd):
@@ -181,19 +187,48 @@ def test_mujoco_inverse_dynamics_equal_rnea(name, tmp_path):
     rng = np.random.default_rng(0)
     worst_tau = worst_mass = 0.0
     zero, eye = np.zeros(model.nv), np.eye(model.nv)
-    for _ in range(20):
-        # Postures inside the joint limits: outside, MuJoCo's limit constraints act (the Panda's
-        # joint 4 lies in [-3.07, -0.07] rad: at 0 its limit pushes with ~480 N·m).
-        low, high = model.lowerPositionLimit, model.upperPositionLimit
-        q = low + (high - low) * rng.uniform(0.05, 0.95, model.nv)
-        qd, qdd = rng.uniform(-2.0, 2.0, (2, model.nv))
-        worst_tau = max(
-            worst_tau, np.abs(inverse(q, qd, qdd) - pin.rnea(model, data, q, qd, qdd)).max()
-        )
+    low, high = model.lowerPositionLimit, model.upperPositionLimit
+    # Postures inside the joint limits: outside, MuJoCo's limit constraints act (the Panda's
+    # joint 4 lies in [-3.07, -0.07] rad: at 0 its limit pushes with ~480 N·m).
+    q = low + (high - low) * rng.uniform(0.05, 0.95, (20, model.nv))
+    qd, qdd = rng.uniform(-2.0, 2.0, (2, 20, model.nv))
+    rnea = np.array([pin.rnea(model, data, *x) for x in zip(q, qd, qdd, strict=True)])
+    worst_tau = np.abs(plant.inverse_dynamics(q, qd, qdd) - (rnea + damping * qd)).max()
+    for qi in q:
         # MuJoCo's mass matrix column by column: inverse dynamics at rest, less gravity.
-        rest = inverse(q, zero, zero)
-        mass = np.column_stack([inverse(q, zero, e) - rest for e in eye])
-        upper = pin.crba(model, data, q)  # Pinocchio fills the upper triangle
+        rest = inverse(qi, zero, zero)
+        mass = np.column_stack([inverse(qi, zero, e) - rest for e in eye])
+        upper = pin.crba(model, data, qi)  # Pinocchio fills the upper triangle
         crba = np.triu(upper) + np.triu(upper, 1).T
         worst_mass = max(worst_mass, np.abs(mass - crba).max())
     assert worst_tau <= INVERSE and worst_mass <= INVERSE
+
+
+def test_urdf_dynamics_become_damping_and_frictionloss(tmp_path):
+    """<dynamics damping friction> become MuJoCo's damping and frictionloss; a joint without
+    <dynamics> keeps the URDF standard's default, no friction."""
+    pytest.importorskip("mujoco")
+    from bmc.plants.mujoco import URDF_DEFAULT_DAMPING, URDF_DEFAULT_FRICTION, MujocoPlant
+
+    text = write_arm_urdf("ur5", tmp_path / "ur5.urdf").read_text()
+    dynamics = '<dynamics damping="0.0" friction="0.0" />'
+    assert text.count(dynamics) == 6
+    # Joints 1-5 given damping and friction, joint 6 none at all.
+    edited = text.replace(dynamics, '<dynamics damping="0.4" friction="0.7" />', 5)
+    edited = edited.replace(dynamics, "")
+    (tmp_path / "edited.urdf").write_text(edited)
+    plant = MujocoPlant(tmp_path / "edited.urdf")
+    np.testing.assert_array_equal(plant.model.dof_damping, [0.4] * 5 + [URDF_DEFAULT_DAMPING])
+    np.testing.assert_array_equal(plant.model.dof_frictionloss, [0.7] * 5 + [URDF_DEFAULT_FRICTION])
+
+
+def test_package_urdf_with_meshes_is_one_line(tmp_path):
+    """The package's own URDF names meshes MuJoCo cannot open: one line, no traceback."""
+    pytest.importorskip("mujoco")
+    from bmc.errors import BmcError
+    from bmc.files.robots import robot_urdf
+    from bmc.plants.mujoco import MujocoPlant
+
+    with pytest.raises(BmcError, match=r"MujocoPlant\.model_path: could not load") as info:
+        MujocoPlant(robot_urdf("panda"))
+    assert "\n" not in str(info.value)

@@ -23,6 +23,8 @@ from pathlib import Path
 
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
+from bmc.plants.conditions import ROBOT_NAMES
+from bmc.validation import number
 
 __all__ = ["ROBOTS", "Robot", "robot_urdf", "write_arm_urdf"]
 
@@ -47,13 +49,20 @@ class Robot:
     locked: tuple[str, ...] = ()
 
 
-#: The arms bmc names: ``ur5`` (6 joints) and ``panda`` (7 arm joints; its two fingers locked).
-ROBOTS = {
-    "ur5": Robot("ur_description/urdf/ur5_robot.urdf"),
-    "panda": Robot(
-        "panda_description/urdf/panda.urdf", ("panda_finger_joint1", "panda_finger_joint2")
-    ),
-}
+#: The arms bmc names (:data:`bmc.plants.conditions.ROBOT_NAMES`, which the command line offers):
+#: ``ur5`` (6 joints) and ``panda`` (7 arm joints; its two fingers locked).
+ROBOTS = dict(
+    zip(
+        ROBOT_NAMES,
+        (
+            Robot("ur_description/urdf/ur5_robot.urdf"),
+            Robot(
+                "panda_description/urdf/panda.urdf", ("panda_finger_joint1", "panda_finger_joint2")
+            ),
+        ),
+        strict=True,
+    )
+)
 
 
 def robot_urdf(name: str) -> Path:
@@ -92,12 +101,21 @@ def robot_urdf(name: str) -> Path:
     return path
 
 
-def write_arm_urdf(name: str, out: str | os.PathLike) -> Path:
+def write_arm_urdf(
+    name: str,
+    out: str | os.PathLike,
+    *,
+    mass_scale: float = 1.0,
+    inertia_scale: float = 1.0,
+) -> Path:
     """Write a named arm's URDF with its dynamics only: grippers fixed, no geometry.
 
     The joints of :attr:`Robot.locked` become ``fixed`` at their zero position (their links
     join the hand's rigid body, inertials kept), their ``<mimic>`` and ``<limit>`` dropped; every
-    ``<visual>`` and ``<collision>`` element is removed. Everything else is the package's file.
+    ``<visual>`` and ``<collision>`` element is removed. Everything else is the package's file,
+    unless the scales make it a *guess* of the arm (as a CAD model's inertials would be): every
+    link's mass times ``mass_scale``, its inertia tensor about the centre of mass times
+    ``inertia_scale``, the centres of mass where they are.
 
     Parameters
     ----------
@@ -105,6 +123,9 @@ def write_arm_urdf(name: str, out: str | os.PathLike) -> Path:
         A key of :data:`ROBOTS`.
     out : path-like
         The URDF to write (replaced whole, or left as it was).
+    mass_scale, inertia_scale : float, optional
+        Factors (> 0) on every ``<mass value>`` and every ``<inertia>`` entry; 1 keeps the
+        package's values.
 
     Returns
     -------
@@ -116,6 +137,8 @@ def write_arm_urdf(name: str, out: str | os.PathLike) -> Path:
     BmcError
         As :func:`robot_urdf`, or if the file cannot be parsed or written.
     """
+    number("write_arm_urdf.mass_scale", mass_scale, low=0.0, low_open=True)
+    number("write_arm_urdf.inertia_scale", inertia_scale, low=0.0, low_open=True)
     source = robot_urdf(name)
     try:
         tree = ET.parse(source)
@@ -126,6 +149,11 @@ def write_arm_urdf(name: str, out: str | os.PathLike) -> Path:
         for tag in ("visual", "collision"):
             for element in link.findall(tag):
                 link.remove(element)
+    for element in root.iter("mass"):
+        element.set("value", repr(float(element.get("value", "0")) * mass_scale))
+    for element in root.iter("inertia"):
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            element.set(key, repr(float(element.get(key, "0")) * inertia_scale))
     locked = set(ROBOTS[name].locked)
     for joint in root.findall("joint"):  # the robot's joints, not a <transmission>'s
         if joint.get("name") in locked:

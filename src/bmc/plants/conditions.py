@@ -7,10 +7,20 @@ and :mod:`bmc.experiments.demo` import them from this module, and ``bmc --help``
 
 from __future__ import annotations
 
-__all__ = ["ALL_CONDITIONS", "DEMO_CONDITIONS", "DEMO_TRIALS", "MUJOCO_CONDITION", "PLANTS"]
+__all__ = [
+    "ALL_CONDITIONS",
+    "DEMO_CONDITIONS",
+    "DEMO_TRIALS",
+    "MUJOCO_CONDITION",
+    "PLANTS",
+    "ROBOT_NAMES",
+]
 
 #: The simulated plants: bmc's analytic arm, or a MuJoCo model (``--plant``).
 PLANTS = ("analytic", "mujoco")
+
+#: The real arms of ``bmc demo --robot`` (:data:`bmc.files.robots.ROBOTS`' keys, in its order).
+ROBOT_NAMES = ("ur5", "panda")
 
 #: The named conditions of the analytic arm (:func:`bmc.plants.analytic.demo_plant`): the
 #: robustness matrix of the default ``bmc demo``.

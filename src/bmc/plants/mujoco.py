@@ -33,6 +33,20 @@ nothing else, with either no actuators (torque is applied as ``qfrc_applied``) o
 joint ``damping``, ``frictionloss`` and ``armature`` act as they are written; the controller must
 have ``n`` gains.
 
+A URDF (``.urdf``) is compiled by MuJoCo's own URDF reader (:func:`compile_urdf`), with what a
+URDF cannot say set as the shipped MJCFs set it: one unlimited ``motor`` (gear 1) on every moving
+joint, RK4 with a :data:`URDF_TIMESTEP` step, Newton's solver at tolerance 1e-10, contacts off,
+gravity ``-9.81 m/s²`` along ``z`` (MuJoCo's default, also Pinocchio's). Each joint's
+``<dynamics damping>`` becomes its viscous damping and ``<dynamics friction>`` its
+``frictionloss``; where a joint has no ``<dynamics>`` or leaves one out, the URDF standard's
+default holds: :data:`URDF_DEFAULT_DAMPING` and :data:`URDF_DEFAULT_FRICTION` (no friction). A
+URDF has no rotor inertia (``armature`` 0). Its ``<limit lower upper>`` become MuJoCo's joint
+limits (a constraint that acts only at the limit); ``<limit effort velocity>`` are not applied:
+actuator limits are :attr:`PlantConditions.torque_limit` and the controller's. The URDF must hold
+the arm's dynamics only: every moving joint a revolute one and no mesh MuJoCo would have to
+read; :func:`bmc.files.robots.write_arm_urdf` writes such a copy of a real arm's (geometry
+dropped, grippers fixed).
+
 Requires the ``mujoco`` package (tested with 4.0.1); it is imported when a plant is made.
 """
 
@@ -57,7 +71,11 @@ from bmc.validation import time_series
 __all__ = [
     "DEFAULT_MODEL",
     "SHIPPED_MODELS",
+    "URDF_DEFAULT_DAMPING",
+    "URDF_DEFAULT_FRICTION",
+    "URDF_TIMESTEP",
     "MujocoPlant",
+    "compile_urdf",
     "default_model_path",
 ]
 
@@ -66,6 +84,16 @@ DEFAULT_MODEL = "pa10_two_link.xml"
 SHIPPED_MODELS = (DEFAULT_MODEL, "planar3.xml")
 """The MJCF files shipped in ``bmc/data``: the two-joint arm and a three-joint planar arm that
 moves in a vertical plane (gravity on every joint; ``MujocoPlant(gravity=False)`` lays it flat)."""
+
+URDF_TIMESTEP = 1e-3
+"""Physics step of a model compiled from a URDF, s: one RK4 step per 1 kHz control period, as in
+the shipped MJCFs (:attr:`MujocoPlant.timestep` changes it)."""
+URDF_DEFAULT_DAMPING = 0.0
+"""Viscous damping of a URDF joint without ``<dynamics damping>``, N·m·s/rad: the URDF
+standard's default (MuJoCo's reader applies it)."""
+URDF_DEFAULT_FRICTION = 0.0
+"""Dry friction (``frictionloss``) of a URDF joint without ``<dynamics friction>``, N·m: the URDF
+standard's default."""
 
 # A physics step must divide the control period: to this fraction of the period (a step written
 # in decimals in an MJCF, 0.000333…, is exact to ~1e-16 relative).
@@ -105,8 +133,47 @@ def default_model_path(name: str = DEFAULT_MODEL) -> str:
     return str(resources.files("bmc") / "data" / name)
 
 
+def compile_urdf(path: str | os.PathLike) -> Any:
+    """Compile a URDF for the plant: MuJoCo's reader, then motors, integrator and solver.
+
+    See the module documentation for what is added and what the URDF's ``<dynamics>`` and
+    ``<limit>`` become.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The URDF: moving joints revolute, no meshes to read (geometry is not needed).
+
+    Returns
+    -------
+    mujoco.MjModel
+        With one motor per joint, in the joints' order.
+
+    Raises
+    ------
+    ValueError
+        MuJoCo's own parse and compile errors (:class:`MujocoPlant` reports them as one line).
+    """
+    mujoco = _mujoco()
+    spec = mujoco.MjSpec.from_file(os.fspath(path))
+    spec.option.timestep = URDF_TIMESTEP
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
+    spec.option.tolerance = 1e-10
+    spec.option.iterations = 50
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    for joint in spec.joints:
+        motor = spec.add_actuator()
+        motor.name = f"{joint.name}_motor"
+        motor.target = joint.name
+        motor.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        motor.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        motor.forcelimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    return spec.compile()
+
+
 def _load(model_path) -> tuple[Any, str]:
-    """Load an MJCF file (the shipped one for ``None``); return the model and its path."""
+    """Load an MJCF or URDF file (the shipped MJCF for ``None``); return the model and its path."""
     mujoco = _mujoco()
     if model_path is None:
         path = default_model_path()
@@ -114,12 +181,16 @@ def _load(model_path) -> tuple[Any, str]:
         path = os.fspath(model_path)
     else:
         raise BmcError(
-            f"MujocoPlant.model_path: expected a path to an MJCF file or None, got {model_path!r}"
+            f"MujocoPlant.model_path: expected a path to an MJCF or URDF file or None, got "
+            f"{model_path!r}"
         )
     if not os.path.isfile(path):
-        raise BmcError(f"MujocoPlant.model_path: expected an MJCF file, no file at {path}")
+        raise BmcError(f"MujocoPlant.model_path: expected an MJCF or URDF file, no file at {path}")
     try:
-        model = mujoco.MjModel.from_xml_path(path)
+        if path.lower().endswith(".urdf"):
+            model = compile_urdf(path)
+        else:
+            model = mujoco.MjModel.from_xml_path(path)
     except ValueError as exc:  # MuJoCo's parse and compile errors
         # MuJoCo's whole message, its lines joined: the first alone ("XML parse error 14:")
         # names neither the error nor the line.
@@ -243,8 +314,9 @@ class MujocoPlant(OracleFromInverseDynamics):
     Parameters
     ----------
     model_path : str or os.PathLike, optional
-        An MJCF file with one or more hinge joints and no other joint; ``None`` for the shipped
-        PA-10-like two-joint arm.
+        An MJCF file (``.xml``) with one or more hinge joints and no other joint, or a URDF
+        (``.urdf``) of revolute joints (compiled by :func:`compile_urdf`); ``None`` for the
+        shipped PA-10-like two-joint arm.
     conditions : PlantConditions
         Sensor noise, quantisation, friction drift and actuator saturation, applied as in
         :class:`~bmc.plants.analytic.AnalyticPlant`. ``stribeck`` must be off.
@@ -256,7 +328,8 @@ class MujocoPlant(OracleFromInverseDynamics):
         Keep the model's gravity (``<option gravity>``); ``False`` zeroes it, which makes a
         vertical arm a horizontal one.
     timestep : float, optional
-        Physics time step, s, > 0; ``None`` for the model's own (1 ms in the shipped model).
+        Physics time step, s, > 0; ``None`` for the model's own (1 ms in the shipped models and
+        a compiled URDF).
         It must divide the control period of each reference.
 
     Raises
