@@ -13,7 +13,17 @@ from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.time_scale import Linear
 from bmc.plants.two_link import TwoLinkArm
-from bmc.robust import RobustSettings, _unexplained, robust_p_table
+from bmc.robust import (
+    RobustSettings,
+    _fit,
+    _fit_factors,
+    _normal,
+    _normal_without,
+    _ridge,
+    _ridge_path,
+    _unexplained,
+    robust_p_table,
+)
 from bmc.structure import TimeScaleOnly
 from helpers import noisy_basis, relative_error
 
@@ -146,3 +156,30 @@ def test_edge_says_when_cross_validation_chose_an_end_of_the_grid(paper_basis):
     assert rt.edge == "top" and rt.weight == rt.weights.max()
     assert replace(rt, weight=float(rt.weights[3])).edge == ""
     assert replace(rt, weight=float(rt.weights.min())).edge == "bottom"
+
+
+def test_cross_validation_shortcuts_equal_the_direct_solves():
+    """The folds' least squares from each motion's QR factor equal lstsq on the rows themselves,
+    the normal equations less a motion equal those of the others, and the eigendecomposed ridge
+    path equals one LU solve per weight (a random, noisy system: all are rounding apart)."""
+    rng = np.random.default_rng(3)
+    n, motions, nj, k = 60, 5, 2, 7
+    b = rng.standard_normal((n, motions * nj, k))
+    y = rng.standard_normal((n, motions * nj))
+    shapes, w = rng.uniform(0.5, 2.0, (n, k)), rng.uniform(0.1, 1.0, n)
+    factors, rows = _fit_factors(b, y, shapes, w, nj)
+    keep = np.arange(motions) != 2
+    kept = np.flatnonzero(np.repeat(keep, nj))
+    a = (b[:, kept] * shapes[:, None, :]) * w[:, None, None]
+    direct = np.linalg.lstsq(a.reshape(-1, k), (y[:, kept] * w[:, None]).ravel(), rcond=None)[0]
+    # Orthogonal reductions of a 480 x 7 problem of condition ~3: ~1e-15 apart.
+    np.testing.assert_allclose(_fit(factors, keep, k, rows)[0], direct, rtol=1e-12, atol=1e-14)
+    whole = _normal(b, y, w, np.arange(motions * nj))
+    fold = _normal_without(whole, b, y, w, np.arange(4, 6))
+    for x, ref in zip(fold[:2], _normal(b, y, w, kept)[:2], strict=True):
+        np.testing.assert_allclose(x, ref, rtol=1e-12, atol=1e-12)
+    c, scale, weights = direct, rng.uniform(0.5, 2.0, k), (1e-3, 1.0, 1e3)
+    # A Gram matrix of condition ~10: LU and the eigendecomposition agree to ~1e-14; a wrong
+    # scaling or sign would be off by O(1).
+    for weight, p in zip(weights, _ridge_path(fold, shapes, c, scale, weights), strict=True):
+        np.testing.assert_allclose(p, _ridge(fold, shapes, w, c, scale, weight), rtol=1e-10)

@@ -194,29 +194,61 @@ def _row_weights(sigma: np.ndarray) -> np.ndarray:
     return sigma.mean() / sigma
 
 
-def _fit(b, y, shapes, w, rows, f=None):
-    """``c`` of eq. (22) by weighted least squares over all instants, on the given rows.
+def _fit_factors(b, y, shapes, w, nj, f=None):
+    """Each basis motion's share of :func:`_fit`'s least squares, reduced to a square factor.
 
-    With friction columns ``f``, their constants ``θ`` are fitted with ``c`` in the same
-    least squares, every instant weighing 1: the near-rest instants that ``w`` fades are where
-    the friction functions differ from the Coulomb step, the information ``θ`` needs. Returns
-    ``(c, θ)`` (``θ`` ``None`` without friction columns).
+    The weighted design rows of motion ``i`` (all instants) and its right-hand side, ``[A_i |
+    y_i]``, are replaced by the ``R`` of their QR factorisation: ``Q`` is orthogonal, so any
+    stack of these factors poses the same least-squares problem as the stack of the motions'
+    rows, on ``k + 1`` rows per motion instead of ``n_instants n_joints``. Leaving one motion out
+    is then a solve on the others' factors (measured on an 18-motion UR5 basis, cold
+    ``bmc compose`` on the loaded 2-core machine: 5.7 s of ``lstsq`` became ~1.8 s of QR).
+    Returns ``(factors, n_rows)``: shape (n_motions, k + 1, k + 1), and the rows the unreduced
+    problem has (for its ``rcond``).
+
+    With friction columns ``f``, every instant weighs 1 (see :func:`_fit`).
     """
     if f is not None:
         w = np.ones_like(w)
-    a = (b[:, rows] * shapes[:, None, :]) * w[:, None, None]
-    if f is None:
-        c, *_ = np.linalg.lstsq(
-            a.reshape(-1, a.shape[2]), (y[:, rows] * w[:, None]).ravel(), rcond=None
-        )
+    n, rows, k = b.shape
+    k1 = k + 1 + (0 if f is None else f.shape[2])
+    factors = []
+    # One motion at a time: its rows at every instant, weighted, as one tall matrix (building
+    # all motions' at once costs two more copies of B, ~150 MB for a six-joint arm's table).
+    for i in range(rows // nj):
+        sl = slice(i * nj, (i + 1) * nj)
+        wi = w[:, None, None]
+        columns = [(b[:, sl] * shapes[:, None, :]) * wi]
+        if f is not None:
+            columns.append(f[:, sl] * wi)
+        columns.append((y[:, sl] * w[:, None])[:, :, None])
+        block = np.concatenate(columns, axis=2).reshape(-1, k1)
+        # Fewer rows than columns (a grid of few instants): the rows are their own factor.
+        factors.append(np.linalg.qr(block, mode="r") if block.shape[0] >= k1 else block)
+    width = max(r.shape[0] for r in factors)  # zero rows change no least-squares problem
+    return np.stack([np.pad(r, ((0, width - r.shape[0]), (0, 0))) for r in factors]), n * rows
+
+
+def _fit(factors, keep, n_unknowns, n_rows, friction=False):
+    """``c`` of eq. (22) by weighted least squares over all instants, on the kept motions.
+
+    ``factors`` are :func:`_fit_factors`'; ``keep`` the motions whose rows enter. With friction
+    columns their constants ``θ`` are fitted with ``c`` in the same least squares, every instant
+    weighing 1: the near-rest instants that ``w`` fades are where the friction functions differ
+    from the Coulomb step, the information ``θ`` needs. Returns ``(c, θ)`` (``θ`` ``None``
+    without friction columns).
+    """
+    stacked = factors[keep].reshape(-1, factors.shape[2])
+    a, rhs = stacked[:, :-1], stacked[:, -1]
+    if not friction:
+        # The cut-off lstsq's default gives the unreduced problem (eps times its larger size).
+        rcond = np.finfo(float).eps * max(n_rows, a.shape[1])
+        c, *_ = np.linalg.lstsq(a, rhs, rcond=rcond)
         return c, None
-    a = np.concatenate((a, f[:, rows] * w[:, None, None]), axis=2)
     # 1e-10: the friction functions overlap (bmc.basis.fit_friction); what they cannot tell
     # apart gets the minimum norm.
-    both, *_ = np.linalg.lstsq(
-        a.reshape(-1, a.shape[2]), (y[:, rows] * w[:, None]).ravel(), rcond=1e-10
-    )
-    return both[: b.shape[2]], both[b.shape[2] :]
+    both, *_ = np.linalg.lstsq(a, rhs, rcond=1e-10)
+    return both[:n_unknowns], both[n_unknowns:]
 
 
 def _normal(b, y, w, rows):
@@ -229,6 +261,16 @@ def _normal(b, y, w, rows):
     # Batched matrix products, not einsum: einsum does not use BLAS here, ~10x slower for the
     # ~100 x 90 matrices of a six-joint arm.
     return bt @ bw, (bt @ (y[:, rows] * w[:, None])[:, :, None])[:, :, 0], bw
+
+
+def _normal_without(whole, b, y, w, held):
+    """:func:`_normal` of every row but ``held``: the whole one's less the held rows' share.
+
+    ``whole`` is ``_normal`` of every row. Only the Gram matrix and ``Bᵀy`` (no ``B``): what
+    cross-validation solves with.
+    """
+    gram, bty, _ = _normal(b, y, w, held)
+    return whole[0] - gram, whole[1] - bty, None
 
 
 def _ridge(normal, shapes, w, c, scale, weight, sensitivities=False):
@@ -250,9 +292,30 @@ def _ridge(normal, shapes, w, c, scale, weight, sensitivities=False):
     return p, dp_dy, dp_dc
 
 
-def _system(basis: BasisSet, samples: int, settings: RobustSettings):
+def _ridge_path(normal, shapes, c, scale, weights):
+    """:func:`_ridge`'s ``p`` for every weight, from one eigendecomposition per instant.
+
+    With ``S = diag(scale)`` the system is ``S⁻¹ (S G S + λ² I) S⁻¹ p = Bᵀy + λ² S⁻² Φc``: with
+    ``S G S = V Λ Vᵀ``, ``p = S V (Vᵀ S Bᵀy + λ² Vᵀ S⁻¹ Φc) / (Λ + λ²)``, a product per weight.
+    One symmetric eigendecomposition costs ~8 LU solves; cross-validation's 13 weights cost 13
+    (measured on an 18-motion UR5 basis: 12.4 s of solves became 3.3 s). ``normal`` is
+    :func:`_normal`'s; yields ``p`` per weight, in order.
+    """
+    gram, bty, _ = normal
+    lam, v = np.linalg.eigh(gram * scale[None, :, None] * scale[None, None, :])
+    vt = np.swapaxes(v, 1, 2)
+    alpha = (vt @ (scale * bty)[..., None])[..., 0]
+    beta = (vt @ (shapes * (c / scale))[..., None])[..., 0]
+    for weight in weights:
+        l2 = weight**2
+        yield scale * (v @ ((alpha + l2 * beta) / (lam + l2))[..., None])[..., 0]
+
+
+def _system(basis: BasisSet, samples: int, settings: RobustSettings, system=None):
+    """The grid, weighted ``B``, ``y``, ``F``, the profiles and the fading; ``system`` is
+    :func:`bmc.basis.basis_system` on that grid when already computed."""
     t = np.linspace(0.0, basis.primitive.duration, samples)
-    b, y = basis_system(basis, t)
+    b, y = basis_system(basis, t) if system is None else system
     f = None if basis.structure.friction is None else friction_system(basis, t)
     shapes = basis.structure.shapes(basis.primitive, t)
     sigma = row_errors(basis)
@@ -364,7 +427,8 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     nj = structure.n_joints
     every = np.arange(len(basis.motions) * nj)
     t = np.linspace(0.0, basis.primitive.duration, settings.samples)
-    s = np.linalg.svd(basis_system(basis, t)[0], compute_uv=False)
+    system = basis_system(basis, t)  # the table's grid: solved on below too
+    s = np.linalg.svd(system[0], compute_uv=False)
     with np.errstate(divide="ignore"):
         cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
     # Regularisation would solve a degenerate B(t) by inventing p from the prior: refuse it.
@@ -376,15 +440,19 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     t_cv, b, y, f, shapes, w = _system(basis, settings.cv_samples, settings)
     sq = np.zeros(len(settings.weights))
     residuals = np.zeros((len(settings.weights), t_cv.size, every.size))
-    for i in range(len(basis.motions)):
+    motions = np.arange(len(basis.motions))
+    factors, n_rows = _fit_factors(b, y, shapes, w, nj, f)
+    whole = None if f is not None else _normal(b, y, w, every)
+    for i in motions:
         held = every[i * nj : (i + 1) * nj]
-        rest = np.setdiff1d(every, held)
-        c, theta = _fit(b, y, shapes, w, rest, f)
+        c, theta = _fit(factors, motions != i, structure.n_unknowns, n_rows, f is not None)
         y_rigid = y if theta is None else y - f @ theta
         scale = _scale(c, shapes)
-        normal = _normal(b, y_rigid, w, rest)
-        for k, weight in enumerate(settings.weights):
-            p = _ridge(normal, shapes, w, c, scale, weight)
+        if theta is None:
+            normal = _normal_without(whole, b, y, w, held)
+        else:  # the friction constants change y with each left-out motion
+            normal = _normal(b, y_rigid, w, np.setdiff1d(every, held))
+        for k, p in enumerate(_ridge_path(normal, shapes, c, scale, settings.weights)):
             # Residuals in N·m of the raw torque (the rows carry their weights).
             res = ((b[:, held] @ p[:, :, None])[:, :, 0] - y_rigid[:, held]) / rw[held]
             residuals[k][:, held] = res
@@ -397,8 +465,9 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
 
     model_error = _unexplained(residuals[best], sigma, nj)
 
-    t, b, y, f, shapes, w = _system(basis, settings.samples, settings)
-    c, theta = _fit(b, y, shapes, w, every, f)
+    t, b, y, f, shapes, w = _system(basis, settings.samples, settings, system)
+    factors, n_rows = _fit_factors(b, y, shapes, w, nj, f)
+    c, theta = _fit(factors, motions >= 0, structure.n_unknowns, n_rows, f is not None)
     y_rigid = y if theta is None else y - f @ theta
     scale = _scale(c, shapes)
     normal = _normal(b, y_rigid, w, every)
