@@ -49,6 +49,7 @@ nav:
   - Fastest timing (retime): retime.md
   - Results: results.md
   - Simulated plants and benchmarks: plants.md
+  - Real arms (UR5, Panda): robots.md
   - Conventions: conventions.md
   - Equations: equations.md
   - API reference:

@@ -320,9 +320,12 @@ def _system(basis: BasisSet, samples: int, settings: RobustSettings, system=None
     shapes = basis.structure.shapes(basis.primitive, t)
     sigma = row_errors(basis)
     rw = np.repeat(_row_weights(sigma if settings.weigh_rows else 0 * sigma)[None], t.size, axis=0)
+    fading = _fading(basis, t, settings.rest_speed)
+    if np.all(rw == 1.0):  # rows unweighted (the default): no copy of B (~150 MB for six joints)
+        return t, b, y, f, shapes, fading
     if f is not None:
         f = f * rw[:, :, None]
-    return t, b * rw[:, :, None], y * rw, f, shapes, _fading(basis, t, settings.rest_speed)
+    return t, b * rw[:, :, None], y * rw, f, shapes, fading
 
 
 def _coefficient_covariance(b, shapes, w, rw, sigma):

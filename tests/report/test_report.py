@@ -351,7 +351,7 @@ def report(tmp_path_factory):
     }  # fmt: skip
     result = DemoResult(None, conditions, 4.7e-11, {"conditions": metrics})
     arm_runs = {k: conditions["paper"].cases[k] for k in ("1", "2")}
-    arm = SimpleNamespace(cases=arm_runs, metrics={
+    arm = SimpleNamespace(name="planar3", cases=arm_runs, metrics={
         "model": "planar3.xml", "n_unknowns": 25, "basis_motions": 12, "ctm_rank": 19,
         "exact_composition_error": 2.5e-9, "cases": {k: r.metrics for k, r in arm_runs.items()},
         "max_condition_B": 812.4, "robust_weight": 3.5, "band_coverage": {"1": 0.97, "2": 0.9},

@@ -24,7 +24,7 @@ def run(args: argparse.Namespace) -> int:
     ----------
     args : argparse.Namespace
         The parsed ``out``, ``conditions`` (comma-separated or None), ``seed``, ``trials``,
-        ``plant`` and ``model``.
+        ``plant``, ``model`` and ``robot`` (names of real arms, or None).
 
     Returns
     -------
@@ -53,8 +53,14 @@ def run(args: argparse.Namespace) -> int:
 
         print("[arm] three joints under gravity on MuJoCo: learn, compose, identify, run")
         arm = run_arm(seed=args.seed, trials=args.trials, out=args.out)
+    robots = []
+    for name in args.robot or ():
+        from bmc.experiments.arm import run_arm
+
+        print(f"[{name}] the arm of example-robot-data on MuJoCo: learn, compose, identify, run")
+        robots.append(run_arm(seed=args.seed, trials=args.trials, out=args.out, robot=name))
     print("[report] figures and report")
-    files = report.write_demo_report(result, args.out, arm, workers=usable_cores())
+    files = report.write_demo_report(result, args.out, arm, workers=usable_cores(), robots=robots)
     total_s = time.perf_counter() - start
     # The compiled-C trial of the same arm, timed after the demo's clock stops: the yardstick the
     # demo's time is given against (timing.total_over_c_trial).
@@ -63,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
     metrics = dict(result.metrics, timing=demo_timing(total_s))
     if arm is not None:
         metrics["arm3"] = arm.metrics
+    for robot in robots:
+        metrics[robot.name] = robot.metrics
     atomic_write(args.out / "metrics.json", json.dumps(metrics, indent=1) + "\n")
     print(f"report: {args.out / 'report.html'} ({len(files)} files)")
     timing = metrics["timing"]

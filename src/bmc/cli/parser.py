@@ -15,7 +15,13 @@ from enum import StrEnum
 from pathlib import Path
 
 from bmc.errors import BmcError
-from bmc.plants.conditions import DEMO_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION, PLANTS
+from bmc.plants.conditions import (
+    DEMO_CONDITIONS,
+    DEMO_TRIALS,
+    MUJOCO_CONDITION,
+    PLANTS,
+    ROBOT_NAMES,
+)
 
 __all__ = ["COMMANDS", "Solver", "add_design_parser", "build_parser", "check_model"]
 
@@ -208,6 +214,11 @@ def _add_demo(sub) -> None:
         f"run the {MUJOCO_CONDITION} condition and the three-joint arm under gravity too "
         "(~30-50 ms a trial)",
     )
+    p.add_argument(
+        "--robot", type=_robots, metavar="NAME[,NAME]",
+        help="also run the arm pipeline on real arms of example-robot-data "
+        f"({', '.join(ROBOT_NAMES)}; the robots extra), on MuJoCo from their URDFs (minutes each)",
+    )  # fmt: skip
 
 
 def _add_learn(sub) -> None:
@@ -270,15 +281,25 @@ def _add_table(sub) -> None:
     _solver_argument(p)
 
 
+def _robots(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in ROBOT_NAMES]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(
+            f"expected one or more of {', '.join(ROBOT_NAMES)}, comma-separated, got {text!r}"
+        )
+    return names
+
+
 def _plant_arguments(p: argparse.ArgumentParser, mujoco: str) -> None:
     p.add_argument(
         "--plant", choices=PLANTS, default="analytic",
         help=f"simulated plant (analytic); mujoco: {mujoco}",
     )  # fmt: skip
     p.add_argument(
-        "--model", type=Path, metavar="FILE.xml",
-        help="with --plant mujoco, a user MJCF of hinge joints, as many as the spec's (demo: "
-        "two) (default: the shipped two-joint arm)",
+        "--model", type=Path, metavar="FILE.xml|FILE.urdf",
+        help="with --plant mujoco, a user MJCF of hinge joints or a URDF of revolute joints "
+        "(motors added), as many as the spec's (demo: two) (default: the shipped two-joint arm)",
     )  # fmt: skip
 
 

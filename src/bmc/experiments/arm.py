@@ -19,19 +19,37 @@ estimated by least squares from the basis-motion logs, :func:`bmc.identify.estim
 Beside them, the composition's own error: exact basis torques (MuJoCo's inverse dynamics with
 ``frictionloss`` off, which the structure holds exactly) compose the targets' exact torques to
 :attr:`ArmResult.exact_error` of peak.
+
+Real arms (``run_arm(robot="ur5")``, ``"panda"``; ``bmc demo --robot``): the same pipeline on an
+arm of ``example-robot-data`` (the ``robots`` extra, :mod:`bmc.files.robots`), compiled by MuJoCo
+from its arm-only URDF (:func:`bmc.plants.mujoco.compile_urdf`: motors on every joint, the
+URDF's damping). :func:`robot_files` writes beside each other what the run reads: the arm-only
+URDF (the structure's kinematics and the plant), the learning law's inertia guess (the same URDF
+with every mass times :data:`CAD_MASS_SCALE` and every inertia about its centre of mass times
+:data:`CAD_INERTIA_SCALE`, as a CAD model's would be off), the shipped design envelope
+``bmc/data/<robot>_envelope.toml`` (bounds inside the URDF's joint and speed limits, the
+controller, and the three targets, :func:`arm_targets`) and the learning spec ``bmc design``
+wrote from it, ``bmc/data/<robot>_basis.toml`` (the designed basis motions: its header gives the
+design's figures and time).
 """
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from importlib import resources
 from pathlib import Path
 
 from bmc.compose import PTable, p_table
+from bmc.errors import BmcError
 from bmc.experiments.demo import DEMO_TRIALS, CaseRun, learn_basis, run_targets
 from bmc.experiments.exact import exact_composition_error
 from bmc.files.basis import save_basis
+from bmc.files.envelope import load_envelope
+from bmc.files.robots import ROBOTS, write_arm_urdf
 from bmc.files.spec import load_spec
 from bmc.identify.model import ModelIdentification, estimate_model
 from bmc.ilc.learner import Learner, LearningResult
@@ -44,10 +62,69 @@ from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.robust import RobustTable, robust_p_table
 from bmc.structure import ModelStructure
 
-__all__ = ["ARM_MODEL", "ArmResult", "arm_spec_path", "arm_targets", "run_arm"]
+__all__ = [
+    "ARM_MODEL",
+    "CAD_INERTIA_SCALE",
+    "CAD_MASS_SCALE",
+    "ArmResult",
+    "arm_spec_path",
+    "arm_targets",
+    "robot_files",
+    "run_arm",
+]
 
 #: The shipped MJCF of the example.
 ARM_MODEL = "planar3.xml"
+
+#: The learning law's inertia guess of a real arm: its URDF with every link's mass times this
+#: (a CAD model that counts cables, bolts and covers heavier than the arm is) ...
+CAD_MASS_SCALE = 1.2
+#: ... and every inertia tensor about the link's centre of mass times this (a CAD model's solids
+#: hold the mass nearer the axes than the hollow castings do).
+CAD_INERTIA_SCALE = 0.8
+
+
+def _data(name: str) -> Path:
+    return Path(str(resources.files("bmc") / "data" / name))
+
+
+def robot_files(robot: str, folder: str | Path) -> Path:
+    """Write what a real arm's run reads into one folder; return the learning spec's path.
+
+    Parameters
+    ----------
+    robot : str
+        A key of :data:`bmc.files.robots.ROBOTS`.
+    folder : path-like
+        Receives ``<robot>.urdf`` (arm only), ``<robot>_guess.urdf`` (the CAD guess),
+        ``<robot>_envelope.toml`` and ``<robot>_basis.toml`` (the shipped envelope and spec,
+        which name the URDFs relative to themselves), so that ``bmc design`` and
+        ``bmc learn --plant mujoco --model <robot>.urdf`` run on them as they are.
+
+    Returns
+    -------
+    pathlib.Path
+        ``folder/<robot>_basis.toml``.
+
+    Raises
+    ------
+    BmcError
+        If the robot is unknown or the ``robots`` extra is not installed.
+    """
+    if robot not in ROBOTS:
+        raise BmcError(f"robot: expected one of {', '.join(ROBOTS)}, got {robot!r}")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_arm_urdf(robot, folder / f"{robot}.urdf")
+    write_arm_urdf(
+        robot,
+        folder / f"{robot}_guess.urdf",
+        mass_scale=CAD_MASS_SCALE,
+        inertia_scale=CAD_INERTIA_SCALE,
+    )
+    for stem in ("envelope", "basis"):
+        shutil.copyfile(_data(f"{robot}_{stem}.toml"), folder / f"{robot}_{stem}.toml")
+    return folder / f"{robot}_basis.toml"
 
 
 def arm_spec_path() -> Path:
@@ -60,8 +137,16 @@ def arm_spec_path() -> Path:
     return Path(default_model_path(ARM_MODEL)).with_name("planar3_basis.toml")
 
 
-def arm_targets() -> list[Motion]:
-    """The example's targets: Table II's three nonlinear time scales, on three joints.
+def arm_targets(robot: str | None = None, *, folder: str | Path | None = None) -> list[Motion]:
+    """The example's targets: Table II's three nonlinear time scales, on every joint.
+
+    Parameters
+    ----------
+    robot : str, optional
+        A real arm (a key of :data:`bmc.files.robots.ROBOTS`): its envelope's targets, inside
+        its joint limits; ``None`` for the three-joint arm's.
+    folder : path-like, optional
+        For a robot: a folder :func:`robot_files` wrote (a temporary one by default).
 
     Returns
     -------
@@ -70,6 +155,12 @@ def arm_targets() -> list[Motion]:
         start, slow end), ``"3"``: Case 4's (1.7 s), each joint moving by its own scale of the
         primitive.
     """
+    if robot is not None:
+        if folder is None:
+            with tempfile.TemporaryDirectory() as tmp:
+                return arm_targets(robot, folder=tmp)
+        robot_files(robot, folder)
+        return list(load_envelope(Path(folder) / f"{robot}_envelope.toml").targets)
     return [
         Motion.from_degrees(PRIMITIVE, (0.8, -1.0, 1.2), (-20.0, 30.0, -10.0),
                             Polynomial((0.0, 1.1, -0.475, 0.275)), name="1"),
@@ -102,6 +193,10 @@ class ArmResult:
         Largest error, relative to peak, of the targets composed from exact basis torques.
     learn_s : float
         Wall time, s.
+    name : str, optional
+        ``"planar3"`` or the robot's name.
+    model : str, optional
+        The model file's name.
     """
 
     spec: IlcSpec
@@ -113,6 +208,8 @@ class ArmResult:
     cases: dict[str, CaseRun]
     exact_error: float
     learn_s: float
+    name: str = "planar3"
+    model: str = ARM_MODEL
 
     @property
     def structure(self) -> ModelStructure:
@@ -128,7 +225,8 @@ class ArmResult:
         dict
         """
         return {
-            "model": ARM_MODEL,
+            "name": self.name,
+            "model": self.model,
             "n_joints": self.structure.n_joints,
             "n_unknowns": self.structure.n_unknowns,
             "basis_motions": len(self.spec.motions),
@@ -140,6 +238,8 @@ class ArmResult:
             "band_coverage": {name: run.band_coverage for name, run in self.cases.items()},
             "ctm_rank": self.identification.rank,
             "ctm_residual_rms_Nm": self.identification.residual_rms.tolist(),
+            "basis_trials": sum(r.trials for r in self.basis_learning.values()),
+            "target_trials": sum(r.trials for r in self.target_learning.values()),
             "learn_s": self.learn_s,
         }
 
@@ -151,8 +251,9 @@ def run_arm(
     out: Path | None = None,
     log_line: Callable[[str], None] = print,
     targets: list[Motion] | None = None,
+    robot: str | None = None,
 ) -> ArmResult:
-    """Learn, compose, identify and run the three-joint example (module docstring).
+    """Learn, compose, identify and run the three-joint example or a real arm (module docstring).
 
     Parameters
     ----------
@@ -161,24 +262,45 @@ def run_arm(
     trials : int, optional
         Trial budget of every learning run.
     out : pathlib.Path, optional
-        When given, the learned basis set is written to ``out/basis/planar3/``.
+        When given, the learned basis set is written to ``out/basis/<name>/``, and a robot's
+        files (:func:`robot_files`) to ``out/robots/<robot>/``.
     log_line : callable, optional
         Receives one line per stage.
     targets : list of Motion, optional
         The targets; :func:`arm_targets` by default.
+    robot : str, optional
+        ``"ur5"`` or ``"panda"`` (the ``robots`` extra); ``None`` for the three-joint arm.
 
     Returns
     -------
     ArmResult
     """
+    if robot is None:
+        return _run(ARM_MODEL, "planar3", arm_spec_path(), Path(default_model_path(ARM_MODEL)),
+                    seed=seed, trials=trials, out=out, log_line=log_line,
+                    targets=arm_targets() if targets is None else targets)  # fmt: skip
+    if out is None:
+        with tempfile.TemporaryDirectory() as tmp:
+            return _robot(robot, Path(tmp), seed, trials, None, log_line, targets)
+    return _robot(robot, out / "robots" / robot, seed, trials, out, log_line, targets)
+
+
+def _robot(robot, folder, seed, trials, out, log_line, targets) -> ArmResult:
+    spec_path = robot_files(robot, folder)
+    if targets is None:
+        targets = list(load_envelope(folder / f"{robot}_envelope.toml").targets)
+    urdf = folder / f"{robot}.urdf"
+    return _run(urdf.name, robot, spec_path, urdf, seed=seed, trials=trials, out=out,
+                log_line=log_line, targets=targets)  # fmt: skip
+
+
+def _run(model, name, spec_path, model_path, *, seed, trials, out, log_line, targets) -> ArmResult:
     start = time.perf_counter()
-    name = "planar3"
-    spec = load_spec(arm_spec_path())
-    targets = arm_targets() if targets is None else targets
-    structure = spec.structure  # the spec's [structure]: the MJCF's kinematics
-    plant = MujocoPlant(default_model_path(ARM_MODEL), conditions=PlantConditions.noise(seed))
+    spec = load_spec(spec_path)
+    structure = spec.structure  # the spec's [structure]: the model file's kinematics
+    plant = MujocoPlant(model_path, conditions=PlantConditions.noise(seed))
     # Composition's own error, on the arm without frictionloss (the structure holds exactly).
-    rigid = MujocoPlant(default_model_path(ARM_MODEL), frictionloss=False)
+    rigid = MujocoPlant(model_path, frictionloss=False)
     exact = exact_composition_error(
         rigid, spec.motions, targets, rate_hz=spec.rate_hz, structure=structure
     )
@@ -210,4 +332,6 @@ def run_arm(
         cases,
         exact,
         time.perf_counter() - start,
+        name,
+        model,
     )

@@ -205,7 +205,9 @@ def figures_section(shown: str, written: Collection[Path]) -> str:
     return "\n\n".join(blocks)
 
 
-def write_demo_report(result, out: str | os.PathLike, arm=None, *, workers: int = 1) -> list[Path]:
+def write_demo_report(
+    result, out: str | os.PathLike, arm=None, *, workers: int = 1, robots=()
+) -> list[Path]:
     """Figures (PNG + SVG) and the report (Markdown + HTML) of :func:`bmc.experiments.demo.run`.
 
     Parameters
@@ -218,6 +220,8 @@ def write_demo_report(result, out: str | os.PathLike, arm=None, *, workers: int 
         The three-joint example's result, reported in its own section.
     workers : int, optional
         Figures drawn at once in forked processes; 1 draws them here.
+    robots : sequence of bmc.experiments.arm.ArmResult, optional
+        Real arms' results (``bmc demo --robot``), a section each after the three-joint arm's.
 
     Returns
     -------
@@ -248,6 +252,9 @@ def write_demo_report(result, out: str | os.PathLike, arm=None, *, workers: int 
     if arm is not None:
         written += plot_arm_figures(arm, figures)
         sections.append(arm_section(arm.metrics, FIGURE_FOLDER))
+    for robot in robots:
+        written += plot_arm_figures(robot, figures)
+        sections.append(arm_section(robot.metrics, FIGURE_FOLDER))
     return written + write_document(out, "report", _TITLE, sections)
 
 
