@@ -3,6 +3,7 @@ hold on any machine (no wall-clock thresholds: times are measured in benchmarks,
 
 from __future__ import annotations
 
+import importlib.metadata
 import math
 import re
 
@@ -30,6 +31,10 @@ def test_every_documented_figure_is_reported(figures):
     documented = _documented_keys()
     if c_compiler() is None:  # the C reference is left out, said in one line, without a compiler
         documented -= {"c_trial_ms"}
+    try:  # the real arms' trials likewise without the robots extra
+        importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        documented -= {"ur5_trial_ms", "panda_trial_ms"}
     assert documented == set(figures)
 
 

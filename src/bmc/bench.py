@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 from bmc.compose import compose, compose_many, p_table
 from bmc.control import HybridController
-from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets
+from bmc.errors import BmcError
+from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets, robot_files
 from bmc.experiments.exact import exact_basis, random_targets
 from bmc.files.spec import load_spec
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
@@ -18,6 +21,7 @@ from bmc.motion.program import move
 from bmc.motion.time_scale import Linear
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.c_reference import compile_trial_loop
+from bmc.plants.conditions import ROBOT_NAMES
 from bmc.plants.mujoco import MujocoPlant, default_model_path
 from bmc.plants.two_link import TwoLinkArm
 from bmc.retime import retime_segment
@@ -143,6 +147,25 @@ def _arm_trial_s(repeats: int) -> float:
     return _trial_s(plant, spec.reference(arm_targets()[0]), spec.controller, repeats)
 
 
+def _robot_trial_figures(repeats: int) -> dict:
+    """``<robot>_trial_ms`` for each real arm; none, with a line on stderr, without the extra."""
+    figures = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for robot in ROBOT_NAMES:
+            folder = Path(tmp) / robot
+            try:
+                spec = load_spec(robot_files(robot, folder))
+            except BmcError as exc:
+                keys = ", ".join(f"{r}_trial_ms" for r in ROBOT_NAMES)
+                print(f"bench: {exc}: {keys} left out", file=sys.stderr)
+                return {}
+            plant = MujocoPlant(folder / f"{robot}.urdf")
+            target = arm_targets(robot, folder=folder)[0]
+            seconds = _trial_s(plant, spec.reference(target), spec.controller, repeats)
+            figures[f"{robot}_trial_ms"] = seconds * 1e3
+    return figures
+
+
 def c_trial_ms(repeats: int = 200) -> float | None:
     """Median wall time of one trial of the analytic arm in plain C, ms; ``None`` without ``cc``.
 
@@ -221,8 +244,12 @@ def run(quick: bool = False) -> dict:
         at 1 kHz under the hybrid controller, median. ``mujoco_trial_ms``: the same trial on the
         MuJoCo plant (shipped MJCF, 1 ms physics step), median. ``mujoco_trial3_ms``: a 2.5 s
         trial of the shipped three-joint arm under gravity on MuJoCo (its example's first target
-        and gains, :mod:`bmc.experiments.arm`), median. Each trial time covers the whole
-        ``run_trial`` call with the plant's oracle feedforward, after three warm-up trials.
+        and gains, :mod:`bmc.experiments.arm`), median. ``ur5_trial_ms``: a trial of
+        the UR5 on MuJoCo from its URDF (its first target, 2.5 s, and its spec's gains,
+        :func:`bmc.experiments.arm.robot_files`), median. ``panda_trial_ms``: the same for the
+        Panda. Both left out, with a line on stderr, without the ``robots`` extra. Each trial
+        time covers the whole ``run_trial`` call with the plant's oracle feedforward, after three
+        warm-up trials.
         ``retime_segment_ms``: one move retimed, the shortest linear duration within the torque
         limits (60, 20) N·m with the band as margin (:func:`bmc.retime.retime_segment`,
         ``polynomial=False``): the move from (-40, 10)° to (20, 45)° given 1.6 s, 1 kHz
@@ -252,6 +279,7 @@ def run(quick: bool = False) -> dict:
         "mujoco_trial_ms": _trial_s(MujocoPlant(), case2, paper, 2 if quick else 20) * 1e3,
         "mujoco_trial3_ms": _arm_trial_s(2 if quick else 20) * 1e3,
     }
+    figures |= _robot_trial_figures(2 if quick else 20)
     return figures | _c_trial_figure(10 if quick else 200)
 
 
