@@ -256,7 +256,8 @@ def _normal(b, y, w, rows):
 
     They do not depend on the regularisation weight: computed once for all candidate weights.
     """
-    bw = b[:, rows] * w[:, None, None]
+    bw = np.take(b, rows, axis=1)  # a copy, weighted in place: one B-sized array, not two
+    bw *= w[:, None, None]
     bt = np.swapaxes(bw, 1, 2)
     # Batched matrix products, not einsum: einsum does not use BLAS here, ~10x slower for the
     # ~100 x 90 matrices of a six-joint arm.
@@ -287,7 +288,8 @@ def _ridge(normal, shapes, w, c, scale, weight, sensitivities=False):
     if not sensitivities:
         return p
     inv = np.linalg.inv(lhs)
-    dp_dy = (inv @ np.swapaxes(bw, 1, 2)) * w[:, None, None]
+    dp_dy = inv @ np.swapaxes(bw, 1, 2)
+    dp_dy *= w[:, None, None]
     dp_dc = inv * (d * shapes)[:, None, :]
     return p, dp_dy, dp_dc
 
@@ -330,7 +332,8 @@ def _system(basis: BasisSet, samples: int, settings: RobustSettings, system=None
 
 def _coefficient_covariance(b, shapes, w, rw, sigma):
     """Covariance of the fitted ``c`` for independent errors ``sigma`` on every row and instant."""
-    a = (b * shapes[:, None, :]) * w[:, None, None]  # rows already carry rw
+    a = b * shapes[:, None, :]  # rows already carry rw
+    a *= w[:, None, None]
     a = a.reshape(-1, a.shape[2])
     gram_inv = np.linalg.pinv(a.T @ a)
     # y enters the fit as w rw y: a row's error sigma becomes w rw sigma.
@@ -476,7 +479,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     normal = _normal(b, y_rigid, w, every)
     p, dp_dyw, dp_dc = _ridge(normal, shapes, w, c, scale, settings.weights[best], True)
     errors = ErrorModel(
-        sensitivity=dp_dyw * rw[None, None, :],
+        sensitivity=dp_dyw if np.all(rw == 1.0) else dp_dyw * rw[None, None, :],
         row_error=sigma,
         prior_sensitivity=dp_dc,
         coefficient_covariance=_coefficient_covariance(b, shapes, w, rw, sigma),
