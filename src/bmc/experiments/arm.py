@@ -276,9 +276,11 @@ def run_arm(
     ArmResult
     """
     if robot is None:
-        return _run(ARM_MODEL, "planar3", arm_spec_path(), Path(default_model_path(ARM_MODEL)),
-                    seed=seed, trials=trials, out=out, log_line=log_line,
-                    targets=arm_targets() if targets is None else targets)  # fmt: skip
+        targets = arm_targets() if targets is None else targets
+        model = Path(default_model_path(ARM_MODEL))
+        return _run(
+            ARM_MODEL, "planar3", arm_spec_path(), model, seed, trials, out, log_line, targets
+        )
     if out is None:
         with tempfile.TemporaryDirectory() as tmp:
             return _robot(robot, Path(tmp), seed, trials, None, log_line, targets)
@@ -286,15 +288,16 @@ def run_arm(
 
 
 def _robot(robot, folder, seed, trials, out, log_line, targets) -> ArmResult:
+    """A real arm's run on the files :func:`robot_files` writes into ``folder``."""
     spec_path = robot_files(robot, folder)
     if targets is None:
         targets = list(load_envelope(folder / f"{robot}_envelope.toml").targets)
     urdf = folder / f"{robot}.urdf"
-    return _run(urdf.name, robot, spec_path, urdf, seed=seed, trials=trials, out=out,
-                log_line=log_line, targets=targets)  # fmt: skip
+    return _run(urdf.name, robot, spec_path, urdf, seed, trials, out, log_line, targets)
 
 
-def _run(model, name, spec_path, model_path, *, seed, trials, out, log_line, targets) -> ArmResult:
+def _run(model, name, spec_path, model_path, seed, trials, out, log_line, targets) -> ArmResult:
+    """The pipeline on one arm: its spec, its MuJoCo model file and its targets."""
     start = time.perf_counter()
     spec = load_spec(spec_path)
     structure = spec.structure  # the spec's [structure]: the model file's kinematics
