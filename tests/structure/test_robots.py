@@ -40,7 +40,7 @@ from bmc.files.robots import write_arm_urdf  # noqa: E402
 EXACT = 1e-8
 
 # MuJoCo's and Pinocchio's inverse dynamics are both exact recursions in double precision on
-# the same inertials: they differ by rounding (measured 3e-14 N·m for the torques, 4e-15 for the
+# the same inertials: they differ by rounding (measured 2-3e-14 N·m for the torques, 4-5e-15 for the
 # mass matrices, on both arms). The issue asks for 1e-9 N·m: rounding's margin is 30,000x, and a
 # wrong inertial or frame would be off by far more.
 INVERSE = 1e-9
