@@ -81,7 +81,8 @@ def test_ur5_pipeline_short(tmp_path):
     assert m["exact_composition_error"] < 1e-8
     assert m["basis_trials"] <= 17 * 6
     row = m["cases"]["1"]
-    # Measured at 6 trials: BMC, CTM and ILC 30-100x better than PD alone.
+    # Measured at 6 trials: BMC 59x, CTM 109x and ILC 20x better than PD alone (ILC on the
+    # target has had 6 trials; BMC composes from 17 motions of 6 trials each).
     for method in ("BMC", "CTM", "ILC"):
         assert row[method]["vel_rms"] * 10 < row["PD"]["vel_rms"], method
     assert (tmp_path / "basis" / "ur5" / "basis.toml").is_file()
