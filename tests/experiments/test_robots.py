@@ -60,8 +60,9 @@ def test_learn_on_the_ur5_plant_from_its_urdf(tmp_path):
     doc = json.loads((tmp_path / "out" / "learning.json").read_text())
     assert doc["model"].endswith("ur5.urdf") and doc["condition"] == "noise"
     (motion,) = doc["motions"].values()
-    # From a zero feedforward the arm sags under gravity (~0.1 rad/s RMS velocity error); the
-    # CAD guess's inverse model cuts it ~3x a trial (measured 13-fold in 4 trials).
+    # From a zero feedforward the arm sags under gravity (0.1 rad/s RMS velocity error on joints
+    # 2 and 3); the CAD guess's inverse model cuts the error 2-6x a trial at first (measured
+    # 10.7-fold after 4 trials, the first included).
     assert motion["trials"] == 4 and motion["fold"] > 4
 
 
