@@ -50,6 +50,7 @@ nav:
   - Results: results.md
   - Sweeps over seeds and arms: sweep.md
   - Simulated plants and benchmarks: plants.md
+  - Real arms (UR5, Panda): robots.md
   - Conventions: conventions.md
   - Equations: equations.md
   - API reference:
