@@ -4,13 +4,16 @@ input refused in one line naming the file and the field."""
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.sweep import (
+    SHIPPED_SWEEP,
     SweepSpec,
     claim_folder,
+    load_summary,
     load_sweep,
     parse_records,
     read_records,
@@ -177,3 +180,42 @@ def test_records_round_trip_and_corruption_is_refused(tmp_path):
             read_records(path)
     with pytest.raises(BmcError, match="finite"):
         records_text([{"vel_rms": float("nan")}])
+
+
+def test_the_shipped_summary_is_the_shipped_sweeps():
+    """The summary the README and the demo's report quote is of the shipped sweep file, with
+    every condition of it and the demo's budget (so `bmc demo` can place its seed in it)."""
+    summary = load_summary()
+    spec = load_sweep(SHIPPED_SWEEP)
+    assert summary["sweep"] == spec.as_dict()
+    assert list(summary["conditions"]) == list(spec.conditions)
+    assert len(summary["sweep"]["seeds"]) >= 20 and summary["sweep"]["evaluation_trials"] == 1
+    for condition in summary["conditions"].values():
+        d = condition["methods"]["BMC"]["ratio_to_ilc"]
+        assert d["p10"] <= d["median"] <= d["p90"] and d["n"] == 5 * len(spec.seeds)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("{", "not JSON"),
+        ("[]", "sweep.seeds: expected the sweep's list of seeds"),
+        ('{"sweep": {"seeds": [0], "trials": 1.5, "evaluation_trials": 1}}', "sweep.trials"),
+        ('{"sweep": {"seeds": [0], "trials": 1, "evaluation_trials": 1}}', "conditions: expected"),
+        (
+            '{"sweep": {"seeds": [0], "trials": 1, "evaluation_trials": 1}, "conditions": '
+            '{"paper": {"methods": {"BMC": {"ratio_to_ilc": {"median": NaN, "p10": 0, "p90": 1}}}}}}',
+            "not JSON",
+        ),
+        (
+            '{"sweep": {"seeds": [0], "trials": 1, "evaluation_trials": 1}, "conditions": '
+            '{"paper": {"methods": {"BMC": {"ratio_to_ilc": {"median": 1, "p10": 0}}}}}}',
+            "conditions.paper.methods.BMC.ratio_to_ilc: expected finite median, p10 and p90",
+        ),
+    ],
+)
+def test_a_malformed_summary_is_refused(tmp_path, text, message):
+    path = tmp_path / "summary.json"
+    path.write_text(text)
+    with pytest.raises(BmcError, match=re.escape(message)):
+        load_summary(path)

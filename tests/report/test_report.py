@@ -32,7 +32,13 @@ from bmc.report.document import (
     write_document,
 )
 from bmc.report.figures import MIN_TEXT_PX, REPORT_WIDTH_IN, save_figure, smallest_text_px
-from bmc.report.overview import OVERVIEW_FIGURE, beats, overview_section, relative_errors
+from bmc.report.overview import (
+    OVERVIEW_FIGURE,
+    beats,
+    overview_section,
+    relative_errors,
+    sweep_ranges,
+)
 from bmc.report.summary import (
     comparison_sentence,
     designed_basis_section,
@@ -247,6 +253,24 @@ def test_overview_ratios_table_and_wins():
                                                                  "BMC beats CTM"]  # fmt: skip
     # Median (worst): BMC 4 (4), CTM 2 (6); two wins of three.
     assert [c.strip() for c in row.strip("|").split("|")][1:] == ["4.0 (4.0)", "2.0 (6.0)", "2/3"]
+
+
+def test_overview_places_this_run_in_a_sweep():
+    cases = _cases({"1": _row(BMC=2.0, ILC=0.5), "2": _row(BMC=4.0, ILC=1.0)})
+    sweep = {"sweep": {"seeds": list(range(20)), "trials": 100, "evaluation_trials": 1},
+             "conditions": {"paper": {"methods": {"BMC": {"ratio_to_ilc": {
+                 "median": 2.0, "p10": 1.5, "p90": 3.0, "worst": 9.0, "n": 100}}}}}}  # fmt: skip
+    for p90, where in ((3.0, "above"), (5.0, "inside")):
+        sweep["conditions"]["paper"]["methods"]["BMC"]["ratio_to_ilc"]["p90"] = p90
+        text = overview_section({"paper": _condition_metrics(cases)}, ["BMC", "CTM"], "f",
+                                sweep=sweep)  # fmt: skip
+        header, _, row = text.split("\n\n")[-1].splitlines()
+        assert header.rstrip(" |").endswith("BMC in the 20-seed sweep")
+        # This run's BMC/ILC is 4 in both cases: above a 1.5-3 range, inside 1.5-5.
+        assert row.rstrip(" |").endswith(f"2.0 (1.5–{p90:.1f}); this run {where}")
+    assert sweep_ranges(sweep) == {"paper": {"BMC": (1.5, 5.0)}}
+    spread = overview_section({"paper": _condition_metrics(cases)}, ["BMC", "CTM"], "", spread=True)
+    assert "](overview.png)" in spread and "the 10-90 % range in brackets" in spread
 
 
 def test_every_report_figure_is_legible_at_the_report_width(monkeypatch, tmp_path):

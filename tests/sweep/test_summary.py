@@ -11,7 +11,8 @@ import pytest
 
 from bmc.errors import BmcError
 from bmc.report import sweep as summary
-from bmc.report.sweep import FIGURE_WIDTH_IN, plot_sweep, sweep_statistics
+from bmc.report.figures import REPORT_WIDTH_IN
+from bmc.report.sweep import plot_sweep, sweep_statistics
 
 
 def _records(texts: dict[str, str]) -> list[dict]:
@@ -46,8 +47,12 @@ def test_statistics_equal_numpy_on_the_records(undisturbed):
 
 def test_documents_stand_alone(undisturbed):
     page = (undisturbed.out / "summary.html").read_text()
-    assert page.count("data:image/png;base64,") == 1 and 'src="summary' not in page
+    assert page.count("data:image/png;base64,") == 2 and 'src="summary' not in page
+    assert 'src="overview' not in page
     text = (undisturbed.out / "summary.md").read_text()
+    # The answer first: the overview's figure and its table, ranges over the sweep's cases.
+    assert text.index("## The answer") < text.index("tasks finished")
+    assert "![" in text.split("## The answer")[1].split("\n\n")[1]
     assert "## Condition paper" in text and "BMC beats CTM" in text
     # One row per method in the condition's table.
     assert text.count("| oracle\\_instants ") == 1
@@ -62,7 +67,7 @@ def test_the_figure_is_legible_at_the_pages_width(undisturbed, monkeypatch, tmp_
     monkeypatch.setattr(summary, "save_figure", lambda fig, path: figures.append(fig) or [])
     plot_sweep(many, tmp_path / "f")
     (fig,) = figures
-    width_px = FIGURE_WIDTH_IN * 120
+    width_px = REPORT_WIDTH_IN * 120
     scale = min(1.0, (1100 - 32) / width_px)
     texts = [t for t in fig.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text()]
     assert len(texts) > 30

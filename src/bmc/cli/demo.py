@@ -10,6 +10,7 @@ from bmc.cli.parser import check_model
 from bmc.errors import BmcError
 from bmc.experiments import demo
 from bmc.files.atomic import atomic_write
+from bmc.files.sweep import load_summary
 from bmc.parallel import usable_cores
 from bmc.plants.conditions import ALL_CONDITIONS, DEMO_CONDITIONS, MUJOCO_CONDITION
 from bmc.report import demo as report
@@ -60,7 +61,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"[{name}] the arm of example-robot-data on MuJoCo: learn, compose, identify, run")
         robots.append(run_arm(seed=args.seed, trials=args.trials, out=args.out, robot=name))
     print("[report] figures and report")
-    files = report.write_demo_report(result, args.out, arm, workers=usable_cores(), robots=robots)
+    files = report.write_demo_report(
+        result, args.out, arm, workers=usable_cores(), robots=robots, sweep=_sweep(args)
+    )
     total_s = time.perf_counter() - start
     # The compiled-C trial of the same arm, timed after the demo's clock stops: the yardstick the
     # demo's time is given against (timing.total_over_c_trial).
@@ -81,3 +84,12 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"done in {timing['total_s']:.1f} s{yardstick}; outputs in {args.out}")
     return 0
+
+
+def _sweep(args: argparse.Namespace) -> dict | None:
+    """The shipped sweep's summary when this run is one of its tasks' kind: the same learning
+    budget on the default arm (an MJCF of the user's is another arm); otherwise none."""
+    summary = load_summary()
+    if args.model is not None or args.trials != summary["sweep"]["trials"]:
+        return None
+    return summary

@@ -21,8 +21,10 @@ A task's records are JSON lines, one object per line, in ``DIR/records/<task-id>
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -36,14 +38,24 @@ from bmc.plants.perturbation import ROTOR_CHOICES, Perturbation, PerturbationRan
 from bmc.validation import integer, set_fields
 
 __all__ = [
+    "SHIPPED_SUMMARY",
+    "SHIPPED_SWEEP",
     "SWEEP_FORMAT",
     "SweepSpec",
     "claim_folder",
+    "load_summary",
     "load_sweep",
     "parse_records",
     "read_records",
     "records_text",
 ]
+
+#: The shipped sweep behind the README's and the report's figures: the demo on the default arm,
+#: every analytic condition, 20 seeds, one evaluation trial (seed N is ``bmc demo --seed N``).
+SHIPPED_SWEEP = Path(str(resources.files("bmc") / "data" / "sweep_default_arm.toml"))
+
+#: Its ``summary.json``, as ``bmc sweep`` wrote it.
+SHIPPED_SUMMARY = Path(str(resources.files("bmc") / "data" / "sweep_default_arm_summary.json"))
 
 #: The format tag of ``DIR/sweep.json`` and of every task definition a sweep digests.
 SWEEP_FORMAT = "bmc sweep 1"
@@ -291,6 +303,55 @@ def records_text(records: list[dict]) -> str:
         return "".join(json.dumps(r, sort_keys=True, allow_nan=False) + "\n" for r in records)
     except ValueError as exc:
         raise BmcError(f"sweep records: expected finite numbers ({exc})") from None
+
+
+def load_summary(path: str | os.PathLike = SHIPPED_SUMMARY) -> dict:
+    """A sweep's ``summary.json``, checked to hold what a report reads from it.
+
+    Parameters
+    ----------
+    path : path-like, optional
+        The summary; the shipped sweep's by default.
+
+    Returns
+    -------
+    dict
+        ``sweep`` (the sweep's definition: ``seeds``, ``trials``, ``evaluation_trials``, ...)
+        and ``conditions``: per condition, ``methods``: per method, ``ratio_to_ilc`` with
+        ``median``, ``p10`` and ``p90``.
+
+    Raises
+    ------
+    FileFormatError
+        If the file is missing, not JSON, or lacks one of those fields or has a non-finite one.
+    """
+    path = Path(path)
+    try:
+        summary = json.loads(read_text(path, "JSON"), parse_constant=_refuse_constant)
+    except ValueError as exc:
+        raise FileFormatError(f"{path}: not JSON ({exc})") from None
+    sweep = summary.get("sweep") if isinstance(summary, dict) else None
+    if not isinstance(sweep, dict) or not isinstance(sweep.get("seeds"), list):
+        raise FileFormatError(f"{path}: sweep.seeds: expected the sweep's list of seeds")
+    for key in ("trials", "evaluation_trials"):
+        if isinstance(sweep.get(key), bool) or not isinstance(sweep.get(key), int):
+            raise FileFormatError(f"{path}: sweep.{key}: expected an integer")
+    conditions = summary.get("conditions")
+    if not isinstance(conditions, dict):
+        raise FileFormatError(f"{path}: conditions: expected a table of conditions")
+    for name, condition in conditions.items():
+        methods = condition.get("methods") if isinstance(condition, dict) else None
+        if not isinstance(methods, dict):
+            raise FileFormatError(f"{path}: conditions.{name}.methods: expected a table")
+        for method, stats in methods.items():
+            ratio = stats.get("ratio_to_ilc") if isinstance(stats, dict) else None
+            where = f"conditions.{name}.methods.{method}.ratio_to_ilc"
+            if not isinstance(ratio, dict) or not all(
+                isinstance(ratio.get(k), int | float) and math.isfinite(ratio[k])
+                for k in ("median", "p10", "p90")
+            ):
+                raise FileFormatError(f"{path}: {where}: expected finite median, p10 and p90")
+    return summary
 
 
 def read_records(path: str | os.PathLike) -> list[dict]:

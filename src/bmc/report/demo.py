@@ -32,6 +32,7 @@ from bmc.report.overview import (
     overview_section,
     plot_overview,
     relative_errors,
+    sweep_ranges,
 )
 from bmc.report.summary import designed_basis_section, introduction, summary_section
 from bmc.report.tables import (
@@ -98,7 +99,7 @@ def report_methods(conditions: Mapping) -> list[str]:
 
 
 def plot_demo_figures(
-    result, shown: str, folder: str | os.PathLike, *, workers: int = 1
+    result, shown: str, folder: str | os.PathLike, *, workers: int = 1, sweep=None
 ) -> list[Path]:
     """The overview and the figures of :data:`DEMO_FIGURES` (PNG + SVG) the result has runs for.
 
@@ -112,6 +113,8 @@ def plot_demo_figures(
         Where the figures go.
     workers : int, optional
         Figures drawn at once in forked processes (:func:`~bmc.report.figures.draw_figures`).
+    sweep : mapping, optional
+        A sweep's ``summary.json``: its ranges drawn behind the overview's cases.
 
     Returns
     -------
@@ -131,7 +134,11 @@ def plot_demo_figures(
     jobs = [
         (
             folder / OVERVIEW_FIGURE[0],
-            lambda: plot_overview(overview, folder / OVERVIEW_FIGURE[0]),
+            lambda: plot_overview(
+                overview,
+                folder / OVERVIEW_FIGURE[0],
+                ranges=None if sweep is None else sweep_ranges(sweep),
+            ),
         ),
         (
             folder / "fig5_cases123",
@@ -221,7 +228,7 @@ def figures_section(shown: str, written: Collection[Path]) -> str:
 
 
 def write_demo_report(
-    result, out: str | os.PathLike, arm=None, *, workers: int = 1, robots=()
+    result, out: str | os.PathLike, arm=None, *, workers: int = 1, robots=(), sweep=None
 ) -> list[Path]:
     """Figures (PNG + SVG) and the report (Markdown + HTML) of :func:`bmc.experiments.demo.run`.
 
@@ -237,6 +244,9 @@ def write_demo_report(
         Figures drawn at once in forked processes; 1 draws them here.
     robots : sequence of bmc.experiments.arm.ArmResult, optional
         Real arms' results (``bmc demo --robot``), a section each after the three-joint arm's.
+    sweep : mapping, optional
+        A sweep of the same experiment over seeds (its ``summary.json``,
+        :func:`bmc.files.sweep.load_summary`): the report says where this run falls in it.
 
     Returns
     -------
@@ -251,9 +261,9 @@ def write_demo_report(
         shown = FIGURE_CONDITION
     c = result.conditions[shown]
     methods = report_methods(conditions)
-    written = plot_demo_figures(result, shown, figures, workers=workers)
+    written = plot_demo_figures(result, shown, figures, workers=workers, sweep=sweep)
     sections = [
-        overview_section(conditions, methods, FIGURE_FOLDER),
+        overview_section(conditions, methods, FIGURE_FOLDER, sweep=sweep),
         introduction(conditions, result.exact_error),
         summary_section(conditions, methods),
         designed_basis_section(c.designed.table.condition, c.table.condition)

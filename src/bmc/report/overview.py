@@ -4,7 +4,9 @@ One figure and one short table, built from ``metrics.json``'s ``conditions`` (``
 {"cases": {case: {method: {metric: value}}}, ...}}``): for every condition and method, the ratio
 of the method's velocity RMS error to that of ILC learned on the same target, one value per case.
 ILC on the target is what learning reaches when the target itself may be trialled; a ratio of 1
-is as good as that. A sweep over seeds (``bmc sweep``) adds each ratio's 10-90 % range.
+is as good as that. A sweep over seeds (``bmc sweep``) adds each ratio's 10-90 % range: in the
+sweep's summary, over its cases; in the demo's report, the shipped sweep's range
+(:data:`bmc.files.sweep.SHIPPED_SUMMARY`) behind the demo's one seed.
 """
 
 from __future__ import annotations
@@ -26,9 +28,12 @@ __all__ = [
     "OVERVIEW_FIGURE",
     "OVERVIEW_METHODS",
     "beats",
+    "cases_of_records",
     "overview_section",
     "plot_overview",
     "relative_errors",
+    "sweep_ranges",
+    "sweep_table",
 ]
 
 #: The methods the overview compares with ILC on the target, in its order.
@@ -41,7 +46,7 @@ OVERVIEW_METHODS = (
 OVERVIEW_FIGURE = (
     "overview",
     "Velocity RMS error relative to ILC learned on each target (log scale): a dot per case, a "
-    "bar at the median.",
+    "bar at the median, a shaded bar over a sweep's 10–90 % range where there is one.",
 )
 
 # The table's columns: the methods a user chooses between (the full set is in the figure).
@@ -95,6 +100,28 @@ def beats(cases: Mapping, method: str, baseline: str, *, key: str = "vel_rms") -
     return sum(row[method][key] < row[baseline][key] for row in cases.values())
 
 
+def cases_of_records(records: Sequence[Mapping]) -> dict:
+    """A sweep's records as ``metrics.json``'s ``conditions``: a case per task and target.
+
+    Parameters
+    ----------
+    records : sequence of dict
+        Records with ``task``, ``condition``, ``case``, ``method`` and ``vel_rms``
+        (:mod:`bmc.sweep.tasks`).
+
+    Returns
+    -------
+    dict
+        ``{condition: {"cases": {"<task>/<case>": {method: {"vel_rms": value}}}}}``.
+    """
+    conditions: dict = {}
+    for r in records:
+        cases = conditions.setdefault(r["condition"], {"cases": {}})["cases"]
+        row = cases.setdefault(f"{r['task']}/{r['case']}", {})
+        row[r["method"]] = {"vel_rms": float(r["vel_rms"])}
+    return conditions
+
+
 def plot_overview(
     ratios: Mapping[str, Mapping[str, np.ndarray]],
     path: str | os.PathLike,
@@ -143,17 +170,30 @@ def plot_overview(
     return save_figure(fig, path)
 
 
-def overview_section(conditions: Mapping, methods: Sequence[str], folder: str) -> str:
+def overview_section(
+    conditions: Mapping,
+    methods: Sequence[str],
+    folder: str,
+    *,
+    spread: bool = False,
+    sweep: Mapping | None = None,
+) -> str:
     """The report's first section: the overview figure and its table.
 
     Parameters
     ----------
     conditions : mapping
-        ``metrics.json``'s ``conditions``.
+        ``metrics.json``'s ``conditions`` (or :func:`cases_of_records` of a sweep's records).
     methods : sequence of str
-        The methods the demo ran.
+        The methods that ran.
     folder : str
-        The figures' folder, relative to the document.
+        The figures' folder, relative to the document (``""``: beside it).
+    spread : bool, optional
+        Give each ratio's 10-90 % range over the cases (a sweep's many cases) instead of the
+        worst case (the demo's five).
+    sweep : mapping, optional
+        A sweep's ``summary.json``: a column gives, per condition, BMC's ratio in the sweep
+        (median and 10-90 % range) and whether this run's median falls inside that range.
 
     Returns
     -------
@@ -164,22 +204,55 @@ def overview_section(conditions: Mapping, methods: Sequence[str], folder: str) -
     ratios = relative_errors(conditions, shown)
     rows = []
     for name, m in conditions.items():
-        cells = [
-            f"{_ratio(np.median(ratios[name][k]))} ({_ratio(np.max(ratios[name][k]))})"
-            for k in shown
-        ]
-        wins = f"{beats(m['cases'], 'BMC', 'CTM')}/{len(m['cases'])}"
-        rows.append([markdown_text(name), *cells, wins])
-    table = markdown_table(["condition", *shown, "BMC beats CTM"], rows)
+        cells = [_cell(ratios[name][k], spread) for k in shown]
+        wins = beats(m["cases"], "BMC", "CTM")
+        share = f"{wins / len(m['cases']):.0%}" if spread else f"{wins}/{len(m['cases'])}"
+        rows.append([markdown_text(name), *cells, share])
+        if sweep is not None:
+            rows[-1].append(_placement(np.median(ratios[name]["BMC"]), sweep, name))
+    header = ["condition", *shown, "BMC beats CTM"]
+    if sweep is not None:
+        header.append(f"BMC in the {len(sweep['sweep']['seeds'])}-seed sweep")
     stem, caption = OVERVIEW_FIGURE
-    return "\n\n".join([
-        "## The answer",
-        markdown_figure(f"{folder}/{stem}.png", caption),
+    what = "the 10-90 % range" if spread else "the worst"
+    text = (
         "Velocity RMS error over that of ILC learned on the same target: the median over the "
-        "cases, and the worst in brackets (1 is as good as learning on the target). "
-        "The last column counts the cases where BMC's error is below CTM's.",
-        table,
-    ])  # fmt: skip
+        f"cases, and {what} in brackets (1 is as good as learning on the target). The "
+        "BMC-beats-CTM column counts the cases where BMC's error is below CTM's."
+    )
+    if sweep is not None:
+        text += (
+            " The last column gives BMC's ratio over the shipped sweep's cases (median, 10-90 %) "
+            "and where this run's median falls in it; the figure's shaded bars are the sweep's "
+            "10-90 % ranges."
+        )
+    path = f"{folder}/{stem}.png" if folder else f"{stem}.png"
+    return "\n\n".join(
+        ["## The answer", markdown_figure(path, caption), text, markdown_table(header, rows)]
+    )
+
+
+def sweep_ranges(summary: Mapping) -> dict[str, dict[str, tuple[float, float]]]:
+    """A sweep's 10-90 % range of each method's ratio to ILC, for :func:`plot_overview`.
+
+    Parameters
+    ----------
+    summary : mapping
+        The sweep's ``summary.json`` (:func:`bmc.report.sweep.sweep_statistics`).
+
+    Returns
+    -------
+    dict
+        ``{condition: {method: (p10, p90)}}``.
+    """
+    return {
+        name: {
+            method: (stats["ratio_to_ilc"]["p10"], stats["ratio_to_ilc"]["p90"])
+            for method, stats in condition["methods"].items()
+            if "ratio_to_ilc" in stats
+        }
+        for name, condition in summary["conditions"].items()
+    }
 
 
 def _ratio(value: float) -> str:
@@ -187,3 +260,48 @@ def _ratio(value: float) -> str:
     digits = max(0, 1 - int(np.floor(np.log10(value)))) if value > 0 else 0
     rounded = float(f"{value:.2g}")
     return f"{rounded:,.{digits}f}"
+
+
+def sweep_table(summary: Mapping) -> str:
+    """The overview's table from a sweep's ``summary.json``: what the README quotes.
+
+    Parameters
+    ----------
+    summary : mapping
+        The sweep's summary (:func:`bmc.files.sweep.load_summary`).
+
+    Returns
+    -------
+    str
+        Markdown: per condition, each of the table's methods' ratio to ILC-on-target (median,
+        10-90 % range over the sweep's cases) and the share of cases where BMC beats CTM.
+    """
+    first = next(iter(summary["conditions"].values()))["methods"]
+    shown = [m for m in _TABLE_METHODS if m in first]
+    rows = []
+    for name, condition in summary["conditions"].items():
+        cells = []
+        for method in shown:
+            d = condition["methods"][method]["ratio_to_ilc"]
+            cells.append(f"{_ratio(d['median'])} ({_ratio(d['p10'])}–{_ratio(d['p90'])})")
+        share = condition.get("bmc_beats_ctm")
+        rows.append([markdown_text(name), *cells, "–" if share is None else f"{share:.0%}"])
+    return markdown_table(["condition", *shown, "BMC beats CTM"], rows)
+
+
+def _cell(values: np.ndarray, spread: bool) -> str:
+    if spread:
+        low, high = np.percentile(values, (10.0, 90.0))
+        return f"{_ratio(np.median(values))} ({_ratio(low)}–{_ratio(high)})"
+    return f"{_ratio(np.median(values))} ({_ratio(np.max(values))})"
+
+
+def _placement(median: float, sweep: Mapping, name: str) -> str:
+    stats = sweep["conditions"].get(name, {}).get("methods", {}).get("BMC", {})
+    d = stats.get("ratio_to_ilc")
+    if d is None:
+        return "–"
+    where = (
+        "inside" if d["p10"] <= median <= d["p90"] else "below" if median < d["p10"] else "above"
+    )
+    return f"{_ratio(d['median'])} ({_ratio(d['p10'])}–{_ratio(d['p90'])}); this run {where}"

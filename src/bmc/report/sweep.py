@@ -26,10 +26,18 @@ import numpy as np
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
 from bmc.report.document import markdown_figure, markdown_table, markdown_text, write_document
-from bmc.report.figures import save_figure
+from bmc.report.figures import REPORT_WIDTH_IN, save_figure
+from bmc.report.overview import (
+    OVERVIEW_FIGURE,
+    OVERVIEW_METHODS,
+    cases_of_records,
+    overview_section,
+    plot_overview,
+    relative_errors,
+    sweep_ranges,
+)
 
 __all__ = [
-    "FIGURE_WIDTH_IN",
     "RANGE_PERCENTILES",
     "SWEEP_FIGURE",
     "distribution",
@@ -43,10 +51,6 @@ RANGE_PERCENTILES = (10.0, 90.0)
 
 #: The summary figure's file stem, in the sweep's folder.
 SWEEP_FIGURE = "summary_vel_rms"
-
-#: The figure's width, in: drawn at 120 dpi it is 1056 px wide, what the HTML page's text column
-#: shows (1100 px less its padding), so a 10 pt label is 16 px on the page.
-FIGURE_WIDTH_IN = 8.8
 
 # The figure's smallest font, pt: 10 pt at 120 dpi shown at 1:1 is 16.7 px.
 _FONT_PT = 10.0
@@ -170,7 +174,7 @@ def plot_sweep(records: Sequence[Mapping], path: str | os.PathLike) -> list[Path
         fig, axes = plt.subplots(
             rows,
             cols,
-            figsize=(FIGURE_WIDTH_IN, 3.4 * rows),
+            figsize=(REPORT_WIDTH_IN, 3.4 * rows),
             squeeze=False,
             layout="constrained",
         )
@@ -216,10 +220,21 @@ def write_sweep_summary(
     summary = {"sweep": dict(sweep)} | stats
     json_path = out / "summary.json"
     atomic_write(json_path, json.dumps(summary, indent=1) + "\n")
-    sections = [_introduction(sweep, stats)]
+    sections = []
     figures: list[Path] = []
     if records:
-        figures = plot_sweep(records, out / SWEEP_FIGURE)
+        # The answer first: each method's ratio to ILC, its cases and 10-90 % range.
+        cases = cases_of_records(records)
+        methods = list(dict.fromkeys(r["method"] for r in records))
+        shown = [m for m in OVERVIEW_METHODS if m in methods]
+        if "ILC" in methods and shown:
+            figures += plot_overview(
+                relative_errors(cases, shown), out / OVERVIEW_FIGURE[0], ranges=sweep_ranges(stats)
+            )
+            sections.append(overview_section(cases, methods, "", spread=True))
+    sections.append(_introduction(sweep, stats))
+    if records:
+        figures += plot_sweep(records, out / SWEEP_FIGURE)
         caption = (
             "Velocity RMS error per method and condition over the sweep's cases (log scale): "
             "boxes from the first to the third quartile, whiskers over the 10–90 % range."
