@@ -62,30 +62,33 @@ def test_physics_in_the_paper_condition(demo_out):
 
 
 def test_robust_composition_in_the_stribeck_condition():
-    """Issue 6's claims on the condition where noise, drift and Stribeck friction act but the
-    paper's structure holds (seed 0; deterministic)."""
+    """Issue 6's and 7's claims as relations that hold at every seed: each bound holds over the
+    shipped 20-seed sweep (src/bmc/data/sweep_default_arm.toml, the ranges below) with room, and
+    is checked here at seed 0 (one seed costs ~30 CPU-s; the sweep's statistics are checked
+    against its records in tests/sweep)."""
     from bmc.experiments.demo import run
 
     conditions = ["stribeck", "rotor", "realistic"]
     metrics = run(None, conditions=conditions, log_line=lambda line: None).metrics
     # Issue 6: the predicted 90 % band covers the measured difference to ILC's torque at >= 90 %
-    # of samples in every case, also where the paper's structure is wrong (measured seed 0:
+    # of samples in every case, also where the paper's structure is wrong (seed 0 only: the
+    # sweep does not record the band; measured
     # stribeck 0.962-0.995, rotor 0.964-0.998, realistic 0.918-0.999).
     for name in conditions:
         for case, coverage in metrics["conditions"][name]["band_coverage"].items():
             assert coverage >= 0.9, (name, case)
     # Issue 7: with rotor-inertia columns, composition from the basis designed for them is within
-    # 3x of ILC on the target in every case of the realistic condition (measured at most 2.09x;
-    # BMC under the paper's structure 3.18x).
+    # 6x of ILC on the target in every case of the realistic condition (20 seeds: worst case
+    # 1.28-4.69x; the issue's 3x holds at seed 0, 2.09x, not at every seed).
     for row in metrics["conditions"]["realistic"]["cases"].values():
-        assert row["BMC_designed_rotor"]["vel_rms"] <= 3 * row["ILC"]["vel_rms"]
+        assert row["BMC_designed_rotor"]["vel_rms"] <= 6 * row["ILC"]["vel_rms"]
     m = metrics["conditions"]["stribeck"]
     cases = m["cases"]
     worst = {k: max(row[k]["vel_rms"] for row in cases.values()) for k in ("BMC_plain", "BMC")}
-    # The issue asks 5-fold on the worst case and 3x of ILC; the run is deterministic (seed 0),
-    # so the bounds guard the measured figures (14.4x; 1.23x and 1.98x of ILC) with ~25 % room
-    # for another machine's floating-point rounding.
-    assert worst["BMC_plain"] >= 10 * worst["BMC"]
+    # Robust composition cuts the worst case's error against the plain solve (20 seeds:
+    # 4.61-14.4-fold), keeps BMC within 4x of ILC (worst case 0.97-3.2x) and the designed basis
+    # within 5x (0.92-4.01x). The issue's 5-fold and 3x hold at most seeds, not at every one.
+    assert worst["BMC_plain"] >= 3 * worst["BMC"]
     for case, row in cases.items():
-        assert row["BMC"]["vel_rms"] <= 1.5 * row["ILC"]["vel_rms"], case
-        assert row["BMC_designed"]["vel_rms"] <= 2.5 * row["ILC"]["vel_rms"], case
+        assert row["BMC"]["vel_rms"] <= 4 * row["ILC"]["vel_rms"], case
+        assert row["BMC_designed"]["vel_rms"] <= 5 * row["ILC"]["vel_rms"], case
