@@ -7,7 +7,10 @@ The page holds markers, each replaced by tables made from the committed ``metric
   composition error;
 - ``<!-- metrics:summary -->``: per condition, each method's velocity error relative to ILC's;
 - ``<!-- metrics:conditions -->``: per condition, every method's errors case by case, the
-  conditioning, the robust weight, the band's coverage and CTM's identified constants.
+  conditioning, the robust weight, the band's coverage and CTM's identified constants;
+- ``<!-- sweep:summary -->``: the shipped 20-seed sweep's table
+  (:func:`bmc.report.overview.sweep_table` of :data:`bmc.files.sweep.SHIPPED_SUMMARY`), the
+  table the README quotes.
 
 A marker the page lacks is not an error; a metrics file that lacks a key the tables need is: the
 build stops with the key's name, so the page cannot silently show stale or partial tables.
@@ -50,6 +53,12 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
                 markdown = markdown.replace(tag, render(metrics))
     except (KeyError, TypeError, ValueError) as exc:
         raise PluginError(f"{path}: not the demo's metrics schema ({exc!r})") from None
+    tag = "<!-- sweep:summary -->"
+    if tag in markdown:
+        from bmc.files.sweep import load_summary
+        from bmc.report.overview import sweep_table
+
+        markdown = markdown.replace(tag, sweep_table(load_summary()))
     return markdown
 
 
