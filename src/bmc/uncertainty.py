@@ -29,10 +29,10 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from statistics import NormalDist
 
 import numpy as np
 from scipy.integrate import cumulative_simpson
-from scipy.stats import norm
 
 from bmc.basis import BasisSet, basis_system
 from bmc.compose import Composition, ProgramComposition, PTable
@@ -171,7 +171,8 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
         var += model**2
     if terms.drift is not None:
         var += np.einsum("mju,mu->mj", n2, _at(table, comp, terms.drift)) ** 2
-    return norm.ppf(0.5 + coverage / 2.0) * np.sqrt(var)
+    # The Gaussian quantile from the standard library: scipy.stats costs ~0.25 s to import.
+    return NormalDist().inv_cdf(0.5 + coverage / 2.0) * np.sqrt(var)
 
 
 def program_band(table: PTable, comp: ProgramComposition, coverage: float = 0.9) -> np.ndarray:

@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         _warn_beyond(motions, target, f"target {target.name!r}")
         half, what = None, ""
         if args.band:
-            from bmc.uncertainty import band  # scipy.stats: only when the band is asked for
+            from bmc.uncertainty import band  # scipy.integrate: only when the band is asked for
 
             half = band(table, comp)
     extra = {} if half is None else {f"band{j + 1}_Nm": half[:, j] for j in range(half.shape[1])}
