@@ -8,7 +8,7 @@ from pathlib import Path
 
 from helpers import SRC
 
-__all__ = ["SWEEP_TOML", "record_texts", "subprocess_env"]
+__all__ = ["SWEEP_TOML", "mujoco_trial_angles", "record_texts", "subprocess_env"]
 
 SWEEP_TOML = """\
 conditions = ["paper"]
@@ -30,3 +30,15 @@ def subprocess_env() -> dict[str, str]:
     """The environment of a subprocess that must import this bmc (and one BLAS thread)."""
     path = os.pathsep.join(p for p in (str(SRC), os.environ.get("PYTHONPATH", "")) if p)
     return os.environ | {"PYTHONPATH": path, "OPENBLAS_NUM_THREADS": "1"}
+
+
+def mujoco_trial_angles() -> bytes:
+    """A MuJoCo trial of the demo's plant, its logged angles as bytes (run in a worker: a module the workers can import by name)."""
+    from bmc.control import HybridController
+    from bmc.experiments.demo import condition_plant
+    from bmc.trial import quintic_reference
+
+    plant = condition_plant("mujoco")
+    reference = quintic_reference()
+    log = plant.run_trial(reference, plant.oracle(reference), HybridController(), trial=3)
+    return log.q_true.tobytes()

@@ -63,6 +63,13 @@ def test_the_shipped_example():
     assert len(spec.conditions) == 6
 
 
+def test_mujoco_is_swept_on_its_own_model_only(tmp_path):
+    path = tmp_path / "mujoco.toml"
+    path.write_text('conditions = ["paper", "mujoco"]\nseeds = 2\n')
+    spec = load_sweep(path)
+    assert spec.conditions == ("paper", "mujoco") and spec.draws == 0
+
+
 BAD = [
     ("not TOML", "conditions = [", "not valid TOML"),
     ("no conditions", "seeds = 2\n", "missing key 'conditions'"),
@@ -71,7 +78,11 @@ BAD = [
     ("conditions not a list", 'conditions = "paper"\nseeds = 2\n', "conditions"),
     ("no condition", "conditions = []\nseeds = 2\n", "conditions"),
     ("unknown condition", 'conditions = ["papr"]\nseeds = 2\n', "conditions"),
-    ("mujoco", 'conditions = ["mujoco"]\nseeds = 2\n', "conditions"),
+    (
+        "a perturbed mujoco",
+        'conditions = ["mujoco"]\nseeds = 2\n[perturbations]\ndraws = 1\n',
+        "draws",
+    ),
     ("a repeated condition", 'conditions = ["paper", "paper"]\nseeds = 2\n', "conditions"),
     ("zero seeds", 'conditions = ["paper"]\nseeds = 0\n', "seeds"),
     ("a fractional count", 'conditions = ["paper"]\nseeds = 2.5\n', "seeds"),

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import os
 
 from bmc.experiments.demo import METHODS
 from bmc.files.sweep import load_sweep
 from bmc.motion.paper import table_ii
 from bmc.sweep.engine import record_path, run_sweep
 from bmc.sweep.tasks import sweep_tasks
-from sweep_helpers import record_texts
+from sweep_helpers import mujoco_trial_angles, record_texts
 
 
 def test_every_task_has_its_records(undisturbed, sweep_file):
@@ -53,3 +54,15 @@ def test_rerun_skips_every_task(undisturbed, sweep_file, tmp_path):
     assert lines == ["sweep: 2 tasks, all done already"]
     assert {p: p.stat().st_mtime_ns for p in (undisturbed.out / "records").iterdir()} == stamps
     assert record_texts(undisturbed.out) == undisturbed.texts
+
+
+def test_mujoco_runs_in_a_worker_process_as_here():
+    """MuJoCo (and the numba kernels around it) in a Dask worker process: the same trial, bit
+    for bit, as in the test process."""
+    from bmc.sweep.engine import local_cluster
+
+    with local_cluster(1) as client:
+        there = client.submit(mujoco_trial_angles, pure=False).result(timeout=120)
+        pid = client.run(os.getpid)
+    assert os.getpid() not in pid.values()
+    assert there == mujoco_trial_angles()

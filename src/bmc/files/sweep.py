@@ -33,7 +33,7 @@ from bmc.errors import BmcError, FileFormatError
 from bmc.files.atomic import atomic_write
 from bmc.files.text import read_text
 from bmc.files.toml import _integer, _load_toml, _shown, _Table
-from bmc.plants.conditions import DEMO_CONDITIONS, DEMO_TRIALS
+from bmc.plants.conditions import ALL_CONDITIONS, DEMO_TRIALS, MUJOCO_CONDITION
 from bmc.plants.perturbation import ROTOR_CHOICES, Perturbation, PerturbationRanges
 from bmc.validation import integer, set_fields
 
@@ -71,7 +71,8 @@ class SweepSpec:
     Parameters
     ----------
     conditions : tuple of str
-        Analytic plant conditions (:data:`bmc.plants.conditions.DEMO_CONDITIONS`), no repeats.
+        Plant conditions (:data:`bmc.plants.conditions.ALL_CONDITIONS`), no repeats; ``mujoco``
+        (the shipped MJCF on MuJoCo) only without perturbation draws.
     seeds : tuple of int
         Seeds of the plants' noise and drift and of the perturbations, >= 0, no repeats.
     evaluation_trials : int
@@ -98,10 +99,10 @@ class SweepSpec:
 
     def __post_init__(self) -> None:
         conditions = tuple(self.conditions)
-        bad = [c for c in conditions if c not in DEMO_CONDITIONS]
+        bad = [c for c in conditions if c not in ALL_CONDITIONS]
         if not conditions or bad or len(set(conditions)) != len(conditions):
             raise BmcError(
-                f"SweepSpec.conditions: expected distinct ones of {', '.join(DEMO_CONDITIONS)}, "
+                f"SweepSpec.conditions: expected distinct ones of {', '.join(ALL_CONDITIONS)}, "
                 f"got {list(conditions)!r}"
             )
         seeds = tuple(integer("SweepSpec.seeds", s, low=0) for s in self.seeds)
@@ -116,6 +117,11 @@ class SweepSpec:
         set_fields(self, conditions=conditions, seeds=seeds)
         for name, low in (("evaluation_trials", 1), ("trials", 1), ("draws", 0)):
             set_fields(self, **{name: integer(f"SweepSpec.{name}", getattr(self, name), low=low)})
+        if MUJOCO_CONDITION in conditions and self.draws:
+            raise BmcError(
+                f"SweepSpec.draws: expected 0 with the {MUJOCO_CONDITION!r} condition (a MuJoCo "
+                f"model's dynamics are its MJCF's, not perturbed), got {self.draws}"
+            )
 
     def perturbations(self, seed: int) -> list[tuple[int | None, Perturbation]]:
         """The perturbations of one seed, each with its draw index.
