@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from bmc.report.document import markdown_text
+from bmc.report.overview import beats
 
 __all__ = [
     "comparison_sentence",
@@ -59,13 +60,13 @@ def comparison_sentence(cases: Mapping, method: str, baseline: str, *, key: str 
     -------
     str
     """
-    wins = [c for c, row in cases.items() if row[method][key] < row[baseline][key]]
+    wins = beats(cases, method, baseline, key=key)
     parts = [
         f"case {markdown_text(c)}: {_ratio_phrase(row[method][key], row[baseline][key])}"
         for c, row in cases.items()
     ]
     return (
-        f"{method} beats {baseline} in {len(wins)} of {len(cases)} cases "
+        f"{method} beats {baseline} in {wins} of {len(cases)} cases "
         f"({method}'s {key} against {baseline}'s — " + "; ".join(parts) + ")."
     )
 

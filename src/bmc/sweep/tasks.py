@@ -159,13 +159,7 @@ class Task:
             ``perturbation``, ``case``, ``method`` and the :data:`METRICS`; ordered by case,
             then method, as the run gave them.
         """
-        head = {
-            "task": self.task_id,
-            "condition": self.condition,
-            "seed": self.seed,
-            "draw": self.draw,
-            "perturbation": self.perturbation.as_dict(),
-        }
+        head = self._head()
         cases = metrics["conditions"][self.condition]["cases"]
         return [
             head | {"case": case, "method": method} | {k: values[k] for k in METRICS}
@@ -187,13 +181,7 @@ class Task:
         -------
         bool
         """
-        head = {
-            "task": self.task_id,
-            "condition": self.condition,
-            "seed": self.seed,
-            "draw": self.draw,
-            "perturbation": self.perturbation.as_dict(),
-        }
+        head = self._head()
         keys = {*head, "case", "method", *METRICS}
         seen = set()
         for r in records:
@@ -203,6 +191,16 @@ class Task:
                 return False
             seen.add((r["case"], r["method"]))
         return len(records) == len(expected) and seen == expected
+
+    def _head(self) -> dict:
+        """The fields every record of this task starts with."""
+        return {
+            "task": self.task_id,
+            "condition": self.condition,
+            "seed": self.seed,
+            "draw": self.draw,
+            "perturbation": self.perturbation.as_dict(),
+        }
 
 
 def sweep_tasks(spec: SweepSpec) -> list[Task]:
