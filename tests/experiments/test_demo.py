@@ -42,7 +42,9 @@ def test_report_embeds_every_figure(demo_out):
     assert len(images) == md.count("![") == 8  # the overview and DEMO_FIGURES
     # The answer first: the overview's figure and table, a row per condition.
     assert md.index("## The answer") < md.index("The paper's experiment")
-    assert re.search(r"^\| paper +\| [0-9.,]+ \([0-9.,]+\) +\|.* [0-5]/5 +\|$", md, flags=re.M)
+    # The demo's budget is the shipped sweep's: the last column places this seed in it.
+    row = r"^\| paper +\| [0-9.,]+ \([0-9.,]+\) +\|.* [0-5]/5 +\| .*; this run (inside|below|above) +\|$"
+    assert re.search(row, md, flags=re.M)
 
 
 def test_physics_in_the_paper_condition(demo_out):
