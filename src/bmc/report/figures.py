@@ -171,7 +171,14 @@ def plot_learning_curves(
         ax.grid(alpha=0.3, which="both")
     for (ax,) in panels[::_COLUMNS]:
         ax.set_ylabel("RMS velocity error [rad/s]")
-    panels[0][0].legend(fontsize=8)
+    # One legend for the figure, below the panels: inside a panel, six or seven joints' entries
+    # left the axes no room (constrained layout gave up).
+    handles, labels = panels[0][0].get_legend_handles_labels()
+    entries = dict(zip(labels, handles, strict=True))
+    fig.legend(
+        entries.values(), entries.keys(), loc="outside lower center", fontsize=8, frameon=False,
+        ncol=min(4, len(entries)),
+    )  # fmt: skip
     return save_figure(fig, path)
 
 
