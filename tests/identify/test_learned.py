@@ -69,3 +69,18 @@ def test_bad_data_is_refused(fitted):
         learned_torque(model, three)
     with pytest.raises(BmcError, match="samples: expected an integer >= 10"):
         fit_learned_dynamics(refs, torques, samples=3)
+    with pytest.raises(BmcError, match="references: expected one number of joints, got \\[1, 2\\]"):
+        one = Reference(
+            t=refs[0].t, q=refs[0].q[:, :1], qd=refs[0].qd[:, :1], qdd=refs[0].qdd[:, :1]
+        )
+        fit_learned_dynamics([refs[0], one], [torques[0], torques[0][:, :1]])
+    with pytest.raises(BmcError, match="scale: expected standard deviations > 0"):
+        LearnedDynamics(model.models, model.mean, 0 * model.scale, 10)
+
+
+def test_every_sample_of_a_short_motion_once(fitted):
+    """Asked for more samples than the motions have, the fit takes each sample once."""
+    _, _, refs, torques, _ = fitted
+    short = [Reference(t=r.t[:6], q=r.q[:6], qd=r.qd[:6], qdd=r.qdd[:6]) for r in refs[:2]]
+    model = fit_learned_dynamics(short, [t[:6] for t in torques[:2]], samples=50)
+    assert model.samples == 12

@@ -25,7 +25,7 @@ import numpy as np
 from bmc.errors import BmcError
 from bmc.numerics.interp import mid_period
 from bmc.trial import Reference
-from bmc.validation import integer, set_fields
+from bmc.validation import finite_array, integer, set_fields
 
 __all__ = ["FIT_SAMPLES", "LearnedDynamics", "fit_learned_dynamics", "learned_torque"]
 
@@ -58,7 +58,21 @@ class LearnedDynamics:
     samples: int
 
     def __post_init__(self) -> None:
-        set_fields(self, samples=integer("samples", self.samples, low=1))
+        models = tuple(self.models)
+        if not models:
+            raise BmcError("LearnedDynamics.models: expected one model per joint, got none")
+        width = 3 * len(models)
+        mean = finite_array("LearnedDynamics.mean", self.mean, (width,))
+        scale = finite_array("LearnedDynamics.scale", self.scale, (width,))
+        if np.any(scale <= 0):
+            raise BmcError("LearnedDynamics.scale: expected standard deviations > 0")
+        set_fields(
+            self,
+            models=models,
+            mean=mean,
+            scale=scale,
+            samples=integer("samples", self.samples, low=1),
+        )
 
     @property
     def n_joints(self) -> int:
@@ -101,12 +115,18 @@ def fit_learned_dynamics(
     from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
     samples = integer("samples", samples, low=10)
+    seed = integer("seed", seed, low=0)
     if not references or len(references) != len(torques):
         raise BmcError(
             f"learned dynamics: expected one torque per reference (at least one), got "
             f"{len(references)} references and {len(torques)} torques"
         )
     states = [_state(ref) for ref in references]
+    joints = {x.shape[1] // 3 for x in states}
+    if len(joints) != 1:
+        raise BmcError(
+            f"learned dynamics: references: expected one number of joints, got {sorted(joints)}"
+        )
     for i, (x, tau) in enumerate(zip(states, torques, strict=True)):
         if np.shape(tau) != (x.shape[0], x.shape[1] // 3):
             raise BmcError(
@@ -114,10 +134,12 @@ def fit_learned_dynamics(
                 f"got {np.shape(tau)}"
             )
     total = sum(x.shape[0] for x in states)
+    # Rounded first, then made unique: a short motion asked for more samples than it has gives
+    # each of its samples once.
     picks = [
-        np.unique(np.linspace(0, x.shape[0] - 1, max(2, round(samples * x.shape[0] / total))))
-        .round()
-        .astype(int)
+        np.unique(
+            np.round(np.linspace(0, x.shape[0] - 1, max(2, round(samples * x.shape[0] / total))))
+        ).astype(int)
         for x in states
     ]
     x = np.concatenate([s[p] for s, p in zip(states, picks, strict=True)])
