@@ -43,7 +43,9 @@ def test_report_embeds_every_figure(demo_out):
     # The answer first: the overview's figure and table, a row per condition.
     assert md.index("## The answer") < md.index("The paper's experiment")
     # The demo's budget is the shipped sweep's: the last column places this seed in it.
-    row = r"^\| paper +\| [0-9.,]+ \([0-9.,]+\) +\|.* [0-5]/5 +\| .*; this run (inside|below|above) +\|$"
+    row = (
+        r"^\| paper +\| [0-9.,]+ \([0-9.,]+\) +\|.* [0-5]/5 +\| .*; [0-5] of 5 cases inside.* +\|$"
+    )
     assert re.search(row, md, flags=re.M)
 
 

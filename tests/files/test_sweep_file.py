@@ -221,7 +221,12 @@ def test_the_shipped_summary_is_the_shipped_sweeps():
         (
             '{"sweep": {"seeds": [0], "trials": 1, "evaluation_trials": 1}, "conditions": '
             '{"paper": {"methods": {"BMC": {"ratio_to_ilc": {"median": 1, "p10": 0}}}}}}',
-            "conditions.paper.methods.BMC.ratio_to_ilc: expected finite median, p10 and p90",
+            "conditions.paper.methods.BMC.ratio_to_ilc: expected median, p10 and p90 > 0, finite",
+        ),
+        (
+            '{"sweep": {"seeds": [0], "trials": 1, "evaluation_trials": 1}, "conditions": '
+            '{"paper": {"methods": {"BMC": {"ratio_to_ilc": {"median": true, "p10": 1, "p90": 2}}}}}}',
+            "ratio_to_ilc: expected median, p10 and p90 > 0, finite",
         ),
     ],
 )

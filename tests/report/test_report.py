@@ -225,8 +225,12 @@ def test_summary_section_says_what_the_structure_buys():
     blocks = paper.split("\n\n")
     assert blocks[0] == "## What the structure buys" and len(blocks) == 2
     # GP 30 and 5 against BMC 2 and 1: 5-15x BMC's error, worse than PD (20) in case 1 only.
-    assert "at 5–30 rad/s against BMC's 1–2 rad/s, 5–15x BMC's" in blocks[1]
-    assert "worse than PD alone in 1 of 2 cases" in blocks[1]
+    assert "at 5–30 rad/s against BMC's 1–2 rad/s over every condition and case: 5–15x" in blocks[1]
+    assert "worse than PD alone in 1 of 2 cases" in blocks[1] and "our reading" in blocks[1]
+    # Where GP beats BMC somewhere, the paragraph says so instead of the reading.
+    better = _cases({"1": _row(BMC=2.0, GP=1.0, PD=20.0), "2": _row(BMC=1.0, GP=5.0, PD=20.0)})
+    text = summary_section({"paper": _condition_metrics(better)}, ["BMC", "GP", "PD"])
+    assert "it beats BMC in 1 of 2 cases" in text and "our reading" not in text
     both = summary_section(
         {"paper": _condition_metrics(cases), "rotor": _condition_metrics(cases)}, list(METHODS)
     ).split("\n\n")
@@ -255,20 +259,24 @@ def test_overview_ratios_table_and_wins():
     assert [c.strip() for c in row.strip("|").split("|")][1:] == ["4.0 (4.0)", "2.0 (6.0)", "2/3"]
 
 
-def test_overview_places_this_run_in_a_sweep():
-    cases = _cases({"1": _row(BMC=2.0, ILC=0.5), "2": _row(BMC=4.0, ILC=1.0)})
+def test_overview_places_this_runs_cases_in_a_sweep():
+    # BMC/ILC of this run's three cases: 4, 1 and 3 (the last on the range's upper edge).
+    cases = _cases({"1": _row(BMC=2.0, ILC=0.5), "2": _row(BMC=1.0, ILC=1.0),
+                    "3": _row(BMC=3.0, ILC=1.0)})  # fmt: skip
     sweep = {"sweep": {"seeds": list(range(20)), "trials": 100, "evaluation_trials": 1},
              "conditions": {"paper": {"methods": {"BMC": {"ratio_to_ilc": {
                  "median": 2.0, "p10": 1.5, "p90": 3.0, "worst": 9.0, "n": 100}}}}}}  # fmt: skip
-    for p90, where in ((3.0, "above"), (5.0, "inside")):
-        sweep["conditions"]["paper"]["methods"]["BMC"]["ratio_to_ilc"]["p90"] = p90
+    d = sweep["conditions"]["paper"]["methods"]["BMC"]["ratio_to_ilc"]
+    for (p10, p90), where in (((1.5, 3.0), "1 of 3 cases inside, 1 below, 1 above"),
+                              ((1.0, 5.0), "3 of 3 cases inside"),
+                              ((4.5, 5.0), "0 of 3 cases inside, 3 below")):  # fmt: skip
+        d["p10"], d["p90"] = p10, p90
         text = overview_section({"paper": _condition_metrics(cases)}, ["BMC", "CTM"], "f",
                                 sweep=sweep)  # fmt: skip
         header, _, row = text.split("\n\n")[-1].splitlines()
         assert header.rstrip(" |").endswith("BMC in the 20-seed sweep")
-        # This run's BMC/ILC is 4 in both cases: above a 1.5-3 range, inside 1.5-5.
-        assert row.rstrip(" |").endswith(f"2.0 (1.5–{p90:.1f}); this run {where}")
-    assert sweep_ranges(sweep) == {"paper": {"BMC": (1.5, 5.0)}}
+        assert row.rstrip(" |").endswith(f"; {where}"), row
+    assert sweep_ranges(sweep) == {"paper": {"BMC": (4.5, 5.0)}}
     spread = overview_section({"paper": _condition_metrics(cases)}, ["BMC", "CTM"], "", spread=True)
     assert "](overview.png)" in spread and "the 10-90 % range in brackets" in spread
 

@@ -88,8 +88,14 @@ def run(args: argparse.Namespace) -> int:
 
 def _sweep(args: argparse.Namespace) -> dict | None:
     """The shipped sweep's summary when this run is one of its tasks' kind: the same learning
-    budget on the default arm (an MJCF of the user's is another arm); otherwise none."""
+    budget, one evaluation trial, the default arm (not a perturbed one, nor a user's MJCF);
+    otherwise none."""
     summary = load_summary()
-    if args.model is not None or args.trials != summary["sweep"]["trials"]:
-        return None
-    return summary
+    sweep = summary["sweep"]
+    same = (
+        args.model is None
+        and args.trials == sweep["trials"]
+        and sweep["evaluation_trials"] == 1
+        and not sweep.get("perturbations", {}).get("draws")
+    )
+    return summary if same else None

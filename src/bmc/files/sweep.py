@@ -353,10 +353,13 @@ def load_summary(path: str | os.PathLike = SHIPPED_SUMMARY) -> dict:
             ratio = stats.get("ratio_to_ilc") if isinstance(stats, dict) else None
             where = f"conditions.{name}.methods.{method}.ratio_to_ilc"
             if not isinstance(ratio, dict) or not all(
-                isinstance(ratio.get(k), int | float) and math.isfinite(ratio[k])
+                isinstance(ratio.get(k), int | float)
+                and not isinstance(ratio[k], bool)
+                and math.isfinite(ratio[k])
+                and ratio[k] > 0
                 for k in ("median", "p10", "p90")
             ):
-                raise FileFormatError(f"{path}: {where}: expected finite median, p10 and p90")
+                raise FileFormatError(f"{path}: {where}: expected median, p10 and p90 > 0, finite")
     return summary
 
 

@@ -27,6 +27,7 @@ from bmc.report.figures import METHOD_STYLE, REPORT_WIDTH_IN, save_figure
 __all__ = [
     "OVERVIEW_FIGURE",
     "OVERVIEW_METHODS",
+    "RANGE_PERCENTILES",
     "beats",
     "cases_of_records",
     "overview_section",
@@ -35,6 +36,9 @@ __all__ = [
     "sweep_ranges",
     "sweep_table",
 ]
+
+#: The range a sweep's figures and tables give, percent: 10-90 %.
+RANGE_PERCENTILES = (10.0, 90.0)
 
 #: The methods the overview compares with ILC on the target, in its order.
 OVERVIEW_METHODS = (
@@ -193,7 +197,7 @@ def overview_section(
         worst case (the demo's five).
     sweep : mapping, optional
         A sweep's ``summary.json``: a column gives, per condition, BMC's ratio in the sweep
-        (median and 10-90 % range) and whether this run's median falls inside that range.
+        (median and 10-90 % range) and how many of this run's cases fall inside that range.
 
     Returns
     -------
@@ -209,7 +213,7 @@ def overview_section(
         share = f"{wins / len(m['cases']):.0%}" if spread else f"{wins}/{len(m['cases'])}"
         rows.append([markdown_text(name), *cells, share])
         if sweep is not None:
-            rows[-1].append(_placement(np.median(ratios[name]["BMC"]), sweep, name))
+            rows[-1].append(_placement(ratios[name]["BMC"], sweep, name))
     header = ["condition", *shown, "BMC beats CTM"]
     if sweep is not None:
         header.append(f"BMC in the {len(sweep['sweep']['seeds'])}-seed sweep")
@@ -223,8 +227,8 @@ def overview_section(
     if sweep is not None:
         text += (
             " The last column gives BMC's ratio over the shipped sweep's cases (median, 10-90 %) "
-            "and where this run's median falls in it; the figure's shaded bars are the sweep's "
-            "10-90 % ranges."
+            "and how many of this run's cases fall inside that range (8 in 10 on average, by "
+            "the range's definition); the figure's shaded bars are the sweep's 10-90 % ranges."
         )
     path = f"{folder}/{stem}.png" if folder else f"{stem}.png"
     return "\n\n".join(
@@ -256,9 +260,12 @@ def sweep_ranges(summary: Mapping) -> dict[str, dict[str, tuple[float, float]]]:
 
 
 def _ratio(value: float) -> str:
-    # Two significant digits, without an exponent: 0.88, 12, 1,900.
-    digits = max(0, 1 - int(np.floor(np.log10(value)))) if value > 0 else 0
+    # Two significant digits, without an exponent: 0.88, 12, 1,900 (the digits counted on the
+    # rounded value, so that 0.996 reads 1.0).
+    if not np.isfinite(value):
+        return "–"
     rounded = float(f"{value:.2g}")
+    digits = max(0, 1 - int(np.floor(np.log10(abs(rounded))))) if rounded != 0 else 0
     return f"{rounded:,.{digits}f}"
 
 
@@ -291,17 +298,19 @@ def sweep_table(summary: Mapping) -> str:
 
 def _cell(values: np.ndarray, spread: bool) -> str:
     if spread:
-        low, high = np.percentile(values, (10.0, 90.0))
+        low, high = np.percentile(values, RANGE_PERCENTILES)
         return f"{_ratio(np.median(values))} ({_ratio(low)}–{_ratio(high)})"
     return f"{_ratio(np.median(values))} ({_ratio(np.max(values))})"
 
 
-def _placement(median: float, sweep: Mapping, name: str) -> str:
+def _placement(values: np.ndarray, sweep: Mapping, name: str) -> str:
+    # Case by case against the sweep's range over single cases (a median of this run's five
+    # would fall inside it almost always).
     stats = sweep["conditions"].get(name, {}).get("methods", {}).get("BMC", {})
     d = stats.get("ratio_to_ilc")
     if d is None:
         return "–"
-    where = (
-        "inside" if d["p10"] <= median <= d["p90"] else "below" if median < d["p10"] else "above"
-    )
-    return f"{_ratio(d['median'])} ({_ratio(d['p10'])}–{_ratio(d['p90'])}); this run {where}"
+    below, above = int(np.sum(values < d["p10"])), int(np.sum(values > d["p90"]))
+    where = f"{values.size - below - above} of {values.size} cases inside"
+    where += "".join(f", {n} {side}" for n, side in ((below, "below"), (above, "above")) if n)
+    return f"{_ratio(d['median'])} ({_ratio(d['p10'])}–{_ratio(d['p90'])}); {where}"

@@ -211,19 +211,24 @@ def _learned_dynamics_paragraph(conditions: Mapping) -> str:
     rows = [row for m in conditions.values() for row in m["cases"].values()]
     gp = np.array([row["GP"]["vel_rms"] for row in rows])
     bmc = np.array([row["BMC"]["vel_rms"] for row in rows])
-    pd = np.array([row["PD"]["vel_rms"] for row in rows])
     ratio = gp / bmc
-    return (
+    text = (
         "**GP**, a learned inverse-dynamics model with no structure (Gaussian-process "
         "regression from (q, q̇, q̈) to torque), is fitted to BMC's own data: the Table I basis "
-        "motions' references and learned torques. Over every condition and case it tracks the "
-        f"targets at {gp.min():.2g}–{gp.max():.2g} rad/s against BMC's "
-        f"{bmc.min():.2g}–{bmc.max():.2g} rad/s, {ratio.min():.3g}–{ratio.max():.3g}x BMC's "
-        f"error, and worse than PD alone in {int(np.sum(gp > pd))} of {gp.size} cases. Four "
-        "basis motions sample a thin set of states; a model without structure does not reach "
-        "from them to the targets, where composition, which knows that every motion of the class "
-        "shares one primitive (eq. 27), does."
+        "motions' references and learned torques. In this run (one seed) it tracks the targets "
+        f"at {gp.min():.2g}–{gp.max():.2g} rad/s against BMC's {bmc.min():.2g}–{bmc.max():.2g} "
+        f"rad/s over every condition and case: {ratio.min():.3g}–{ratio.max():.3g}x BMC's error"
     )
+    if all("PD" in row for row in rows):
+        pd = np.array([row["PD"]["vel_rms"] for row in rows])
+        text += f", and worse than PD alone in {int(np.sum(gp > pd))} of {gp.size} cases"
+    if ratio.min() > 1.0:
+        return text + (
+            ". Four basis motions sample a thin set of states; our reading is that a model "
+            "without structure fits those states and not the targets', where composition, "
+            "which uses that every motion of the class shares one primitive (eq. 27), reaches."
+        )
+    return text + f"; it beats BMC in {int(np.sum(ratio < 1.0))} of {gp.size} cases."
 
 
 def _structure_paragraph(broken: Mapping[str, Mapping], methods: Sequence[str]) -> str:
