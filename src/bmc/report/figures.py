@@ -52,9 +52,9 @@ def draw_figures(
     """Draw figures several at a time in forked worker processes, and return their files.
 
     Each job draws one figure and saves it with :func:`save_figure` (``stem.png`` and
-    ``stem.svg``). Figures are independent of one another, and so are a figure's two formats:
-    each task builds one figure and renders one format (the rendering is most of the cost, so
-    the load spreads evenly over the workers; :class:`bmc.parallel.TaskPool`).
+    ``stem.svg``); a task is one job (:class:`bmc.parallel.TaskPool`). A figure is built and laid
+    out once for both formats: building it once per format spread the load more evenly but cost
+    a third more CPU (the demo's report: 2.45 against 2.0 s on two workers).
 
     Parameters
     ----------
@@ -72,20 +72,14 @@ def draw_figures(
     """
     if workers <= 1:
         return [path for _, draw in jobs for path in draw()]
-    with TaskPool(_draw_format, list(jobs), (), workers) as pool:
-        tasks = [pool.submit(i, suffix) for i in range(len(jobs)) for suffix in _FORMATS]
+    with TaskPool(_draw, list(jobs), (), workers) as pool:
+        tasks = [pool.submit(i) for i in range(len(jobs))]
         return [path for task in tasks for path in task.result()]
 
 
-def _draw_format(jobs: list, index: int, suffix: str) -> list[Path]:
-    """One task of :func:`draw_figures`: job ``index``'s figure in one format."""
-    global _ONLY_FORMAT
-    _ONLY_FORMAT = suffix  # read by save_figure; a worker runs one task at a time
-    try:
-        jobs[index][1]()
-    finally:
-        _ONLY_FORMAT = None
-    return [Path(jobs[index][0]).with_suffix(suffix)]
+def _draw(jobs: list, index: int) -> list[Path]:
+    """One task of :func:`draw_figures`: job ``index``'s figure, both formats."""
+    return jobs[index][1]()
 
 
 def save_figure(fig, path: str | os.PathLike) -> list[Path]:
@@ -118,8 +112,6 @@ def save_figure(fig, path: str | os.PathLike) -> list[Path]:
     fig.set_layout_engine("none")
     try:
         for final in (svg, png):
-            if _ONLY_FORMAT not in (None, final.suffix):
-                continue
             buffer = io.BytesIO()
             fig.savefig(buffer, format=final.suffix[1:], dpi=DPI)
             atomic_write(final, buffer.getvalue())
@@ -436,10 +428,6 @@ def _panel_grid(n: int, rows_per_panel: int, row_height_in: float, **kw):
 # Panels to a row: three fit the report's width with readable ticks.
 _COLUMNS = 3
 
-# The formats every figure is saved in, and the one a drawing process of draw_figures renders
-# (None: both, in this process).
-_FORMATS = (".png", ".svg")
-_ONLY_FORMAT: str | None = None
 # Panel titles at the top of their axes, where no ticks or labels are: given, matplotlib need not
 # measure every tick label at each drawing to place them (the pixels are the same).
 _TITLE_Y = 1.0
