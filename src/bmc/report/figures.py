@@ -394,7 +394,8 @@ def _decade_ticks(fig) -> None:
     """Log axes spanning two decades or more: ticks at the decades only.
 
     Eight minor ticks a decade, each laid out at every drawing, were half of a log figure's
-    drawing time (Fig. 8: 2.9 -> 0.8 s); over two decades or more the decades alone read well.
+    drawing time (a six-panel Fig. 8: 1.5-2.9 -> 0.65-0.8 s over two runs); over two decades or
+    more the decades alone read well.
     """
     for ax in fig.axes:
         for axis, limits in ((ax.yaxis, ax.get_ylim()), (ax.xaxis, ax.get_xlim())):
