@@ -42,6 +42,7 @@ plugins:
 nav:
   - Home: index.md
   - Tutorial: tutorial.md
+  - Commands and layout: commands.md
   - File formats: formats.md
   - Robust composition and the band: robust.md
   - Model structures: structures.md

@@ -1,4 +1,5 @@
-"""The README's figures are the shipped sweep's: its results table is what the summary gives."""
+"""The README's and the results page's figures are the shipped sweep's: the README's table and the
+page's sentences are what the summary gives (the page's own table is rendered from it)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ from pathlib import Path
 from bmc.files.sweep import load_summary
 from bmc.report.overview import _ratio, sweep_table
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+RESULTS = ROOT / "docs" / "results.md"
 
 
 def test_the_readme_quotes_the_shipped_sweep():
@@ -16,9 +19,9 @@ def test_the_readme_quotes_the_shipped_sweep():
     assert "bmc sweep src/bmc/data/sweep_default_arm.toml" in text
 
 
-def test_the_readme_s_sentences_are_the_summary_s_numbers():
-    """Every figure the README's bullets quote, recomputed from the shipped summary."""
-    text = " ".join(README.read_text(encoding="utf-8").split())
+def test_the_results_page_s_sentences_are_the_summary_s_numbers():
+    """Every figure the results page's bullets quote, recomputed from the shipped summary."""
+    text = " ".join(RESULTS.read_text(encoding="utf-8").split())
     c = load_summary()["conditions"]
 
     def r(condition, method, key="median"):
