@@ -3,6 +3,7 @@ shipped spec and envelopes, and the paths of the test and package data."""
 
 from __future__ import annotations
 
+import importlib.metadata
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +46,18 @@ EXTRA_MOTIONS = (
     Motion.from_degrees(PRIMITIVE, (0.6, 1.3), (-50.0, 5.0), Linear(1.3), name="e"),
     Motion.from_degrees(PRIMITIVE, (1.3, 0.6), (-50.0, 5.0), Linear(0.8), name="f"),
 )
+
+
+def skip_without_robots() -> None:
+    """Skip the calling test module where the robots extra (example-robot-data) is missing."""
+    import pytest
+
+    try:
+        importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        pytest.skip(
+            "example-robot-data (the robots extra) is not installed", allow_module_level=True
+        )
 
 
 def relative_error(composed: np.ndarray, exact: np.ndarray, trim: int = 1) -> float:

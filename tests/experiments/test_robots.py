@@ -5,7 +5,6 @@ MuJoCo from their URDFs. Short runs only: a few trials per motion, one target; t
 from __future__ import annotations
 
 import contextlib
-import importlib.metadata
 import io
 import json
 
@@ -13,18 +12,15 @@ import numpy as np
 import pytest
 
 from bmc.cli import main
-
-pytest.importorskip("mujoco")
-pytest.importorskip("pinocchio")
-try:
-    importlib.metadata.distribution("example-robot-data")
-except importlib.metadata.PackageNotFoundError:
-    pytest.skip("example-robot-data (the robots extra) is not installed", allow_module_level=True)
-
 from bmc.experiments.arm import arm_targets, robot_files, run_arm
 from bmc.files.envelope import load_envelope
 from bmc.files.spec import load_spec
 from bmc.structure.model import load_model
+from helpers import skip_without_robots
+
+pytest.importorskip("mujoco")
+pytest.importorskip("pinocchio")
+skip_without_robots()
 
 
 @pytest.mark.parametrize(("robot", "joints", "motions"), [("ur5", 6, 17), ("panda", 7, 18)])

@@ -11,6 +11,7 @@ import pytest
 from bmc.errors import BmcError
 from bmc.files import robots
 from bmc.files.robots import ROBOTS, robot_urdf, write_arm_urdf
+from helpers import skip_without_robots
 
 
 def test_missing_extra_names_it(monkeypatch):
@@ -30,10 +31,7 @@ def test_unknown_robot():
 
 # The rest needs the extra installed.
 pin = pytest.importorskip("pinocchio")
-try:
-    importlib.metadata.distribution("example-robot-data")
-except importlib.metadata.PackageNotFoundError:
-    pytest.skip("example-robot-data (the robots extra) is not installed", allow_module_level=True)
+skip_without_robots()
 
 
 @pytest.mark.parametrize(("name", "joints", "arm_joints"), [("ur5", 6, 6), ("panda", 9, 7)])

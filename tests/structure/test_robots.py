@@ -8,7 +8,6 @@ MuJoCo's inverse dynamics of each compiled arm-only URDF equal Pinocchio's RNEA.
 
 from __future__ import annotations
 
-import importlib.metadata
 import shutil
 
 import numpy as np
@@ -24,13 +23,10 @@ from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.structure import ModelStructure
-from helpers import relative_error
+from helpers import relative_error, skip_without_robots
 
 pin = pytest.importorskip("pinocchio")
-try:
-    importlib.metadata.distribution("example-robot-data")
-except importlib.metadata.PackageNotFoundError:
-    pytest.skip("example-robot-data (the robots extra) is not installed", allow_module_level=True)
+skip_without_robots()
 
 from bmc.files.robots import write_arm_urdf  # noqa: E402
 
