@@ -180,7 +180,29 @@ class InertiaGuess:
         s2 = np.sin(q[:, 1])
         v1, v2 = qd[:, 0], qd[:, 1]
         gyro = np.column_stack((-self.a * s2 * (2.0 * v1 * v2 + v2**2), self.a * s2 * v1**2))
-        return np.einsum("nij,nj->ni", self.mass_matrix(q), qdd) + gyro
+        return self.mass_product(q, qdd) + gyro
+
+    def mass_product(self, q, x) -> np.ndarray:
+        """``H(q) x`` at each sample, without forming ``H`` (the learning law's every trial).
+
+        Parameters
+        ----------
+        q : array_like, shape (N, 2)
+            Joint angles, rad.
+        x : array_like, shape (N, 2)
+            What ``H`` multiplies (an acceleration, rad/s²).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 2)
+            N·m for an acceleration.
+        """
+        c2 = np.cos(np.asarray(q, dtype=float)[:, 1])
+        x = np.asarray(x, dtype=float)
+        # The entries of mass_matrix, summed in einsum's order: the same values to the bit.
+        h11 = self.a11 + 2.0 * self.a * c2
+        h12 = self.a22 + self.a * c2
+        return np.column_stack((h11 * x[:, 0] + h12 * x[:, 1], h12 * x[:, 0] + self.a22 * x[:, 1]))
 
     @property
     def n_joints(self) -> int:
@@ -257,6 +279,23 @@ class ModelInertiaGuess:
         q.setflags(write=False)
         self._memo.update(q=q, h=h)
         return h
+
+    def mass_product(self, q, x) -> np.ndarray:
+        """``H(q) x`` at each sample, ``H`` from :meth:`mass_matrix` (kept for the reference).
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n_joints)
+            Joint angles, rad.
+        x : array_like, shape (N, n_joints)
+            What ``H`` multiplies (an acceleration, rad/s²).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n_joints)
+            N·m for an acceleration.
+        """
+        return np.einsum("nij,nj->ni", self.mass_matrix(q), np.asarray(x, dtype=float))
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """The model's rigid-body inverse dynamics with its nominal inertias (Pinocchio's RNEA).
@@ -488,8 +527,7 @@ class InverseModelLaw(_Law):
         dqdd = np.gradient(
             self.q_filter.apply(qd - reference.qd, reference.dt), reference.dt, axis=0
         )
-        h = self.guess.mass_matrix(reference.q)
-        inertial = self.guess_scale * np.einsum("nij,nj->ni", h, dqdd)
+        inertial = self.guess_scale * self.guess.mass_product(reference.q, dqdd)
         return inertial - self.controller.feedback(q, qd, reference.q, reference.qd)
 
 
