@@ -58,7 +58,9 @@ import numpy as np
 
 from bmc.errors import BmcError, OutsideClassError
 from bmc.motion.motion import Motion
+from bmc.numerics.interp import stencil
 from bmc.structure.base import Structure
+from bmc.structure.chain import Chain, contracted_torque
 from bmc.structure.friction import FrictionDictionary, check_friction
 from bmc.validation import set_fields
 
@@ -90,6 +92,14 @@ _BLOCKS = ("inertia", "coriolis", "gravity")
 # Largest residual of a dependent column against its base columns, relative to the block's
 # largest singular value: above it the rank decision and the QR disagree.
 _DEPENDENCY_RTOL = 1e-7
+
+# Samples per pass of :meth:`ModelStructure.fused_eq27`: its arrays take ~8 kB a sample for
+# seven joints, so a pass stays near 30 MB (a 3 s target at 1 kHz is one pass).
+_FUSED_CHUNK = 1 << 12
+
+# The configuration at which a joint's transform is compared with its chain's (any angle off
+# the axes and away from zero would do: a wrong axis or sign shows there).
+_CHECK_ANGLE = 0.7
 
 
 def _pinocchio():
@@ -282,7 +292,60 @@ class ModelStructure(Structure):
         set_fields(self, _pin=pin)
         set_fields(self, _free=(free, free.createData()))
         set_fields(self, _heavy=None if heavy is None else (heavy, heavy.createData()))
+        set_fields(self, _chain=self._kinematic_chain())
         self._derive()
+
+    def _kinematic_chain(self) -> Chain | None:
+        """The model's kinematics for :func:`~bmc.structure.chain.contracted_torque`, or
+        ``None`` when a joint is neither a rotation about nor a translation along one axis
+        (a helical joint, say): :meth:`fused_eq27` then declines and eq. (27) uses the
+        regressor."""
+        pin, model = self._pin, self.model
+        data = model.createData()
+        q = np.full(model.nv, _CHECK_ANGLE)
+        pin.forwardKinematics(model, data, self._configuration(q))
+        parent, rotation, translation, axis, revolute = [], [], [], [], []
+        for k in range(1, model.njoints):
+            if model.joints[k].idx_v != k - 1:  # pragma: no cover - Pinocchio orders them so
+                return None
+            subspace = np.asarray(data.joints[k].S, dtype=float).reshape(6)
+            lin, ang = subspace[:3], subspace[3:]
+            turns = bool(np.linalg.norm(ang) > 0.0)
+            u = ang if turns else lin
+            if (turns and np.linalg.norm(lin) > 0.0) or abs(np.linalg.norm(u) - 1.0) > 1e-12:
+                return None
+            placement = model.jointPlacements[k]
+            parent.append(model.parents[k] - 1)
+            rotation.append(np.array(placement.rotation))
+            translation.append(np.array(placement.translation))
+            axis.append(u.copy())
+            revolute.append(turns)
+        chain = Chain(
+            np.array(parent),
+            np.array(rotation),
+            np.array(translation),
+            np.array(axis),
+            np.array(revolute),
+            np.array(model.gravity.linear, dtype=float),
+        )
+        # The chain's joint transforms must be Pinocchio's (liMi) at the check configuration.
+        for k in range(1, model.njoints):
+            i = k - 1
+            if revolute[i]:
+                c, s = np.cos(_CHECK_ANGLE), np.sin(_CHECK_ANGLE)
+                cross = np.array([[0.0, -axis[i][2], axis[i][1]], [axis[i][2], 0.0, -axis[i][0]],
+                                  [-axis[i][1], axis[i][0], 0.0]])  # fmt: skip
+                joint = c * np.eye(3) + s * cross + (1.0 - c) * np.outer(axis[i], axis[i])
+                expected = (rotation[i] @ joint, translation[i])
+            else:
+                expected = (rotation[i], translation[i] + _CHECK_ANGLE * rotation[i] @ axis[i])
+            actual = data.liMi[k]
+            if not (
+                np.allclose(actual.rotation, expected[0], rtol=0.0, atol=1e-12)
+                and np.allclose(actual.translation, expected[1], rtol=0.0, atol=1e-12)
+            ):
+                return None
+        return chain
 
     # -- derivation ---------------------------------------------------------------------------
 
@@ -490,6 +553,88 @@ class ModelStructure(Structure):
         # Eq. (21)'s analogue: −alpha³ beta Y_M[s] against ∫ theta eta_ddot = theta eta_dot.
         out[:, :, nu : nu + rm] = (-(alpha**3) * beta)[:, None, None] * inertia
         return out
+
+    def fused_eq27(
+        self, motion: Motion, real: np.ndarray, *, grid_t: np.ndarray, series, condition
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Eq. (27) without the regressor: one inverse-dynamics pass applies it to the series.
+
+        Eq. (27)'s ``[N_x1 | N_x2] [p; ∫p]`` is, by the module note's blocks,
+        ``Y_M[s] x_M + Y_C[s, s] x_C + Y_g x_g`` plus the rotor and friction columns, with the
+        parameter vectors ``x_M = alpha² p_M − alpha³ beta ∫p_M``, ``x_C = alpha² p_C`` and
+        ``x_g = p_g`` (the kept entries in their columns, zeros for the dependent ones).
+        :func:`~bmc.structure.chain.contracted_torque` computes the three products in one
+        Newton–Euler pass over all samples; the ``(M, n_joints, 2 n_unknowns)`` array of
+        :meth:`stacked_regressors` is never made. See :meth:`Structure.fused_eq27`.
+
+        Parameters
+        ----------
+        motion : Motion
+            The target, checked to be of the class.
+        real : numpy.ndarray, shape (M,)
+            Its real-time grid, s, increasing, on ``[0, r(T)]``.
+        grid_t : numpy.ndarray, shape (K,)
+            The p-table's uniform primitive-time grid, s.
+        series : numpy.ndarray, shape (K, 2 n_unknowns)
+            ``[p, ∫p]`` on the grid.
+        condition : numpy.ndarray, shape (K,)
+            ``cond B`` on the grid.
+
+        Returns
+        -------
+        (primitive_time, tau, condition) or None
+            Shapes (M,), (M, n_joints), (M,); ``None`` for a model with a joint the pass does
+            not cover (:meth:`_kinematic_chain`).
+        """
+        if self._chain is None:
+            return None
+        prim = motion.primitive_time(real)
+        tau = np.empty((prim.size, self.n_joints))
+        cond = np.empty(prim.size)
+        for k in range(0, prim.size, _FUSED_CHUNK):
+            part = slice(k, k + _FUSED_CHUNK)
+            at = stencil(grid_t, prim[part])
+            tau[part] = self._eq27_rows(motion, prim[part], at(series))
+            cond[part] = at(condition)
+        return prim, tau, cond
+
+    def _eq27_rows(self, motion: Motion, t: np.ndarray, row: np.ndarray) -> np.ndarray:
+        """Eq. (27) at primitive times ``t`` (N,) for the series ``row`` (N, 2 n_unknowns)
+        interpolated there: the columns of :meth:`stacked_regressors`, applied."""
+        eta = motion.primitive.derivatives(t)[0]
+        alpha, beta = motion.time_scale.alpha_beta(t)
+        s = motion.scales
+        q = np.outer(eta, s) + motion.start
+        bm, bc, bg = self._blocks
+        n, nu, size = self.n_joints, self.n_unknowns, t.size
+        bodies = self.model.njoints - 1
+        cols = 10 * bodies
+        rm, rc, rg = bm.keep.size, bc.keep.size, bg.keep.size
+        p, integral = row[:, :nu], row[:, nu:]
+        # The parameter vectors, samples last (contracted_torque's layout).
+        a2 = alpha**2
+        x_m = np.zeros((cols + (n if self.rotor_inertia else 0), size))
+        x_m[bm.keep] = a2 * p[:, :rm].T - ((alpha**3) * beta) * integral[:, :rm].T
+        x_c = np.zeros((cols, size))
+        x_c[bc.keep] = a2 * p[:, rm : rm + rc].T
+        x_g = None
+        if self._heavy is not None:
+            x_g = np.zeros((cols, size))
+            x_g[bg.keep] = p[:, rm + rc : rm + rc + rg].T
+            x_g = x_g.reshape(bodies, 10, size)
+        shape = (bodies, 10, size)
+        tau = contracted_torque(
+            self._chain, q, s, x_m[:cols].reshape(shape), x_c.reshape(shape), x_g
+        )
+        if self.rotor_inertia:
+            tau += s * x_m[cols:].T
+        col = rm + rc + rg
+        if self.viscous:
+            tau += np.outer(alpha, s) * p[:, col : col + n]
+            col += n
+        if self.coulomb:
+            tau += np.sign(np.outer(alpha, s)) * p[:, col : col + n]
+        return tau
 
     def shapes(self, primitive, t: np.ndarray) -> np.ndarray:
         """Each entry's profile: eta_ddot, eta_dot², 1 (gravity), eta_dot, sgn eta_dot (eq. 22).
