@@ -8,7 +8,10 @@ MuJoCo's inverse dynamics of each compiled arm-only URDF equal Pinocchio's RNEA.
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -23,7 +26,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.structure import ModelStructure
-from helpers import relative_error, skip_without_robots
+from helpers import SRC, relative_error, skip_without_robots
 
 pin = pytest.importorskip("pinocchio")
 skip_without_robots()
@@ -108,6 +111,41 @@ def test_compose_exact_from_basis_and_saved_table(robot_files, capsys):
     # The saved table is the computed one, array for array: the same torque to the last digit.
     np.testing.assert_array_equal(saved, cold)
     np.testing.assert_array_equal(_torque(root / "checked.csv", n), cold)
+
+
+def test_compose_from_table_interpreted_equals_compiled(robot_files):
+    """bmc compose at 1 kHz runs its kernels interpreted (no numba) in a process of its own:
+    the torque from the saved table is the compiled run's (the Newton-Euler pass is numpy in
+    both; the time scale's inverse and the stencil differ in form only)."""
+    root, n, exact = robot_files
+    table = root / "T.npz"
+    if not table.is_file():
+        assert main(["table", "--basis", str(root / "basis.toml"), "--out", str(table),
+                     "--solver", "plain"]) == 0  # fmt: skip
+    code = (
+        "import sys\nfrom bmc.cli import main\nstatus = main(sys.argv[1:])\n"
+        "print('numba loaded:', 'numba' in sys.modules)\nsys.exit(status)\n"
+    )
+    runs = {}
+    for mode, env in (("interpreted", {}), ("compiled", {"NUMBA_DISABLE_JIT": "0"})):
+        out = root / f"{mode}.csv"
+        argv = ["compose", "--table", str(table), "--target", str(root / "target.toml"),
+                "--out", str(out)]  # fmt: skip
+        done = subprocess.run(
+            [sys.executable, "-c", code, *argv],
+            capture_output=True,
+            text=True,
+            env={**os.environ, **env, "PYTHONPATH": str(SRC)},
+            check=True,
+        )
+        runs[mode] = (done.stdout, _torque(out, n))
+    assert "numba loaded: False" in runs["interpreted"][0]
+    assert "numba loaded: True" in runs["compiled"][0]
+    interpreted, compiled = runs["interpreted"][1], runs["compiled"][1]
+    # Primitive times agree to Newton's tolerance (~1e-14 s) and eq. (27) is summed in another
+    # order: rounding times cond B (~1e4), measured below 1e-13 of peak; a wrong column is ~1e-2.
+    assert np.abs(interpreted - compiled).max() <= 1e-11 * np.abs(compiled).max()
+    assert relative_error(interpreted, exact) < EXACT
 
 
 def test_saved_table_refuses_what_changed(robot_files, tmp_path, capsys):

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bmc.errors import BmcError
-from bmc.numerics.compiled import frozen, njit
+from bmc.numerics.compiled import INTERPRETED, frozen, njit
 from bmc.validation import check_derivatives, set_fields
 
 __all__ = ["CallablePrimitive", "Primitive", "Quintic", "quintic_at"]
@@ -125,7 +125,10 @@ class Quintic(Primitive):
             rad, rad/s, rad/s².
         """
         t = np.asarray(t, dtype=float)
-        eta, eta_dot, eta_ddot = _quintic(self.amplitude, self.duration, frozen(t.ravel()))
+        flat = frozen(t.ravel())
+        # quintic_at is arithmetic alone: interpreted, numpy runs it over the whole array.
+        kernel = quintic_at if INTERPRETED else _quintic
+        eta, eta_dot, eta_ddot = kernel(self.amplitude, self.duration, flat)
         # [()] gives scalars for a scalar t, as numpy's arithmetic did, and the arrays otherwise.
         shape = t.shape
         return eta.reshape(shape)[()], eta_dot.reshape(shape)[()], eta_ddot.reshape(shape)[()]

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bmc.errors import BmcError
-from bmc.numerics.compiled import njit
+from bmc.numerics.compiled import INTERPRETED, njit
 from bmc.numerics.interp import linear
 from bmc.numerics.poly import NEWTON_ERROR, horner, horner_at
 from bmc.validation import check_derivatives, finite_array, number, set_fields
@@ -138,19 +138,36 @@ def snapped(real, t, end, duration):  # pragma: no cover - compiled
     -------
     float
     """
-    # Real times at the ends to rounding are the ends: there the motion is at rest.
-    snap = 1e-12 * max(end, 1.0)
-    if real <= snap:
+    low, high = _snap_limits(end)
+    if real <= low:
         return 0.0
-    if real >= end - snap:
+    if real >= high:
         return duration
     return min(max(t, 0.0), duration)
+
+
+@njit(cache=True)
+def _snap_limits(end):  # pragma: no cover - compiled
+    """Real times at or below the first, at or above the second, are the ends ``0``, ``r(T)``
+    to rounding: there the motion is at rest."""
+    snap = 1e-12 * max(end, 1.0)
+    return snap, end - snap
 
 
 @njit(cache=True)
 def _snap_to_ends(real, t, end, duration):  # pragma: no cover - compiled
     for i in range(real.size):
         t[i] = snapped(real[i], t[i], end, duration)
+
+
+def _snap_to_ends_by_arrays(real, t, end, duration):
+    """:func:`_snap_to_ends` by whole arrays: what runs interpreted."""
+    low, high = _snap_limits(end)
+    t[:] = np.where(real <= low, 0.0, np.where(real >= high, duration, np.clip(t, 0.0, duration)))
+
+
+if INTERPRETED:
+    _snap_to_ends = _snap_to_ends_by_arrays  # snapped(), numpy looping over times
 
 
 #: The message when the inverse of ``r(t)`` fails to converge.
@@ -282,7 +299,9 @@ class TimeScale:
         """
         real = np.ascontiguousarray(real, dtype=float)
         coefficients = self.polynomial_coefficients
-        if coefficients is not None:
+        # Interpreted, Newton's method over whole arrays (below) beats the kernel's loop over
+        # the times, ~10 µs a time as plain Python; a linear r is inverted exactly either way.
+        if coefficients is not None and (not INTERPRETED or coefficients.size == 2):
             _check_range(real, self.end_time(duration))
             t, converged = invert_polynomial(coefficients, real, float(duration))
             if not converged:

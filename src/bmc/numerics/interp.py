@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from bmc.errors import BmcError
-from bmc.numerics.compiled import frozen, njit
+from bmc.numerics.compiled import INTERPRETED, frozen, njit
 
 __all__ = ["Stencil", "linear", "mid_period", "stencil", "uniform_stencil_at"]
 
@@ -48,6 +48,19 @@ def _intervals(x, xq):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
+def _lagrange(x0, x1, x2, x3, q):  # pragma: no cover - compiled
+    """Cubic Lagrange weights at ``q`` of the samples ``x0 … x3``: arithmetic alone, so floats
+    or arrays of queries alike (the one copy of the formula)."""
+    d0, d1, d2, d3 = q - x0, q - x1, q - x2, q - x3
+    return (
+        d1 * d2 * d3 / ((x0 - x1) * (x0 - x2) * (x0 - x3)),
+        d0 * d2 * d3 / ((x1 - x0) * (x1 - x2) * (x1 - x3)),
+        d0 * d1 * d3 / ((x2 - x0) * (x2 - x1) * (x2 - x3)),
+        d0 * d1 * d2 / ((x3 - x0) * (x3 - x1) * (x3 - x2)),
+    )
+
+
+@njit(cache=True, error_model="numpy")
 def _locate(x, xq):  # pragma: no cover - compiled
     k = x.size
     m = xq.size
@@ -60,14 +73,9 @@ def _locate(x, xq):  # pragma: no cover - compiled
     # Lagrange weights, one division each: a branch-free pass over the queries that vectorises.
     for i in range(m):
         c = first[i]
-        q = xq[i]
-        x0, x1, x2, x3 = x[c], x[c + 1], x[c + 2], x[c + 3]
-        d0, d1, d2, d3 = q - x0, q - x1, q - x2, q - x3
-        weight[i, 0] = d1 * d2 * d3 / ((x0 - x1) * (x0 - x2) * (x0 - x3))
-        weight[i, 1] = d0 * d2 * d3 / ((x1 - x0) * (x1 - x2) * (x1 - x3))
-        weight[i, 2] = d0 * d1 * d3 / ((x2 - x0) * (x2 - x1) * (x2 - x3))
-        weight[i, 3] = d0 * d1 * d2 / ((x3 - x0) * (x3 - x1) * (x3 - x2))
+        w = _lagrange(x[c], x[c + 1], x[c + 2], x[c + 3], xq[i])
         for a in range(4):
+            weight[i, a] = w[a]
             index[i, a] = c + a
     # A query at (or beyond) an end sample takes that sample: the value at rest.
     for i in range(m):
@@ -78,6 +86,26 @@ def _locate(x, xq):  # pragma: no cover - compiled
                 index[i, a] = node
                 weight[i, a] = 0.25
     return index, weight
+
+
+def _locate_by_arrays(x, xq):
+    """:func:`_locate` by whole-array steps: what runs interpreted, where its loops over the
+    queries as plain Python cost ~3 µs a query. The same intervals (``searchsorted`` finds the
+    last sample at or below each query, as the forward walk does), weights and end rule."""
+    k = x.size
+    interval = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, k - 2)
+    first = np.clip(interval, 2, k - 4) - 1
+    index = first[:, None] + np.arange(4)
+    weight = np.stack(_lagrange(*(x[index[:, a]] for a in range(4)), xq), axis=1)
+    below, above = xq <= x[0], xq >= x[k - 1]
+    ends = below | above
+    index[ends] = np.where(below[ends], 0, k - 1)[:, None]
+    weight[ends] = 0.25
+    return index, weight
+
+
+if INTERPRETED:
+    _locate = _locate_by_arrays  # the same stencil, numpy looping over the queries
 
 
 @njit(cache=True)
@@ -159,6 +187,14 @@ class Stencil:
         numpy.ndarray, shape (M,) or (M, n)
         """
         y = np.asarray(y, dtype=float)
+        if INTERPRETED:
+            # The kernel's loops as plain Python take a second for 3,000 queries of 200
+            # columns; four gathers of rows do the same sums in milliseconds.
+            shape = (-1,) + (1,) * (y.ndim - 1)
+            out = self.weight[:, 0].reshape(shape) * y[self.index[:, 0]]
+            for a in range(1, 4):
+                out += self.weight[:, a].reshape(shape) * y[self.index[:, a]]
+            return out
         if y.ndim == 1:
             return _apply(self.index, self.weight, frozen(y[:, None]))[:, 0]
         return _apply(self.index, self.weight, frozen(np.ascontiguousarray(y)))
@@ -268,3 +304,10 @@ def mid_period(q, qd, qdd, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarra
         np.vstack((qd_mid, qd[-1:])),
         np.vstack((qdd_mid, qdd[-1:])),
     )
+
+
+if INTERPRETED:
+
+    def linear(xp, fp, xq):  # interpreted: numpy's own loop, the same formula
+        """:func:`numpy.interp` (the compiled kernel's formula), for queries in any order."""
+        return np.interp(xq, xp, fp)

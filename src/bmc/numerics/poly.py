@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bmc.numerics.compiled import njit
+from bmc.numerics.compiled import INTERPRETED, njit
 
 __all__ = ["NEWTON_ERROR", "horner", "horner_at", "horner_into"]
 
@@ -83,3 +83,17 @@ def horner(coefficients, x):  # pragma: no cover - compiled
     value, first, second = np.empty_like(x), np.empty_like(x), np.empty_like(x)
     horner_into(coefficients, x, value, first, second)
     return value, first, second
+
+
+def _horner_by_arrays(coefficients, x):
+    """:func:`horner` one whole-array :func:`_step` per coefficient: what runs interpreted,
+    where the loop over points as plain Python costs ~1 µs a point."""
+    x = np.asarray(x, dtype=float)
+    value, first, second = np.zeros_like(x), np.zeros_like(x), np.zeros_like(x)
+    for c in np.asarray(coefficients, dtype=float)[::-1]:
+        value, first, second = _step(c, x, value, first, second)
+    return value, first, second
+
+
+if INTERPRETED:
+    horner = _horner_by_arrays  # the same steps, numpy looping over the points
