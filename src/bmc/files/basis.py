@@ -30,7 +30,7 @@ from bmc.structure import (
     TimeScaleOnly,
 )
 
-__all__ = ["basis_files", "file_reference", "load_basis", "save_basis"]
+__all__ = ["basis_files", "file_reference", "listed_files", "load_basis", "save_basis"]
 
 
 def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
@@ -155,7 +155,24 @@ def basis_files(path: str | os.PathLike) -> tuple[Path, ...]:
     tuple of pathlib.Path
     """
     path = Path(path)
-    motions = _load_toml(path).get("motion", [])
+    return listed_files(path, _load_toml(path))
+
+
+def listed_files(path: Path, doc: dict) -> tuple[Path, ...]:
+    """:func:`basis_files` of a manifest already parsed.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The manifest.
+    doc : dict
+        Its parsed TOML.
+
+    Returns
+    -------
+    tuple of pathlib.Path
+    """
+    motions = doc.get("motion", [])
     data = [m.get("data") for m in motions if isinstance(m, dict)]
     return (path, *(path.parent / d for d in data if isinstance(d, str)))
 

@@ -363,11 +363,12 @@ def basis_digest(manifest: str | os.PathLike) -> str:
     BmcError
         If a file cannot be read.
     """
-    from bmc.files.basis import basis_files
+    from bmc.files.basis import listed_files
 
     digest = hashlib.sha256()
-    files = list(basis_files(manifest))
-    structure = _load_toml(Path(manifest)).get("structure", {})
+    doc = _load_toml(Path(manifest))  # once: the motions' files and the model's
+    files = list(listed_files(Path(manifest), doc))
+    structure = doc.get("structure", {})
     if isinstance(structure, dict) and isinstance(structure.get("model"), str):
         files.append(Path(manifest).parent / structure["model"])
     for path in files:
