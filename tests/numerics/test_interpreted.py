@@ -72,3 +72,14 @@ def test_interpreted_inverse_of_a_polynomial_time_scale(monkeypatch):
     # Both stop once Newton's next step is below 2e-14 s (NEWTON_ERROR); the ends are exact.
     np.testing.assert_allclose(interpreted, compiled, rtol=0, atol=1e-13)
     assert interpreted[0] == 0.0 and interpreted[-1] == 2.0
+
+
+def test_stencil_applied_by_arrays_is_the_kernel(monkeypatch):
+    rng = np.random.default_rng(2)
+    x = np.linspace(0.0, 2.0, 201)
+    at = interp.stencil(x, np.sort(rng.uniform(0.0, 2.0, 301)))
+    y = rng.normal(size=(201, 7))
+    compiled = at(y), at(y[:, 0])
+    monkeypatch.setattr(interp, "INTERPRETED", True)
+    for got, expected in zip((at(y), at(y[:, 0])), compiled, strict=True):
+        np.testing.assert_array_equal(got, expected)

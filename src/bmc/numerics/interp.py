@@ -189,11 +189,14 @@ class Stencil:
         y = np.asarray(y, dtype=float)
         if INTERPRETED:
             # The kernel's loops as plain Python take a second for 3,000 queries of 200
-            # columns; four gathers of rows do the same sums in milliseconds.
-            shape = (-1,) + (1,) * (y.ndim - 1)
-            out = self.weight[:, 0].reshape(shape) * y[self.index[:, 0]]
+            # columns; one gather and one contraction do the same sums (in the same order: the
+            # same doubles) in milliseconds.
+            gathered, weight = y[self.index], self.weight
+            if y.ndim > 1:
+                return np.einsum("sa,sac->sc", weight, gathered)
+            out = weight[:, 0] * gathered[:, 0]  # einsum would sum a contiguous axis pairwise
             for a in range(1, 4):
-                out += self.weight[:, a].reshape(shape) * y[self.index[:, a]]
+                out += weight[:, a] * gathered[:, a]
             return out
         if y.ndim == 1:
             return _apply(self.index, self.weight, frozen(y[:, None]))[:, 0]
