@@ -24,9 +24,10 @@ import numpy as np
 
 __all__ = ["Chain", "contracted_torque"]
 
-# Slots of the stacked motions of the pass: the inertia block's acceleration, the gravity block's
-# acceleration, the Coriolis block's velocity and its acceleration.
-_ACC_M, _ACC_G, _VEL_C, _ACC_C = range(4)
+# Slots of the stacked motions of the pass: the inertia block's acceleration, the Coriolis
+# block's velocity and its acceleration. The gravity block's acceleration is apart: it is linear
+# alone in every frame (the base's, against gravity, carried by rotations only).
+_ACC_M, _VEL_C, _ACC_C = range(3)
 
 
 @dataclass(frozen=True)
@@ -135,11 +136,11 @@ def contracted_torque(
     """
     size, n = q.shape
     c, s = np.cos(q.T), np.sin(q.T)
-    # Each joint's motions in its own frame, the four slots stacked: (3, 4, N) linear, angular.
-    lin, ang, shift = [], [], []
-    base_lin = np.zeros((3, 4, size))
-    base_lin[:, _ACC_G] = -chain.gravity[:, None]  # the base accelerates against gravity
-    base_ang = np.zeros((3, 4, size))
+    # Each joint's motions in its own frame, the three slots stacked: (3, 3, N) linear and
+    # angular; the gravity block's linear acceleration (3, N).
+    lin, ang, fall, shift = [], [], [], []
+    base_lin, base_ang = np.zeros((3, 3, size)), np.zeros((3, 3, size))
+    base_fall = np.repeat(-chain.gravity[:, None], size, axis=1)  # the base against gravity
     for i in range(n):
         u, scale = chain.axis[i], scales[i]
         rotation, translation = chain.rotation[i], chain.translation[i]
@@ -149,12 +150,17 @@ def contracted_torque(
             p = (translation[:, None] + np.outer(rotation @ u, q[:, i]))[:, None, :]
         shift.append(p)
         parent = chain.parent[i]
-        plin, pang = (base_lin, base_ang) if parent < 0 else (lin[parent], ang[parent])
+        if parent < 0:
+            plin, pang, pfall = base_lin, base_ang, base_fall
+        else:
+            plin, pang, pfall = lin[parent], ang[parent], fall[parent]
         # Parent to child: angular R^T w, linear R^T (v + w × p), with R = R_placement R_joint.
         wi = np.tensordot(rotation.T, pang, 1)
         vi = np.tensordot(rotation.T, plin + _cross(pang, p), 1)
+        gi = rotation.T @ pfall
         if chain.revolute[i]:
             wi, vi = _turn(wi, u, c[i], -s[i]), _turn(vi, u, c[i], -s[i])
+            gi = _turn(gi, u, c[i], -s[i])
         # The joint's own motion: qdd = s (inertia), qd = s (Coriolis velocity) and the
         # velocity product v × (S s) in the Coriolis acceleration.
         su = (scale * u)[:, None]
@@ -169,19 +175,23 @@ def contracted_torque(
             vi[:, _VEL_C] += su
         lin.append(vi)
         ang.append(wi)
-    zero = np.zeros_like(inertia[0]) if gravity is None else None
+        fall.append(gi)
     force, moment = [], []
     for i in range(n):
-        # The slots' parameters; then I a for the accelerations, v ×* (I v) for the velocity.
-        g = zero if gravity is None else gravity[i]
-        theta = np.stack((inertia[i], g, coriolis[i], coriolis[i]), axis=1)  # (10, 4, N)
-        flin, fang = _inertia_times(theta, lin[i], ang[i])
+        # I a for the accelerations, v ×* (I v) for the Coriolis block's velocity: its two
+        # slots (velocity, acceleration) share its parameters.
+        f, mo = _inertia_times(inertia[i], lin[i][:, _ACC_M], ang[i][:, _ACC_M])
+        flin, fang = _inertia_times(coriolis[i][:, None], lin[i][:, _VEL_C:], ang[i][:, _VEL_C:])
         vl, vw = lin[i][:, _VEL_C], ang[i][:, _VEL_C]
-        pl, pa = flin[:, _VEL_C], fang[:, _VEL_C]
-        force.append(flin[:, _ACC_M] + flin[:, _ACC_G] + flin[:, _ACC_C] + _cross(vw, pl))
-        moment.append(
-            fang[:, _ACC_M] + fang[:, _ACC_G] + fang[:, _ACC_C] + _cross(vw, pa) + _cross(vl, pl)
-        )
+        pl, pa = flin[:, 0], fang[:, 0]
+        f += flin[:, 1] + _cross(vw, pl)
+        mo += fang[:, 1] + _cross(vw, pa) + _cross(vl, pl)
+        if gravity is not None:
+            # A linear acceleration alone: (m a, h × a).
+            f += gravity[i, 0] * fall[i]
+            mo += _cross(gravity[i, 1:4], fall[i])
+        force.append(f)
+        moment.append(mo)
     tau = np.empty((size, n))
     for i in range(n - 1, -1, -1):
         u = chain.axis[i]

@@ -589,18 +589,22 @@ class ModelStructure(Structure):
         if self._chain is None:
             return None
         prim = motion.primitive_time(real)
+        # ∫p acts through the inertia block alone (N_x2's other columns are 0): the series'
+        # first n_unknowns + (inertia entries) columns are all eq. (27) reads.
+        used = self.n_unknowns + self._blocks[0].keep.size
         tau = np.empty((prim.size, self.n_joints))
         cond = np.empty(prim.size)
         for k in range(0, prim.size, _FUSED_CHUNK):
             part = slice(k, k + _FUSED_CHUNK)
             at = stencil(grid_t, prim[part])
-            tau[part] = self._eq27_rows(motion, prim[part], at(series))
+            tau[part] = self._eq27_rows(motion, prim[part], at(series[:, :used]))
             cond[part] = at(condition)
         return prim, tau, cond
 
     def _eq27_rows(self, motion: Motion, t: np.ndarray, row: np.ndarray) -> np.ndarray:
-        """Eq. (27) at primitive times ``t`` (N,) for the series ``row`` (N, 2 n_unknowns)
-        interpolated there: the columns of :meth:`stacked_regressors`, applied."""
+        """Eq. (27) at primitive times ``t`` (N,) for the series ``row`` interpolated there
+        (N, n_unknowns + inertia entries: ``p``, then ``∫p`` of the inertia block): the columns of
+        :meth:`stacked_regressors`, applied."""
         eta = motion.primitive.derivatives(t)[0]
         alpha, beta = motion.time_scale.alpha_beta(t)
         s = motion.scales
