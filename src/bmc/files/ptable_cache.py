@@ -450,7 +450,8 @@ def load_table(
     """Read a table :func:`save_table` wrote, checking that it still belongs to its basis.
 
     Only the fields composing needs are read (``numpy.load``, ``allow_pickle=False``): the
-    error model, the largest part, only with ``errors``.
+    error model, the largest part, only with ``errors``; not the key or the robust solve's
+    cross-validation record.
 
     Parameters
     ----------
@@ -491,7 +492,10 @@ def load_table(
         try:
             if not needed <= names or str(data["format"]) != _SAVED_FORMAT:
                 raise ValueError
-            fields = {n: data[n] for n in names if errors or n not in _ERROR_FIELDS}
+            # Each field read costs ~0.2 ms (a zip member and its header): the key and the
+            # cross-validation's record are not needed to compose.
+            unread = {"key", *_ROBUST_FIELDS, *(() if errors else _ERROR_FIELDS)}
+            fields = {n: data[n] for n in names - unread}
         except (ValueError, KeyError, zipfile.BadZipFile, OSError):
             raise BmcError(
                 f"{where}: not a table bmc table wrote (format {_SAVED_FORMAT})"
