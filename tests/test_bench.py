@@ -15,6 +15,7 @@ from bmc.errors import BmcError
 from bmc.experiments.exact import random_targets
 from bmc.motion.paper import PRIMITIVE
 from bmc.plants.c_reference import c_compiler
+from bmc.plants.conditions import ROBOT_NAMES
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +36,7 @@ def test_every_documented_figure_is_reported(figures):
         importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
         documented -= {"ur5_trial_ms", "panda_trial_ms"}
+        documented -= {f"{r}_table_{k}" for r in ROBOT_NAMES for k in bench._TABLE_KEYS}
     assert documented == set(figures)
 
 
@@ -52,6 +54,19 @@ def test_einsum_reference_is_beside_composition(figures):
     batch = random_targets(np.random.default_rng(0), PRIMITIVE, 200)
     samples = int(np.mean([round(m.duration * 1000) + 1 for m in batch]))
     assert figures["compose_samples_per_target"] == samples == 2797
+
+
+def test_robot_tables_time_a_composition_of_the_exact_torque(figures):
+    """The real arms' composition from a saved table: what was timed is the target's torque."""
+    for robot in ROBOT_NAMES:
+        if f"{robot}_table_error" not in figures:  # no robots extra: all three left out
+            continue
+        # quick: a 201-sample table (10 ms grid), cubic interpolation and Simpson's rule on it:
+        # measured 2.5e-8 (UR5) and 5.4e-8 (Panda) of peak; the 2001-sample table ~1e-11. A
+        # wrong column or sign is off by 1e-2 or more.
+        assert figures[f"{robot}_table_error"] < 1e-6
+        # The whole process runs the same command, and starts an interpreter first.
+        assert figures[f"{robot}_table_process_s"] * 1e3 > figures[f"{robot}_table_compose_ms"]
 
 
 def test_einsum_operands_have_the_documented_shape():

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -10,15 +13,22 @@ from pathlib import Path
 
 import numpy as np
 
+import bmc
+from bmc.basis import DEFAULT_GRID_SAMPLES
 from bmc.compose import compose, compose_many, p_table
 from bmc.control import HybridController
 from bmc.errors import BmcError
 from bmc.experiments.arm import ARM_MODEL, arm_spec_path, arm_targets, robot_files
-from bmc.experiments.exact import exact_basis, random_targets
+from bmc.experiments.exact import exact_basis, exact_torque, random_targets
+from bmc.files.basis import save_basis
+from bmc.files.columns import joint_columns, read_csv
+from bmc.files.ptable_cache import save_table
 from bmc.files.spec import load_spec
+from bmc.files.target import save_target
+from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.program import move
-from bmc.motion.time_scale import Linear
+from bmc.motion.time_scale import Linear, Polynomial
 from bmc.parallel import TaskPool
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.c_reference import compile_trial_loop
@@ -44,6 +54,33 @@ _SWEEP_TASKS = (4, 2)
 _SWEEP_TRIALS = (30, 12)
 # Iterations of the pure-Python loop that measures how many cores are free (about 0.5 s).
 _CORE_LOOP = 10_000_000
+
+# The real arms' composition from a saved table: the target's time scale, r(2 s) = 3 s (rates
+# 1.1 to 3.9), and the p-table's grid samples with ``quick`` (a smoke test: the composition's
+# cost does not depend on the grid; solving the default 2001-sample table takes ~6 s an arm).
+_TABLE_TIME_SCALE = Polynomial((0.0, 1.5, -0.6, 0.3))
+_QUICK_TABLE_SAMPLES = 201
+_TABLE_KEYS = ("compose_ms", "process_s", "error")
+
+# Times `bmc compose` in a process of its own, as a user runs it (its kernels interpreted at
+# 1 kHz): the first call, then warm ones; prints their wall times, s, as JSON.
+_COMPOSE_TIMER = """
+import contextlib, io, json, os, sys, time
+from bmc.cli import main
+argv, repeats = json.loads(sys.argv[1]), int(sys.argv[2])
+out = argv[argv.index("--out") + 1]
+times = []
+for _ in range(repeats + 1):
+    if os.path.exists(out):
+        os.remove(out)
+    start = time.perf_counter()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        status = main(argv)
+    times.append(time.perf_counter() - start)
+    if status != 0:
+        sys.exit(status)
+print(json.dumps(times))
+"""
 
 
 def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 2) -> float:
@@ -178,6 +215,65 @@ def _robot_trial_figures(repeats: int) -> dict:
     return figures
 
 
+def _robot_table_figures(quick: bool) -> dict:
+    """``<robot>_table_compose_ms``, ``_process_s`` and ``_error`` for each real arm (see
+    :func:`run`); none, with a line on stderr, without the extra."""
+    repeats, processes = (3, 2) if quick else (30, 10)
+    figures = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for robot in ROBOT_NAMES:
+            folder = Path(tmp) / robot
+            try:
+                spec = load_spec(robot_files(robot, folder))
+            except BmcError as exc:
+                keys = ", ".join(f"{r}_table_{k}" for r in ROBOT_NAMES for k in _TABLE_KEYS)
+                print(f"bench: {exc}: {keys} left out", file=sys.stderr)
+                return {}
+            argv, exact = _robot_table_files(robot, folder, spec, quick)
+            env = {**os.environ, "PYTHONPATH": str(Path(bmc.__file__).resolve().parents[1])}
+            done = subprocess.run(
+                [sys.executable, "-c", _COMPOSE_TIMER, json.dumps(argv), str(repeats)],
+                capture_output=True, text=True, env=env, check=True,
+            )  # fmt: skip
+            warm = json.loads(done.stdout)[1:]
+            whole = []
+            for _ in range(processes):
+                start = time.perf_counter()
+                subprocess.run(
+                    [sys.executable, "-m", "bmc", *argv], capture_output=True, env=env, check=True
+                )
+                whole.append(time.perf_counter() - start)
+            n = exact.shape[1]
+            cols = read_csv(folder / "tau.csv", ["t_s", *joint_columns("tau", "Nm", n)])
+            tau = np.column_stack([cols[f"tau{j}_Nm"] for j in range(1, n + 1)])
+            figures[f"{robot}_table_compose_ms"] = float(np.median(warm)) * 1e3
+            figures[f"{robot}_table_process_s"] = float(np.median(whole))
+            figures[f"{robot}_table_error"] = float(np.abs(tau - exact).max() / np.abs(exact).max())
+    return figures
+
+
+def _robot_table_files(robot: str, folder: Path, spec, quick: bool) -> list[str]:
+    """Write the arm's exact basis, its saved table and a 3 s target; return the arguments of
+    ``bmc compose`` from the table (see :func:`run`) and the target's exact torque."""
+    rigid = MujocoPlant(folder / f"{robot}.urdf", frictionloss=False)
+    basis = exact_basis(rigid, spec.motions, rate_hz=spec.rate_hz, structure=spec.structure)
+    manifest = folder / "exact" / "basis.toml"
+    save_basis(manifest, basis)
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS thread, as bmc table: threads made the small factorisations 30x slower on a
+    # loaded 2-core machine.
+    with threadpool_limits(limits=1, user_api="blas"):
+        table = p_table(basis, _QUICK_TABLE_SAMPLES if quick else DEFAULT_GRID_SAMPLES)
+    save_table(folder / "T.npz", basis, manifest, table)
+    path = arm_targets(robot, folder=folder)[0]
+    target = Motion(path.primitive, path.scales, path.start, _TABLE_TIME_SCALE, "3s")
+    save_target(folder / "3s.toml", target)
+    argv = ["compose", "--table", str(folder / "T.npz"), "--target", str(folder / "3s.toml"),
+            "--out", str(folder / "tau.csv")]  # fmt: skip
+    return argv, exact_torque(rigid, target, 1000.0)[1]
+
+
 def c_trial_ms(repeats: int = 200) -> float | None:
     """Median wall time of one trial of the analytic arm in plain C, ms; ``None`` without ``cc``.
 
@@ -262,6 +358,19 @@ def run(quick: bool = False) -> dict:
         Panda. Both left out, with a line on stderr, without the ``robots`` extra. Each trial
         time covers the whole ``run_trial`` call with the plant's oracle feedforward, after three
         warm-up trials.
+        ``ur5_table_compose_ms``: ``bmc compose --table T.npz --target 3s.toml --out tau.csv``
+        of a 3 s UR5 target (its first target's path, the time scale ``1.5 t - 0.6 t² + 0.3 t³``,
+        3001 samples at 1 kHz), files to CSV, in a process of its own (as the command runs:
+        kernels interpreted), the median of warm calls after the first; the table ``bmc table``
+        writes (plain solve; 201 grid samples with ``quick``) of the arm's designed basis with
+        exact torques (MuJoCo's inverse dynamics of the arm-only URDF), built once.
+        ``ur5_table_process_s``: the same command as a whole process (interpreter start,
+        imports), median. ``ur5_table_error``: the largest error of the torque that command
+        wrote against the target's exact torque, relative to its peak (a figure of the
+        composition timed, not a time). For the Panda, ``panda_table_compose_ms``: as
+        ``ur5_table_compose_ms``; ``panda_table_process_s``: as ``ur5_table_process_s``;
+        ``panda_table_error``: as ``ur5_table_error``. All six left out, with a line on stderr,
+        without the ``robots`` extra.
         ``retime_segment_ms``: one move retimed, the shortest linear duration within the torque
         limits (60, 20) N·m with the band as margin (:func:`bmc.retime.retime_segment`,
         ``polynomial=False``): the move from (-40, 10)° to (20, 45)° given 1.6 s, 1 kHz
@@ -304,6 +413,7 @@ def run(quick: bool = False) -> dict:
         "mujoco_trial3_ms": _arm_trial_s(2 if quick else 20) * 1e3,
     }
     figures |= _robot_trial_figures(2 if quick else 20)
+    figures |= _robot_table_figures(quick)
     return figures | _sweep_figures(quick) | _c_trial_figure(10 if quick else 200)
 
 
