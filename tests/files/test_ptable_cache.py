@@ -118,3 +118,21 @@ def test_friction_constants_are_cached(tmp_path, monkeypatch):
     np.testing.assert_array_equal(again.friction_coefficients, first.friction_coefficients)
     target = table_ii()[2]
     np.testing.assert_array_equal(compose(again, target).tau, compose(first, target).tau)
+
+
+def test_file_digests_on_two_threads_are_the_files_digests_in_order(tmp_path):
+    """The basis' files hash on two threads: each file's own SHA-256, in the files' order, and a
+    missing file is named as the first one in order (as one thread would)."""
+    import hashlib
+
+    from bmc.errors import BmcError
+
+    paths = []
+    for i in range(7):
+        paths.append(tmp_path / f"f{i}.csv")
+        paths[-1].write_bytes(bytes([i]) * (1000 + 37 * i))
+    expected = [hashlib.sha256(p.read_bytes()).hexdigest() for p in paths]
+    assert ptable_cache._file_digests(paths) == expected
+    gone = [*paths[:2], tmp_path / "missing2.csv", tmp_path / "missing3.csv", *paths[2:]]
+    with pytest.raises(BmcError, match=r"missing2\.csv: cannot read it"):
+        ptable_cache._file_digests(gone)
