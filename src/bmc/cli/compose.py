@@ -69,11 +69,9 @@ def run(args: argparse.Namespace) -> int:
     elif args.basis is None:
         raise BmcError("--basis or --table: expected one (a basis manifest, or a saved p-table)")
     else:
-        from threadpoolctl import threadpool_limits
+        from bmc.cli.solver import solving
 
-        # One BLAS thread: the table's thousands of ~100 x 90 factorisations gain nothing from
-        # more, and on a loaded 2-core machine threads made a six-joint table 5x slower.
-        with threadpool_limits(limits=1, user_api="blas"):
+        with solving():  # one BLAS thread, no huge pages (see solving)
             basis = load_basis(args.basis)
             refuse_overwriting(args.out, [source, *basis_files(args.basis)])
             table, robust = solver_table(basis, args.solver, args.basis)

@@ -26,9 +26,7 @@ def run(args: argparse.Namespace) -> int:
     int
         0 (errors raise :class:`~bmc.errors.BmcError`).
     """
-    from threadpoolctl import threadpool_limits
-
-    from bmc.cli.solver import solver_table
+    from bmc.cli.solver import solver_table, solving
     from bmc.files.atomic import refuse_overwriting
     from bmc.files.basis import basis_files, load_basis
     from bmc.files.ptable_cache import save_table
@@ -38,8 +36,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out.suffix != ".npz":
         raise BmcError(f"--out: expected a .npz file path, got {args.out.name!r}")
     refuse_overwriting(args.out, basis_files(args.basis))
-    # One BLAS thread, as bmc compose: small factorisations by the thousand.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with solving():  # as bmc compose: one BLAS thread, no huge pages
         basis = load_basis(args.basis)
         table, robust = solver_table(basis, args.solver, args.basis)
     save_table(args.out, basis, args.basis, table, robust)

@@ -1,0 +1,22 @@
+"""How the commands solve p-tables (bmc.cli.solver.solving): one BLAS thread and numpy's
+huge-page advice off inside, both restored after."""
+
+from __future__ import annotations
+
+import numpy as np
+from threadpoolctl import threadpool_info
+
+from bmc.cli.solver import solving
+
+
+def test_solving_one_blas_thread_no_huge_pages_restored_after():
+    advise = np._core.multiarray._set_madvise_hugepage  # returns the previous setting
+    before = advise(True)
+    try:
+        with solving():
+            assert advise(False) is False  # off inside
+            blas = [p for p in threadpool_info() if p["user_api"] == "blas"]
+            assert blas and all(p["num_threads"] == 1 for p in blas)
+        assert advise(True) is True  # restored
+    finally:
+        advise(before)
