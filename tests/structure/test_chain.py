@@ -11,7 +11,7 @@ from bmc.compose import PTable, _general_eq27
 from bmc.experiments.exact import random_targets
 from bmc.motion.paper import PRIMITIVE
 from bmc.structure import ModelStructure
-from bmc.structure.chain import contracted_torque
+from bmc.structure.chain import contracted_torque, joint_transform
 from helpers import TEST_DATA
 
 pin = pytest.importorskip("pinocchio")
@@ -136,3 +136,19 @@ def test_helical_joint_falls_back_to_the_regressor():
     target = random_targets(np.random.default_rng(2), PRIMITIVE, 1, n_joints=2)[0]
     grid = np.linspace(0.0, PRIMITIVE.duration, 11)
     assert s.fused_eq27(target, grid, grid_t=grid, series=None, condition=None) is None
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_joint_transforms_are_pinocchios(name):
+    """The frames the pass moves along are Pinocchio's liMi at random configurations (the
+    structure checks one configuration before it takes the pass; here, many)."""
+    s = ModelStructure(MODELS[name]())
+    data = s.model.createData()
+    q = np.random.default_rng(3).uniform(-3.0, 3.0, (25, s.n_joints))
+    frames = [joint_transform(s._chain, i, q[:, i]) for i in range(s.n_joints)]
+    for sample, qi in enumerate(q):
+        pin.forwardKinematics(s.model, data, s._configuration(qi))
+        for i, (rotation, origin) in enumerate(frames):
+            # Rotations are products of a few exact-to-rounding factors: ~1e-16.
+            np.testing.assert_allclose(rotation[sample], data.liMi[i + 1].rotation, atol=1e-12)
+            np.testing.assert_allclose(origin[sample], data.liMi[i + 1].translation, atol=1e-12)

@@ -22,12 +22,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Chain", "contracted_torque"]
+__all__ = ["Chain", "contracted_torque", "joint_transform"]
 
-# Slots of the stacked motions of the pass: the inertia block's acceleration, the Coriolis
-# block's velocity and its acceleration. The gravity block's acceleration is apart: it is linear
-# alone in every frame (the base's, against gravity, carried by rotations only).
-_ACC_M, _VEL_C, _ACC_C = range(3)
+# Slots of the stacked motions of the pass: the Coriolis block's velocity, which is also the
+# inertia block's acceleration (both start at rest at the base and gain S s at each joint, and
+# neither has a velocity product), and the Coriolis block's acceleration. The gravity block's
+# acceleration is apart: it is linear alone in every frame (the base's, against gravity, carried
+# by rotations only).
+_VEL, _ACC = range(2)
 
 
 @dataclass(frozen=True)
@@ -85,6 +87,42 @@ def _turn(w: np.ndarray, axis: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.n
     return c * w + s * _cross(u, w) + along * u
 
 
+def _joint_origin(chain: Chain, i: int, q: np.ndarray) -> np.ndarray:
+    """Joint ``i``'s origin in its parent's frame at positions ``q`` (N,): (3, N), or (3, 1)
+    for a revolute joint (its placement's)."""
+    if chain.revolute[i]:
+        return chain.translation[i][:, None]
+    return chain.translation[i][:, None] + np.outer(chain.rotation[i] @ chain.axis[i], q)
+
+
+def joint_transform(chain: Chain, i: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint ``i``'s frame in its parent's at positions ``q``, as the pass moves along it.
+
+    Parameters
+    ----------
+    chain : Chain
+        The kinematics.
+    i : int
+        The joint.
+    q : numpy.ndarray, shape (N,)
+        Its positions, rad or m.
+
+    Returns
+    -------
+    rotation : numpy.ndarray, shape (N, 3, 3)
+        The frame's orientation (``R_placement R_joint(q)``).
+    origin : numpy.ndarray, shape (N, 3)
+        Its origin, m.
+    """
+    q = np.asarray(q, dtype=float)
+    turned = np.repeat(np.eye(3)[:, :, None], q.size, axis=2)  # columns e_k, one per sample
+    if chain.revolute[i]:
+        turned = _turn(turned, chain.axis[i], np.cos(q), np.sin(q))
+    rotation = np.einsum("ab,bkn->nak", chain.rotation[i], turned)
+    origin = np.broadcast_to(_joint_origin(chain, i, q), (3, q.size)).T
+    return rotation, origin
+
+
 def _inertia_times(theta: np.ndarray, lin: np.ndarray, ang: np.ndarray):
     """The spatial inertias of parameters ``theta`` (10, ...) times motions ``(lin, ang)``
     (3, ...): momentum ``(m v + w × h, I w + h × v)``."""
@@ -136,18 +174,15 @@ def contracted_torque(
     """
     size, n = q.shape
     c, s = np.cos(q.T), np.sin(q.T)
-    # Each joint's motions in its own frame, the three slots stacked: (3, 3, N) linear and
+    # Each joint's motions in its own frame, the two slots stacked: (3, 2, N) linear and
     # angular; the gravity block's linear acceleration (3, N).
     lin, ang, fall, shift = [], [], [], []
-    base_lin, base_ang = np.zeros((3, 3, size)), np.zeros((3, 3, size))
+    base_lin, base_ang = np.zeros((3, 2, size)), np.zeros((3, 2, size))
     base_fall = np.repeat(-chain.gravity[:, None], size, axis=1)  # the base against gravity
     for i in range(n):
         u, scale = chain.axis[i], scales[i]
-        rotation, translation = chain.rotation[i], chain.translation[i]
-        if chain.revolute[i]:
-            p = translation[:, None, None]
-        else:
-            p = (translation[:, None] + np.outer(rotation @ u, q[:, i]))[:, None, :]
+        rotation = chain.rotation[i]
+        p = _joint_origin(chain, i, q[:, i])[:, None, :]  # (3, 1, N or 1): every slot
         shift.append(p)
         parent = chain.parent[i]
         if parent < 0:
@@ -161,31 +196,30 @@ def contracted_torque(
         if chain.revolute[i]:
             wi, vi = _turn(wi, u, c[i], -s[i]), _turn(vi, u, c[i], -s[i])
             gi = _turn(gi, u, c[i], -s[i])
-        # The joint's own motion: qdd = s (inertia), qd = s (Coriolis velocity) and the
-        # velocity product v × (S s) in the Coriolis acceleration.
+        # The joint's own motion: qd = s (Coriolis velocity; qdd = s of the inertia block) and
+        # the velocity product v × (S s) in the Coriolis acceleration (the parent's velocity
+        # suffices: (S s) × (S s) = 0).
         su = (scale * u)[:, None]
         if chain.revolute[i]:
-            vi[:, _ACC_C] += _cross(vi[:, _VEL_C], su)
-            wi[:, _ACC_C] += _cross(wi[:, _VEL_C], su)
-            wi[:, _ACC_M] += su
-            wi[:, _VEL_C] += su
+            vi[:, _ACC] += _cross(vi[:, _VEL], su)
+            wi[:, _ACC] += _cross(wi[:, _VEL], su)
+            wi[:, _VEL] += su
         else:
-            vi[:, _ACC_C] += _cross(wi[:, _VEL_C], su)
-            vi[:, _ACC_M] += su
-            vi[:, _VEL_C] += su
+            vi[:, _ACC] += _cross(wi[:, _VEL], su)
+            vi[:, _VEL] += su
         lin.append(vi)
         ang.append(wi)
         fall.append(gi)
     force, moment = [], []
     for i in range(n):
         # I a for the accelerations, v ×* (I v) for the Coriolis block's velocity: its two
-        # slots (velocity, acceleration) share its parameters.
-        f, mo = _inertia_times(inertia[i], lin[i][:, _ACC_M], ang[i][:, _ACC_M])
-        flin, fang = _inertia_times(coriolis[i][:, None], lin[i][:, _VEL_C:], ang[i][:, _VEL_C:])
-        vl, vw = lin[i][:, _VEL_C], ang[i][:, _VEL_C]
-        pl, pa = flin[:, 0], fang[:, 0]
-        f += flin[:, 1] + _cross(vw, pl)
-        mo += fang[:, 1] + _cross(vw, pa) + _cross(vl, pl)
+        # slots share its parameters.
+        vl, vw = lin[i][:, _VEL], ang[i][:, _VEL]
+        f, mo = _inertia_times(inertia[i], vl, vw)
+        flin, fang = _inertia_times(coriolis[i][:, None], lin[i], ang[i])
+        pl, pa = flin[:, _VEL], fang[:, _VEL]
+        f += flin[:, _ACC] + _cross(vw, pl)
+        mo += fang[:, _ACC] + _cross(vw, pa) + _cross(vl, pl)
         if gravity is not None:
             # A linear acceleration alone: (m a, h × a).
             f += gravity[i, 0] * fall[i]

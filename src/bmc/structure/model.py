@@ -60,7 +60,7 @@ from bmc.errors import BmcError, OutsideClassError
 from bmc.motion.motion import Motion
 from bmc.numerics.interp import stencil
 from bmc.structure.base import Structure
-from bmc.structure.chain import Chain, contracted_torque
+from bmc.structure.chain import Chain, contracted_torque, joint_transform
 from bmc.structure.friction import FrictionDictionary, check_friction
 from bmc.validation import set_fields
 
@@ -330,19 +330,11 @@ class ModelStructure(Structure):
         )
         # The chain's joint transforms must be Pinocchio's (liMi) at the check configuration.
         for k in range(1, model.njoints):
-            i = k - 1
-            if revolute[i]:
-                c, s = np.cos(_CHECK_ANGLE), np.sin(_CHECK_ANGLE)
-                cross = np.array([[0.0, -axis[i][2], axis[i][1]], [axis[i][2], 0.0, -axis[i][0]],
-                                  [-axis[i][1], axis[i][0], 0.0]])  # fmt: skip
-                joint = c * np.eye(3) + s * cross + (1.0 - c) * np.outer(axis[i], axis[i])
-                expected = (rotation[i] @ joint, translation[i])
-            else:
-                expected = (rotation[i], translation[i] + _CHECK_ANGLE * rotation[i] @ axis[i])
+            rot, origin = joint_transform(chain, k - 1, np.array([_CHECK_ANGLE]))
             actual = data.liMi[k]
             if not (
-                np.allclose(actual.rotation, expected[0], rtol=0.0, atol=1e-12)
-                and np.allclose(actual.translation, expected[1], rtol=0.0, atol=1e-12)
+                np.allclose(actual.rotation, rot[0], rtol=0.0, atol=1e-12)
+                and np.allclose(actual.translation, origin[0], rtol=0.0, atol=1e-12)
             ):
                 return None
         return chain
