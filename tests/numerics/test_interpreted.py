@@ -83,3 +83,6 @@ def test_stencil_applied_by_arrays_is_the_kernel(monkeypatch):
     monkeypatch.setattr(interp, "INTERPRETED", True)
     for got, expected in zip((at(y), at(y[:, 0])), compiled, strict=True):
         np.testing.assert_array_equal(got, expected)
+    # A series too wide to gather at once: the rows one at a time, the same doubles.
+    monkeypatch.setattr(interp, "_GATHER_LIMIT", 10)
+    np.testing.assert_array_equal(at(y), compiled[0])

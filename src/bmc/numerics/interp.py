@@ -157,6 +157,10 @@ def uniform_stencil_at(first_sample, last_sample, inverse_step, size, q):  # pra
     return first, -u1 * u2 * u3 / 6.0, u0 * u2 * u3 / 2.0, -u0 * u1 * u3 / 2.0, u0 * u1 * u2 / 6.0
 
 
+# Most values a stencil gathers at once when it runs interpreted (32 MB of doubles).
+_GATHER_LIMIT = 1 << 22
+
+
 class Stencil:
     """Indices and weights of a four-point interpolation at fixed query points.
 
@@ -190,13 +194,16 @@ class Stencil:
         if INTERPRETED:
             # The kernel's loops as plain Python take a second for 3,000 queries of 200
             # columns; one gather and one contraction do the same sums (in the same order: the
-            # same doubles) in milliseconds.
-            gathered, weight = y[self.index], self.weight
-            if y.ndim > 1:
-                return np.einsum("sa,sac->sc", weight, gathered)
-            out = weight[:, 0] * gathered[:, 0]  # einsum would sum a contiguous axis pairwise
+            # same doubles) in milliseconds. A wide series (a band's sensitivities, ~10^4
+            # columns) would gather gigabytes: its four rows are summed one at a time, as a 1-D
+            # series is (einsum would sum a contiguous axis pairwise).
+            weight = self.weight
+            if y.ndim > 1 and self.index.size * y.shape[1] <= _GATHER_LIMIT:
+                return np.einsum("sa,sac->sc", weight, y[self.index])
+            shape = (-1,) + (1,) * (y.ndim - 1)
+            out = weight[:, 0].reshape(shape) * y[self.index[:, 0]]
             for a in range(1, 4):
-                out += weight[:, a] * gathered[:, a]
+                out += weight[:, a].reshape(shape) * y[self.index[:, a]]
             return out
         if y.ndim == 1:
             return _apply(self.index, self.weight, frozen(y[:, None]))[:, 0]
