@@ -29,6 +29,7 @@ from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.program import move
 from bmc.motion.time_scale import Linear, Polynomial
+from bmc.numerics.blas import solving
 from bmc.parallel import TaskPool
 from bmc.plants.analytic import AnalyticPlant
 from bmc.plants.c_reference import compile_trial_loop
@@ -259,11 +260,7 @@ def _robot_table_files(robot: str, folder: Path, spec, quick: bool) -> list[str]
     basis = exact_basis(rigid, spec.motions, rate_hz=spec.rate_hz, structure=spec.structure)
     manifest = folder / "exact" / "basis.toml"
     save_basis(manifest, basis)
-    from threadpoolctl import threadpool_limits
-
-    # One BLAS thread, as bmc table: threads made the small factorisations 30x slower on a
-    # loaded 2-core machine.
-    with threadpool_limits(limits=1, user_api="blas"):
+    with solving():  # as bmc table: one BLAS thread, no huge pages
         table = p_table(basis, _QUICK_TABLE_SAMPLES if quick else DEFAULT_GRID_SAMPLES)
     save_table(folder / "T.npz", basis, manifest, table)
     path = arm_targets(robot, folder=folder)[0]

@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.basis is None:
         raise BmcError("--basis or --table: expected one (a basis manifest, or a saved p-table)")
     else:
-        from bmc.cli.solver import solving
+        from bmc.numerics.blas import solving
 
         with solving():  # one BLAS thread, no huge pages (see solving)
             basis = load_basis(args.basis)

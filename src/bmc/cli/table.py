@@ -26,10 +26,11 @@ def run(args: argparse.Namespace) -> int:
     int
         0 (errors raise :class:`~bmc.errors.BmcError`).
     """
-    from bmc.cli.solver import solver_table, solving
+    from bmc.cli.solver import solver_table
     from bmc.files.atomic import refuse_overwriting
     from bmc.files.basis import basis_files, load_basis
     from bmc.files.ptable_cache import save_table
+    from bmc.numerics.blas import solving
 
     if args.out.is_dir():
         raise BmcError(f"--out: expected a .npz file path, got the folder {args.out}")

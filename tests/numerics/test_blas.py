@@ -1,4 +1,4 @@
-"""How the commands solve p-tables (bmc.cli.solver.solving): one BLAS thread and numpy's
+"""How the commands solve p-tables (bmc.numerics.blas.solving): one BLAS thread and numpy's
 huge-page advice off inside, both restored after."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from threadpoolctl import threadpool_info
 
-from bmc.cli.solver import solving
+from bmc.numerics.blas import solving
 
 
 def test_solving_one_blas_thread_no_huge_pages_restored_after():
