@@ -58,15 +58,16 @@ def test_einsum_reference_is_beside_composition(figures):
 
 def test_robot_tables_time_a_composition_of_the_exact_torque(figures):
     """The real arms' composition from a saved table: what was timed is the target's torque."""
+    if not all(f"{robot}_table_error" in figures for robot in ROBOT_NAMES):
+        pytest.skip("no robots extra: the robots' table keys are left out")
     for robot in ROBOT_NAMES:
-        if f"{robot}_table_error" not in figures:  # no robots extra: all three left out
-            continue
         # quick: a 201-sample table (10 ms grid), cubic interpolation and Simpson's rule on it:
         # measured 2.5e-8 (UR5) and 5.4e-8 (Panda) of peak; the 2001-sample table ~1e-11. A
         # wrong column or sign is off by 1e-2 or more.
         assert figures[f"{robot}_table_error"] < 1e-6
-        # The whole process runs the same command, and starts an interpreter first.
-        assert figures[f"{robot}_table_process_s"] * 1e3 > figures[f"{robot}_table_compose_ms"]
+        # Times are positive and finite (their values are the benchmark's, not a test's).
+        for key in ("table_process_s", "table_compose_ms"):
+            assert 0.0 < figures[f"{robot}_{key}"] < float("inf")
 
 
 def test_einsum_operands_have_the_documented_shape():

@@ -232,17 +232,14 @@ def _robot_table_figures(quick: bool) -> dict:
                 return {}
             argv, exact = _robot_table_files(robot, folder, spec, quick)
             env = {**os.environ, "PYTHONPATH": str(Path(bmc.__file__).resolve().parents[1])}
-            done = subprocess.run(
-                [sys.executable, "-c", _COMPOSE_TIMER, json.dumps(argv), str(repeats)],
-                capture_output=True, text=True, env=env, check=True,
-            )  # fmt: skip
+            done = _command(
+                [sys.executable, "-c", _COMPOSE_TIMER, json.dumps(argv), str(repeats)], env
+            )
             warm = json.loads(done.stdout)[1:]
             whole = []
             for _ in range(processes):
                 start = time.perf_counter()
-                subprocess.run(
-                    [sys.executable, "-m", "bmc", *argv], capture_output=True, env=env, check=True
-                )
+                _command([sys.executable, "-m", "bmc", *argv], env)
                 whole.append(time.perf_counter() - start)
             n = exact.shape[1]
             cols = read_csv(folder / "tau.csv", ["t_s", *joint_columns("tau", "Nm", n)])
@@ -253,7 +250,16 @@ def _robot_table_figures(quick: bool) -> dict:
     return figures
 
 
-def _robot_table_files(robot: str, folder: Path, spec, quick: bool) -> list[str]:
+def _command(argv: list[str], env: dict) -> subprocess.CompletedProcess:
+    """Run a timed child process; its failure as one line with the last line of its stderr."""
+    done = subprocess.run(argv, capture_output=True, text=True, env=env, check=False)
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        raise BmcError(f"bench: {' '.join(argv[:3])} ... exited {done.returncode}: {last}")
+    return done
+
+
+def _robot_table_files(robot: str, folder: Path, spec, quick: bool) -> tuple[list[str], np.ndarray]:
     """Write the arm's exact basis, its saved table and a 3 s target; return the arguments of
     ``bmc compose`` from the table (see :func:`run`) and the target's exact torque."""
     rigid = MujocoPlant(folder / f"{robot}.urdf", frictionloss=False)

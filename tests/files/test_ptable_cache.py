@@ -133,6 +133,8 @@ def test_file_digests_on_two_threads_are_the_files_digests_in_order(tmp_path):
         paths[-1].write_bytes(bytes([i]) * (1000 + 37 * i))
     expected = [hashlib.sha256(p.read_bytes()).hexdigest() for p in paths]
     assert ptable_cache._file_digests(paths) == expected
-    gone = [*paths[:2], tmp_path / "missing2.csv", tmp_path / "missing3.csv", *paths[2:]]
-    with pytest.raises(BmcError, match=r"missing2\.csv: cannot read it"):
-        ptable_cache._file_digests(gone)
+    # The first missing file at an even and at an odd position (either thread's share).
+    for before in (2, 3):
+        gone = [*paths[:before], tmp_path / "missingA.csv", tmp_path / "missingB.csv"]
+        with pytest.raises(BmcError, match=r"missingA\.csv: cannot read it"):
+            ptable_cache._file_digests([*gone, *paths[before:]])

@@ -4,13 +4,17 @@ huge-page advice off inside, both restored after."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from threadpoolctl import threadpool_info
 
 from bmc.numerics.blas import solving
 
 
 def test_solving_one_blas_thread_no_huge_pages_restored_after():
-    advise = np._core.multiarray._set_madvise_hugepage  # returns the previous setting
+    # numpy's private switch, which solving() uses only where it exists.
+    advise = getattr(np._core.multiarray, "_set_madvise_hugepage", None)
+    if advise is None:
+        pytest.skip("this numpy has no huge-page switch; solving() leaves memory as it is")
     before = advise(True)
     try:
         with solving():

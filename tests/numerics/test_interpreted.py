@@ -74,11 +74,12 @@ def test_interpreted_inverse_of_a_polynomial_time_scale(monkeypatch):
     assert interpreted[0] == 0.0 and interpreted[-1] == 2.0
 
 
-def test_stencil_applied_by_arrays_is_the_kernel(monkeypatch):
+@pytest.mark.parametrize("width", [1, 2, 7])
+def test_stencil_applied_by_arrays_is_the_kernel(monkeypatch, width):
     rng = np.random.default_rng(2)
     x = np.linspace(0.0, 2.0, 201)
     at = interp.stencil(x, np.sort(rng.uniform(0.0, 2.0, 301)))
-    y = rng.normal(size=(201, 7))
+    y = rng.normal(size=(201, width))
     compiled = at(y), at(y[:, 0])
     monkeypatch.setattr(interp, "INTERPRETED", True)
     for got, expected in zip((at(y), at(y[:, 0])), compiled, strict=True):

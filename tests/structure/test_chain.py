@@ -92,11 +92,14 @@ def test_contracted_torque_is_the_regressor_applied(name):
     scales = rng.uniform(0.5, 1.5, n) * rng.choice((-1.0, 1.0), n)
     xm, xc, xg = rng.normal(size=(3, 40, bodies, 10))
     expected = _regressor_applied(s, q, scales, xm, xc, xg)
-    got = contracted_torque(s._chain, q, scales, *(x.transpose(1, 2, 0) for x in (xm, xc, xg)))
+    inertia, coriolis, gravity = (x.transpose(1, 2, 0) for x in (xm, xc, xg))
+    got = contracted_torque(
+        s._chain, q, scales=scales, inertia=inertia, coriolis=coriolis, gravity=gravity
+    )
     assert np.abs(got - expected).max() <= ROUNDING * np.abs(expected).max()
     # Without the gravity block: the same less Y_g x_g.
     without = contracted_torque(
-        s._chain, q, scales, xm.transpose(1, 2, 0), xc.transpose(1, 2, 0), None
+        s._chain, q, scales=scales, inertia=inertia, coriolis=coriolis, gravity=None
     )
     less = _regressor_applied(s, q, scales, xm, xc, np.zeros_like(xg))
     assert np.abs(without - less).max() <= ROUNDING * np.abs(less).max()

@@ -135,7 +135,12 @@ def test_compose_from_table_interpreted_equals_compiled(robot_files):
             [sys.executable, "-c", code, *argv],
             capture_output=True,
             text=True,
-            env={**os.environ, **env, "PYTHONPATH": str(SRC)},
+            # Whatever the calling environment says, the interpreted run has no NUMBA switch.
+            env={
+                **{k: v for k, v in os.environ.items() if k != "NUMBA_DISABLE_JIT"},
+                **env,
+                "PYTHONPATH": str(SRC),
+            },
             check=True,
         )
         runs[mode] = (done.stdout, _torque(out, n))

@@ -69,12 +69,9 @@ def run(args: argparse.Namespace) -> int:
     elif args.basis is None:
         raise BmcError("--basis or --table: expected one (a basis manifest, or a saved p-table)")
     else:
-        from bmc.numerics.blas import solving
-
-        with solving():  # one BLAS thread, no huge pages (see solving)
-            basis = load_basis(args.basis)
-            refuse_overwriting(args.out, [source, *basis_files(args.basis)])
-            table, robust = solver_table(basis, args.solver, args.basis)
+        basis = load_basis(args.basis)
+        refuse_overwriting(args.out, [source, *basis_files(args.basis)])
+        table, robust = solver_table(basis, args.solver, args.basis)
         motions = [b.motion for b in basis.motions]
         level = 0.0 if robust is None else relative_cv_error(basis, robust)
         if level > INCONSISTENT_LEVEL:

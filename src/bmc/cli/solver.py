@@ -44,11 +44,13 @@ def solver_table(
         The robust composition's table and weight, or None for the plain solve.
     """
     from bmc.files.ptable_cache import cached_p_table, cached_robust_p_table
+    from bmc.numerics.blas import solving
 
     has_form = basis.structure.shapes(basis.primitive, np.zeros(1)) is not None
     solver = Solver(solver)  # the parser's choices are its values
     auto = solver is Solver.AUTO and has_form and len(basis.motions) > 1
-    if solver is Solver.ROBUST or auto:
-        robust = cached_robust_p_table(basis, manifest)
-        return robust.table, robust
-    return cached_p_table(basis, manifest), None
+    with solving():  # one BLAS thread, no huge pages (see solving)
+        if solver is Solver.ROBUST or auto:
+            robust = cached_robust_p_table(basis, manifest)
+            return robust.table, robust
+        return cached_p_table(basis, manifest), None

@@ -30,16 +30,14 @@ def run(args: argparse.Namespace) -> int:
     from bmc.files.atomic import refuse_overwriting
     from bmc.files.basis import basis_files, load_basis
     from bmc.files.ptable_cache import save_table
-    from bmc.numerics.blas import solving
 
     if args.out.is_dir():
         raise BmcError(f"--out: expected a .npz file path, got the folder {args.out}")
     if args.out.suffix != ".npz":
         raise BmcError(f"--out: expected a .npz file path, got {args.out.name!r}")
     refuse_overwriting(args.out, basis_files(args.basis))
-    with solving():  # as bmc compose: one BLAS thread, no huge pages
-        basis = load_basis(args.basis)
-        table, robust = solver_table(basis, args.solver, args.basis)
+    basis = load_basis(args.basis)
+    table, robust = solver_table(basis, args.solver, args.basis)
     save_table(args.out, basis, args.basis, table, robust)
     solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
     print(

@@ -41,8 +41,8 @@ import functools
 import hashlib
 import io
 import os
-import threading
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -381,24 +381,10 @@ def _file_digests(paths: list[Path]) -> list[str]:
     """:func:`_file_digest` of each file, in order, on two threads: hashlib and file reads
     release the GIL, so that a basis' records (~10 MB for six joints, ~8 ms of SHA-256) hash in
     ~60 % of the time when a second core is free. A file that cannot be read raises as the
-    first such file in order would."""
-    out: list = [None] * len(paths)
-    failed: dict[int, BmcError] = {}
-
-    def work(indices) -> None:
-        for i in indices:
-            try:
-                out[i] = _file_digest(paths[i])
-            except BmcError as exc:
-                failed[i] = exc
-
-    other = threading.Thread(target=work, args=(range(1, len(paths), 2),), daemon=True)
-    other.start()
-    work(range(0, len(paths), 2))
-    other.join()
-    if failed:
-        raise failed[min(failed)]
-    return out
+    first such file in order would (``map`` re-raises the first failure in order, of any type).
+    """
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return list(pool.map(_file_digest, paths))
 
 
 def save_table(

@@ -156,12 +156,18 @@ class InertiaGuess:
         numpy.ndarray, shape (N, 2, 2)
             kg·m².
         """
-        c2 = np.cos(np.asarray(q, dtype=float)[:, 1])
-        h = np.empty((c2.size, 2, 2))
-        h[:, 0, 0] = self.a11 + 2.0 * self.a * c2
-        h[:, 0, 1] = h[:, 1, 0] = self.a22 + self.a * c2
+        h11, h12 = self._entries(q)
+        h = np.empty((h11.size, 2, 2))
+        h[:, 0, 0] = h11
+        h[:, 0, 1] = h[:, 1, 0] = h12
         h[:, 1, 1] = self.a22
         return h
+
+    def _entries(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """``H``'s posture-dependent entries of eq. (4), ``h11`` and ``h12 = h21`` (``h22`` is
+        ``a22``), kg·m², shape (N,) each."""
+        c2 = np.cos(np.asarray(q, dtype=float)[:, 1])
+        return self.a11 + 2.0 * self.a * c2, self.a22 + self.a * c2
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """Eq. (5) with the guessed inertia constants and no friction (the guess has none).
@@ -197,11 +203,9 @@ class InertiaGuess:
         numpy.ndarray, shape (N, 2)
             N·m for an acceleration.
         """
-        c2 = np.cos(np.asarray(q, dtype=float)[:, 1])
+        h11, h12 = self._entries(q)
         x = np.asarray(x, dtype=float)
-        # The entries of mass_matrix, summed in einsum's order: the same values to the bit.
-        h11 = self.a11 + 2.0 * self.a * c2
-        h12 = self.a22 + self.a * c2
+        # Each row's two products summed left to right, as einsum sums them for mass_matrix.
         return np.column_stack((h11 * x[:, 0] + h12 * x[:, 1], h12 * x[:, 0] + self.a22 * x[:, 1]))
 
     @property

@@ -198,7 +198,8 @@ class Stencil:
             # columns) would gather gigabytes: its four rows are summed one at a time, as a 1-D
             # series is (einsum would sum a contiguous axis pairwise).
             weight = self.weight
-            if y.ndim > 1 and self.index.size * y.shape[1] <= _GATHER_LIMIT:
+            # One column would make the four rows einsum's contiguous axis: summed apart too.
+            if y.ndim > 1 and 1 < y.shape[1] and self.index.size * y.shape[1] <= _GATHER_LIMIT:
                 return np.einsum("sa,sac->sc", weight, y[self.index])
             shape = (-1,) + (1,) * (y.ndim - 1)
             out = weight[:, 0].reshape(shape) * y[self.index[:, 0]]

@@ -142,6 +142,7 @@ def _inertia_times(theta: np.ndarray, lin: np.ndarray, ang: np.ndarray):
 def contracted_torque(
     chain: Chain,
     q: np.ndarray,
+    *,
     scales: np.ndarray,
     inertia: np.ndarray,
     coriolis: np.ndarray,

@@ -620,7 +620,12 @@ class ModelStructure(Structure):
             x_g = x_g.reshape(bodies, 10, size)
         shape = (bodies, 10, size)
         tau = contracted_torque(
-            self._chain, q, s, x_m[:cols].reshape(shape), x_c.reshape(shape), x_g
+            self._chain,
+            q,
+            scales=s,
+            inertia=x_m[:cols].reshape(shape),
+            coriolis=x_c.reshape(shape),
+            gravity=x_g,
         )
         if self.rotor_inertia:
             tau += s * x_m[cols:].T
