@@ -426,8 +426,8 @@ def _evaluate(table: PTable, target: Motion, real: np.ndarray):
     if not np.all(np.isfinite(tau)):
         raise OutsideClassError(
             f"target {target.name!r}: its composed torque is not finite (scales "
-            f"{np.round(target.scales, 6).tolist()}, duration {target.duration:.6g} s): the target "
-            "is far outside what the basis set samples"
+            f"[{', '.join(f'{v:.6g}' for v in target.scales)}], duration {target.duration:.6g} s): "
+            "the target is far outside what the basis set samples"
         )
     return prim, tau, condition
 
