@@ -25,6 +25,7 @@ from bmc.files.columns import joint_columns, read_csv
 from bmc.files.ptable_cache import save_table
 from bmc.files.spec import load_spec
 from bmc.files.target import save_target
+from bmc.ilc.spec import IlcSpec
 from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE, table_i, table_ii
 from bmc.motion.program import move
@@ -201,19 +202,27 @@ def _robot_trial_figures(repeats: int) -> dict:
     """``<robot>_trial_ms`` for each real arm; none, with a line on stderr, without the extra."""
     figures = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for robot in ROBOT_NAMES:
-            folder = Path(tmp) / robot
-            try:
-                spec = load_spec(robot_files(robot, folder))
-            except BmcError as exc:
-                keys = ", ".join(f"{r}_trial_ms" for r in ROBOT_NAMES)
-                print(f"bench: {exc}: {keys} left out", file=sys.stderr)
-                return {}
+        robots = _robot_specs(tmp, [f"{r}_trial_ms" for r in ROBOT_NAMES])
+        for robot, folder, spec in robots or ():
             plant = MujocoPlant(folder / f"{robot}.urdf")
             target = arm_targets(robot, folder=folder)[0]
             seconds = _trial_s(plant, spec.reference(target), spec.controller, repeats)
             figures[f"{robot}_trial_ms"] = seconds * 1e3
     return figures
+
+
+def _robot_specs(tmp: str, keys: list[str]) -> list[tuple[str, Path, IlcSpec]] | None:
+    """Each real arm's name, folder (its files written into ``tmp``) and learning spec; ``None``
+    without the robots extra, with a line on stderr naming the ``keys`` left out."""
+    robots = []
+    for robot in ROBOT_NAMES:
+        folder = Path(tmp) / robot
+        try:
+            robots.append((robot, folder, load_spec(robot_files(robot, folder))))
+        except BmcError as exc:
+            print(f"bench: {exc}: {', '.join(keys)} left out", file=sys.stderr)
+            return None
+    return robots
 
 
 def _robot_table_figures(quick: bool) -> dict:
@@ -222,14 +231,8 @@ def _robot_table_figures(quick: bool) -> dict:
     repeats, processes = (3, 2) if quick else (30, 10)
     figures = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for robot in ROBOT_NAMES:
-            folder = Path(tmp) / robot
-            try:
-                spec = load_spec(robot_files(robot, folder))
-            except BmcError as exc:
-                keys = ", ".join(f"{r}_table_{k}" for r in ROBOT_NAMES for k in _TABLE_KEYS)
-                print(f"bench: {exc}: {keys} left out", file=sys.stderr)
-                return {}
+        robots = _robot_specs(tmp, [f"{r}_table_{k}" for r in ROBOT_NAMES for k in _TABLE_KEYS])
+        for robot, folder, spec in robots or ():
             argv, exact = _robot_table_files(robot, folder, spec, quick)
             env = {**os.environ, "PYTHONPATH": str(Path(bmc.__file__).resolve().parents[1])}
             done = _command(
