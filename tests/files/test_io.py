@@ -195,6 +195,10 @@ TARGET = (
         (("rate = 1.0", "rate = 1" + "0" * 400), (".time_scale.rate: expected a finite number",)),
         (("start_deg = [0.0, 0.0]", "start_deg = [0.0]"), (".start_deg: expected 2 values",)),
         (("start_deg = [0.0, 0.0]\n", ""), ("missing key 'start_deg'",)),
+        (
+            ("start_deg =", "start_degs ="),
+            ("missing key 'start_deg'", "has 'start_degs': misspelt"),
+        ),
         (("time_scale = {", "time_scale = 1.0\nx = {"), (".time_scale: expected a table",)),
     ],
     ids=[
@@ -208,6 +212,7 @@ TARGET = (
         "beyond a double",
         "length",
         "missing key",
+        "misspelt key",
         "number for a table",
     ],
 )

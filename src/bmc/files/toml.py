@@ -18,6 +18,7 @@ string; comment lines for the top of a file are written before it.
 
 from __future__ import annotations
 
+import difflib
 import math
 import reprlib
 import tomllib
@@ -140,7 +141,10 @@ class _Table:
         self.used.add(key)
         if key not in self.data:
             if required:
-                raise FileFormatError(f"{self.where}: missing key '{key}' ({what or kind})")
+                # A key of the file close to the missing one is most likely it, misspelt.
+                near = difflib.get_close_matches(key, [str(k) for k in self.data], n=1)
+                hint = f"; the file has {near[0]!r}: misspelt?" if near else ""
+                raise FileFormatError(f"{self.where}: missing key '{key}' ({what or kind}){hint}")
             return default
         value = self.data[key]
         place = f"{self.where}.{key}"
