@@ -535,13 +535,9 @@ class ModelStructure(Structure):
         out[:, :, :rm] = a2 * inertia
         out[:, :, rm : rm + rc] = a2 * yc[:, :, bc.keep]
         out[:, :, rm + rc : rm + rc + rg] = yg[:, :, bg.keep]
-        col = rm + rc + rg
         idx = np.arange(n)
-        if self.viscous:
-            out[:, idx, col + idx] = np.outer(alpha, s)
-            col += n
-        if self.coulomb:
-            out[:, idx, col + idx] = np.sign(np.outer(alpha, s))
+        for col, values in self._joint_friction_columns(alpha, s):
+            out[:, idx, col + idx] = values
         # Eq. (21)'s analogue: −alpha³ beta Y_M[s] against ∫ theta eta_ddot = theta eta_dot.
         out[:, :, nu : nu + rm] = (-(alpha**3) * beta)[:, None, None] * inertia
         return out
@@ -629,13 +625,22 @@ class ModelStructure(Structure):
         )
         if self.rotor_inertia:
             tau += s * x_m[cols:].T
-        col = rm + rc + rg
+        for col, values in self._joint_friction_columns(alpha, s):
+            tau += values * p[:, col : col + n]
+        return tau
+
+    def _joint_friction_columns(self, alpha: np.ndarray, s: np.ndarray) -> list:
+        """Where the viscous and Coulomb entries sit after the three blocks, and their columns:
+        ``(first column, values)`` per term switched on, ``values`` (N, n_joints) holding joint
+        ``j``'s column (``s_j alpha`` and ``sgn(s_j alpha)``, eq. 20's friction entries)."""
+        col, n, out = sum(b.keep.size for b in self._blocks), self.n_joints, []
+        speed = np.outer(alpha, s)
         if self.viscous:
-            tau += np.outer(alpha, s) * p[:, col : col + n]
+            out.append((col, speed))
             col += n
         if self.coulomb:
-            tau += np.sign(np.outer(alpha, s)) * p[:, col : col + n]
-        return tau
+            out.append((col, np.sign(speed)))
+        return out
 
     def shapes(self, primitive, t: np.ndarray) -> np.ndarray:
         """Each entry's profile: eta_ddot, eta_dot², 1 (gravity), eta_dot, sgn eta_dot (eq. 22).
