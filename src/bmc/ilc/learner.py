@@ -448,7 +448,8 @@ class Learner:
             event = (event + "; " if event else "") + "stop: budget"
         if status is not LearnerStatus.RUNNING:
             tau_next = best_tau
-        record = (*state.record, replace(errors, event=event))
+        # Most trials have no event: their record stands as measured (no second validation).
+        record = (*state.record, replace(errors, event=event) if event else errors)
         return LearnerState(
             trial=trial,
             tau=tau_next,
