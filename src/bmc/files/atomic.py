@@ -5,7 +5,9 @@ from __future__ import annotations
 import os
 import stat
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 from bmc.errors import BmcError
 
@@ -15,7 +17,9 @@ __all__ = ["atomic_write", "refuse_overwriting"]
 # Writing
 
 
-def atomic_write(path: str | os.PathLike, content: str | bytes) -> None:
+def atomic_write(
+    path: str | os.PathLike, content: str | bytes | Callable[[BinaryIO], object]
+) -> None:
     """Write ``content`` to ``path`` whole or not at all.
 
     A regular file (or a new one) is written through a temporary file in its folder and a
@@ -27,8 +31,9 @@ def atomic_write(path: str | os.PathLike, content: str | bytes) -> None:
     ----------
     path : path-like
         Destination; its folder is created if missing.
-    content : str or bytes
-        Text (written as is, no newline translation) or bytes.
+    content : str, bytes or callable
+        Text (written as is, no newline translation), bytes, or a function that writes bytes
+        to the binary file it is given (a large file streamed, not built in memory first).
 
     Raises
     ------
@@ -38,7 +43,7 @@ def atomic_write(path: str | os.PathLike, content: str | bytes) -> None:
         If the disk refuses (read-only, full): naming ``path``, not the temporary file.
     """
     path = Path(path)
-    binary = isinstance(content, bytes)
+    binary = not isinstance(content, str)
     mode, options = ("wb", {}) if binary else ("w", {"newline": ""})
     try:
         info = os.stat(path)
@@ -49,7 +54,7 @@ def atomic_write(path: str | os.PathLike, content: str | bytes) -> None:
     if info is not None and not stat.S_ISREG(info.st_mode):
         if stat.S_ISCHR(info.st_mode) or stat.S_ISFIFO(info.st_mode):
             with open(path, mode, **options) as fh:
-                fh.write(content)
+                _put(fh, content)
             return
         raise BmcError(f"{path}: expected a file to write, got a folder or special file")
     final = path.resolve() if path.is_symlink() else path
@@ -60,7 +65,7 @@ def atomic_write(path: str | os.PathLike, content: str | bytes) -> None:
         raise OSError(exc.errno, exc.strerror, str(path)) from None
     try:
         with os.fdopen(fd, mode, **options) as fh:
-            fh.write(content)
+            _put(fh, content)
         os.chmod(tmp, stat.S_IMODE(info.st_mode) if info is not None else _new_file_mode())
         os.replace(tmp, final)
     except OSError as exc:
@@ -90,6 +95,13 @@ def refuse_overwriting(out: str | os.PathLike, inputs, *, flag: str = "--out") -
         source = Path(source)
         if source.exists() and os.path.samefile(out, source):
             raise BmcError(f"{flag}: {out} is an input ({source}); expected another file")
+
+
+def _put(fh, content) -> None:
+    if callable(content):
+        content(fh)
+    else:
+        fh.write(content)
 
 
 def _new_file_mode() -> int:

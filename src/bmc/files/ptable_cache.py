@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import io
 import os
 import zipfile
 from concurrent.futures import ThreadPoolExecutor
@@ -280,10 +279,10 @@ def _write(path: Path, key: str | None, table: PTable, extra: dict, quiet: bool 
             if value is not None:
                 arrays[f] = value
     arrays.update(extra)
-    buffer = io.BytesIO()
-    np.savez(buffer, **arrays)
     try:
-        atomic_write(path, buffer.getvalue())
+        # Streamed into the temporary file: a robust table of seven joints is ~400 MB, and
+        # building it in memory first cost two more copies of it.
+        atomic_write(path, lambda fh: np.savez(fh, **arrays))
     except OSError:
         if not quiet:
             raise
