@@ -12,6 +12,7 @@ import numpy as np
 from bmc.errors import BmcError, DegenerateBasisError
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
+from bmc.numerics.blas import chunk_instants, parallel_map
 from bmc.numerics.interp import stencil
 from bmc.structure import PaperTwoLink, Structure
 from bmc.validation import finite_array, integer, number, per_joint
@@ -307,7 +308,9 @@ def row_errors(basis: BasisSet) -> np.ndarray:
     )
 
 
-def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def basis_system(
+    basis: BasisSet, t: np.ndarray, *, workers: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
     """Eq. (24) at primitive times ``t``: ``B(t)`` and ``tau_BM(t)`` with ``tau_BM = B p``.
 
     Parameters
@@ -317,6 +320,8 @@ def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
         paper's structure) so that eq. (24) holds instant by instant.
     t : numpy.ndarray, shape (N,)
         Primitive times, s.
+    workers : int, optional
+        Threads the motions' regressors are evaluated on.
 
     Returns
     -------
@@ -327,17 +332,27 @@ def basis_system(basis: BasisSet, t: np.ndarray) -> tuple[np.ndarray, np.ndarray
         ``basis.hold_rate_hz`` shifted by half a period in real time).
     """
     structure = basis.structure
-    blocks, torques = [], []
-    for b in basis.motions:
-        n1, n2 = structure.regressors(b.motion, t)
-        if np.any(n2 != 0.0):
-            raise BmcError(
-                f"basis motion {b.motion.name!r}: its N_x2 is not zero (a nonlinear time scale "
-                f"under the {structure.kind} structure); eq. (24) needs beta = 0 for basis motions"
-            )
-        blocks.append(n1)
-        torques.append(b.torque_at_primitive_time(t, hold_rate_hz=basis.hold_rate_hz))
-    return np.concatenate(blocks, axis=1), np.concatenate(torques, axis=1)
+    nj, nu = structure.n_joints, structure.n_unknowns
+    b_all = np.empty((t.size, len(basis.motions) * nj, nu))
+    y_all = np.empty((t.size, len(basis.motions) * nj))
+    # A chunk of instants at a time: the stacked regressors' temporaries stay small and reused.
+    chunk = chunk_instants(nj * 2 * nu * 8)
+
+    def rows(i: int) -> None:
+        b, sl = basis.motions[i], slice(i * nj, (i + 1) * nj)
+        for k in range(0, t.size, chunk):
+            n1, n2 = structure.regressors(b.motion, t[k : k + chunk])
+            if np.any(n2 != 0.0):
+                raise BmcError(
+                    f"basis motion {b.motion.name!r}: its N_x2 is not zero (a nonlinear time "
+                    f"scale under the {structure.kind} structure); eq. (24) needs beta = 0 for "
+                    "basis motions"
+                )
+            b_all[k : k + chunk, sl] = n1
+        y_all[:, sl] = b.torque_at_primitive_time(t, hold_rate_hz=basis.hold_rate_hz)
+
+    parallel_map(rows, range(len(basis.motions)), workers=workers)
+    return b_all, y_all
 
 
 def friction_system(basis: BasisSet, t: np.ndarray) -> np.ndarray:

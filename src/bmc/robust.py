@@ -56,7 +56,9 @@ from bmc.basis import (
 )
 from bmc.compose import PTable
 from bmc.errors import BmcError, DegenerateBasisError
+from bmc.numerics.blas import by_instants, parallel_map
 from bmc.numerics.filtering import zero_phase_lowpass
+from bmc.parallel import usable_cores
 from bmc.validation import finite_array, integer, set_fields
 
 __all__ = [
@@ -75,6 +77,9 @@ __all__ = [
 #: scaled by 1.2 raises it to 12.1-16.7 % (three bases at five seeds), by 2 to 41-55 % and by
 #: 10 to 96-155 % (nine bases, seed 0). The gap around 10 % is narrow at the low end.
 INCONSISTENT_LEVEL = 0.1
+
+# Size of B (bytes) from which a robust table is solved on threads (bmc.numerics.blas).
+_THREADED_BYTES = 16 << 20
 
 
 @dataclass(frozen=True)
@@ -194,7 +199,7 @@ def _row_weights(sigma: np.ndarray) -> np.ndarray:
     return sigma.mean() / sigma
 
 
-def _fit_factors(b, y, shapes, w, nj, f=None):
+def _fit_factors(b, y, shapes, w, nj, f=None, *, workers=1):
     """Each basis motion's share of :func:`_fit`'s least squares, reduced to a square factor.
 
     The weighted design rows of motion ``i`` (all instants) and its right-hand side, ``[A_i |
@@ -212,10 +217,8 @@ def _fit_factors(b, y, shapes, w, nj, f=None):
         w = np.ones_like(w)
     n, rows, k = b.shape
     k1 = k + 1 + (0 if f is None else f.shape[2])
-    factors = []
-    # One motion at a time: its rows at every instant, weighted, as one tall matrix (building
-    # all motions' at once costs two more copies of B, ~150 MB for a six-joint arm's table).
-    for i in range(rows // nj):
+
+    def factor(i):
         sl = slice(i * nj, (i + 1) * nj)
         wi = w[:, None, None]
         columns = [(b[:, sl] * shapes[:, None, :]) * wi]
@@ -224,7 +227,11 @@ def _fit_factors(b, y, shapes, w, nj, f=None):
         columns.append((y[:, sl] * w[:, None])[:, :, None])
         block = np.concatenate(columns, axis=2).reshape(-1, k1)
         # Fewer rows than columns (a grid of few instants): the rows are their own factor.
-        factors.append(np.linalg.qr(block, mode="r") if block.shape[0] >= k1 else block)
+        return np.linalg.qr(block, mode="r") if block.shape[0] >= k1 else block
+
+    # One motion at a time (building all motions' at once costs two more copies of B, ~150 MB
+    # for a six-joint arm's table), on ``workers`` threads.
+    factors = parallel_map(factor, range(rows // nj), workers=workers)
     width = max(r.shape[0] for r in factors)  # zero rows change no least-squares problem
     return np.stack([np.pad(r, ((0, width - r.shape[0]), (0, 0))) for r in factors]), n * rows
 
@@ -313,11 +320,11 @@ def _ridge_path(normal, shapes, c, scale, weights):
         yield scale * (v @ ((alpha + l2 * beta) / (lam + l2))[..., None])[..., 0]
 
 
-def _system(basis: BasisSet, samples: int, settings: RobustSettings, system=None):
+def _system(basis: BasisSet, samples: int, settings: RobustSettings, system=None, *, workers=1):
     """The grid, weighted ``B``, ``y``, ``F``, the profiles and the fading; ``system`` is
     :func:`bmc.basis.basis_system` on that grid when already computed."""
     t = np.linspace(0.0, basis.primitive.duration, samples)
-    b, y = basis_system(basis, t) if system is None else system
+    b, y = basis_system(basis, t, workers=workers) if system is None else system
     f = None if basis.structure.friction is None else friction_system(basis, t)
     shapes = basis.structure.shapes(basis.primitive, t)
     sigma = row_errors(basis)
@@ -433,8 +440,12 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     nj = structure.n_joints
     every = np.arange(len(basis.motions) * nj)
     t = np.linspace(0.0, basis.primitive.duration, settings.samples)
-    system = basis_system(basis, t)  # the table's grid: solved on below too
-    s = np.linalg.svd(system[0], compute_uv=False)
+    # Threads pay for a large table only: a seven-joint arm's B takes ~200 MB, the paper's
+    # structure's 0.3 MB, where starting them costs more than the work.
+    large = t.size * every.size * structure.n_unknowns * 8 > _THREADED_BYTES
+    workers = usable_cores() if large else 1
+    system = basis_system(basis, t, workers=workers)  # the table's grid: solved on below too
+    s = by_instants(lambda b: np.linalg.svd(b, compute_uv=False), system[0], workers=workers)
     with np.errstate(divide="ignore"):
         cond = np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
     # Regularisation would solve a degenerate B(t) by inventing p from the prior: refuse it.
@@ -443,24 +454,43 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     # Leave one motion out: compose it from the others and compare with its own torque.
     sigma = row_errors(basis)
     rw = _row_weights(sigma if settings.weigh_rows else 0 * sigma)
-    t_cv, b, y, f, shapes, w = _system(basis, settings.cv_samples, settings)
-    sq = np.zeros(len(settings.weights))
-    residuals = np.zeros((len(settings.weights), t_cv.size, every.size))
+    t_cv, b, y, f, shapes, w = _system(basis, settings.cv_samples, settings, workers=workers)
     motions = np.arange(len(basis.motions))
-    factors, n_rows = _fit_factors(b, y, shapes, w, nj, f)
+    factors, n_rows = _fit_factors(b, y, shapes, w, nj, f, workers=workers)
     whole = None if f is not None else _normal(b, y, w, every)
-    for i in motions:
+
+    def fold(i):
+        """Motion ``i``'s residuals (N·m of the raw torque) composed from the others:
+        ``(held rows, (n_weights, K, nj))``."""
         held = every[i * nj : (i + 1) * nj]
         c, theta = _fit(factors, motions != i, structure.n_unknowns, n_rows, f is not None)
         y_rigid = y if theta is None else y - f @ theta
         scale = _scale(c, shapes)
-        if theta is None:
-            normal = _normal_without(whole, b, y, w, held)
-        else:  # the friction constants change y with each left-out motion
-            normal = _normal(b, y_rigid, w, np.setdiff1d(every, held))
-        for k, p in enumerate(_ridge_path(normal, shapes, c, scale, settings.weights)):
-            # Residuals in N·m of the raw torque (the rows carry their weights).
-            res = ((b[:, held] @ p[:, :, None])[:, :, 0] - y_rigid[:, held]) / rw[held]
+        rest = np.setdiff1d(every, held)
+
+        def at(b, y_rigid, w, shapes, *whole):
+            if whole:
+                normal = _normal_without(whole, b, y_rigid, w, held)
+            else:  # the friction constants change y with each left-out motion
+                normal = _normal(b, y_rigid, w, rest)
+            # The rows carry their weights: divided out, residuals in N·m of the raw torque.
+            return np.stack(
+                [
+                    ((b[:, held] @ p[:, :, None])[:, :, 0] - y_rigid[:, held]) / rw[held]
+                    for p in _ridge_path(normal, shapes, c, scale, settings.weights)
+                ],
+                axis=1,
+            )
+
+        # A chunk of instants at a time (by_instants): the folds are the threads.
+        arrays = (b, y_rigid, w, shapes) + (whole[:2] if theta is None else ())
+        return held, np.swapaxes(by_instants(at, *arrays, workers=1), 0, 1)
+
+    sq = np.zeros(len(settings.weights))
+    residuals = np.zeros((len(settings.weights), t_cv.size, every.size))
+    # The folds on separate cores; summed in their order, as one after another would be.
+    for held, by_weight in parallel_map(fold, motions, workers=workers):
+        for k, res in enumerate(by_weight):
             residuals[k][:, held] = res
             # The score weighs rows as the fit does: a noisy motion's own noise must not drown it.
             sq[k] += np.sum((w[:, None] * res * rw[held]) ** 2)
@@ -472,12 +502,16 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
     model_error = _unexplained(residuals[best], sigma, nj)
 
     t, b, y, f, shapes, w = _system(basis, settings.samples, settings, system)
-    factors, n_rows = _fit_factors(b, y, shapes, w, nj, f)
+    factors, n_rows = _fit_factors(b, y, shapes, w, nj, f, workers=workers)
     c, theta = _fit(factors, motions >= 0, structure.n_unknowns, n_rows, f is not None)
     y_rigid = y if theta is None else y - f @ theta
     scale = _scale(c, shapes)
-    normal = _normal(b, y_rigid, w, every)
-    p, dp_dyw, dp_dc = _ridge(normal, shapes, w, c, scale, settings.weights[best], True)
+
+    def final(b, y, w, shapes):
+        normal = _normal(b, y, w, every)
+        return _ridge(normal, shapes, w, c, scale, settings.weights[best], True)
+
+    p, dp_dyw, dp_dc = by_instants(final, b, y_rigid, w, shapes, workers=workers)
     errors = ErrorModel(
         sensitivity=dp_dyw if np.all(rw == 1.0) else dp_dyw * rw[None, None, :],
         row_error=sigma,

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-__all__ = ["solving"]
+__all__ = ["by_instants", "chunk_instants", "parallel_map", "solving"]
+
+# Bytes of the arrays a chunk of by_instants takes: its temporaries then fit in the
+# allocator's reused memory, and the chunks still outnumber the threads for a large table.
+_CHUNK_BYTES = 4 << 20
 
 
 @contextlib.contextmanager
@@ -38,3 +43,85 @@ def solving() -> Iterator[None]:
     finally:
         if advise is not None:
             advise(previous)
+
+
+def parallel_map(fn: Callable, items: Iterable, *, workers: int) -> list:
+    """``[fn(x) for x in items]`` on ``workers`` threads, each with one BLAS thread; in order.
+
+    numpy releases the interpreter's lock in its LAPACK and BLAS calls, so the batched
+    factorisations of independent items (a table's cross-validation folds, its instants) run
+    on separate cores: 1.7-1.8x on two for ``eigh``, ``svd``, ``inv`` and ``matmul`` of
+    ~100 x 100 matrices. Each item's arithmetic is the serial run's, so the results are too.
+
+    Parameters
+    ----------
+    fn : callable
+        Of one item.
+    items : iterable
+    workers : int
+        Threads; 1 runs the items in this thread.
+
+    Returns
+    -------
+    list
+        ``fn``'s results, in the items' order.
+    """
+    items = list(items)
+    if workers <= 1 or len(items) <= 1:
+        return [fn(x) for x in items]
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS thread each: the threads are the parallelism (see solving()).
+    with (
+        threadpool_limits(limits=1, user_api="blas"),
+        ThreadPoolExecutor(min(workers, len(items))) as pool,
+    ):
+        return list(pool.map(fn, items))
+
+
+def chunk_instants(bytes_per_instant: int) -> int:
+    """Instants a chunk of work takes (:func:`by_instants`): ~4 MB of arrays, at least 16.
+
+    Parameters
+    ----------
+    bytes_per_instant : int
+        Bytes the chunk's arrays take per instant.
+
+    Returns
+    -------
+    int
+    """
+    return max(16, _CHUNK_BYTES // max(bytes_per_instant, 1))
+
+
+def by_instants(fn: Callable, *arrays: np.ndarray, workers: int):
+    """``fn(*arrays)`` for a function of independent instants (axis 0), run a chunk of
+    instants at a time on ``workers`` threads (:func:`parallel_map`), its outputs joined.
+
+    A chunk holds ~4 MB of the arrays: its temporaries, freed, are reused, where a whole
+    table's (hundreds of MB for six joints) are mapped afresh by the allocator each time and
+    the kernel zeroes every page again (seconds of system time for one robust table).
+
+    Parameters
+    ----------
+    fn : callable
+        Of the arrays, returning an array or a tuple of arrays, each with one row per instant.
+    *arrays : numpy.ndarray
+        Of equal length along axis 0.
+    workers : int
+        Threads.
+
+    Returns
+    -------
+    numpy.ndarray or tuple of numpy.ndarray
+        As ``fn(*arrays)``.
+    """
+    n = arrays[0].shape[0]
+    chunk = chunk_instants(sum(a[:1].nbytes for a in arrays))
+    starts = range(0, n, chunk)
+    parts = parallel_map(lambda k: fn(*(a[k : k + chunk] for a in arrays)), starts, workers=workers)
+    if len(parts) == 1:
+        return parts[0]
+    if isinstance(parts[0], tuple):
+        return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
+    return np.concatenate(parts)

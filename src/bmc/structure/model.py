@@ -351,7 +351,9 @@ class ModelStructure(Structure):
         ``s`` is one scale vector, shape (n,), or one per posture, shape (N, n).
         """
         pin = self._pin
-        free, fdata = self._free
+        # Data of its own: the regressors of several motions may be evaluated on threads.
+        free = self._free[0]
+        fdata = free.createData()
         n = self.model.nv
         size = q.shape[0]
         scales = np.broadcast_to(s, q.shape)
@@ -366,7 +368,8 @@ class ModelStructure(Structure):
         angles = self.model.nq == self.model.nv  # configuration(q) is q itself
         one_scale = np.ndim(s) == 1
         si = np.ascontiguousarray(scales[0]) if one_scale and size else None
-        heavy, hdata = self._heavy if self._heavy is not None else (None, None)
+        heavy = self._heavy[0] if self._heavy is not None else None
+        hdata = heavy.createData() if heavy is not None else None
         ym_free = ym[:, :, :cols]
         for i in range(size):
             qi = q[i] if angles else self._configuration(q[i])
