@@ -162,7 +162,23 @@ def read_csv(path: str | os.PathLike, required: Iterable[str]) -> dict[str, np.n
             f"{_found(header)}"
         )
     index = {c: header.index(c) for c in required}
-    out = {c: np.empty(len(rows) - 1) for c in required}
+    if len(rows) < 2:
+        raise FileFormatError(f"{path}: no data rows")
+    data = rows[1:]
+    out = {}
+    if all(len(row) == len(header) for row in data):
+        try:
+            # numpy reads each field as float() does (one call per column, not per field).
+            out = {c: np.array([row[i] for row in data], dtype=float) for c, i in index.items()}
+        except ValueError:
+            out = {}
+    if len(out) != len(index) or not all(np.isfinite(v).all() for v in out.values()):
+        _refuse_fields(path, rows, header, index)
+    return out
+
+
+def _refuse_fields(path: Path, rows: list[list[str]], header: list[str], index: dict) -> None:
+    """Raise for the first line, in file order, with a field count or a field that is wrong."""
     for r, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
             raise FileFormatError(
@@ -179,10 +195,6 @@ def read_csv(path: str | os.PathLike, required: Iterable[str]) -> dict[str, np.n
                 raise FileFormatError(
                     f"{path}: line {r}, column {c}: expected a finite number, got {row[i]!r}"
                 )
-            out[c][r - 2] = v
-    if len(rows) < 2:
-        raise FileFormatError(f"{path}: no data rows")
-    return out
 
 
 def read_header(path: str | os.PathLike) -> list[str]:
