@@ -81,6 +81,10 @@ INCONSISTENT_LEVEL = 0.1
 # Size of B (bytes) from which a robust table is solved on threads (bmc.numerics.blas).
 _THREADED_BYTES = 16 << 20
 
+# Bytes of a motion's weighted rows factored at once by _fit_factors (measured on 14,007 x 108
+# rows, one thread: 1,000-2,000-row chunks 0.031 s, the whole 0.065 s).
+_QR_CHUNK_BYTES = 2 << 20
+
 
 @dataclass(frozen=True)
 class RobustSettings:
@@ -218,16 +222,27 @@ def _fit_factors(b, y, shapes, w, nj, f=None, *, workers=1):
     n, rows, k = b.shape
     k1 = k + 1 + (0 if f is None else f.shape[2])
 
-    def factor(i):
-        sl = slice(i * nj, (i + 1) * nj)
-        wi = w[:, None, None]
-        columns = [(b[:, sl] * shapes[:, None, :]) * wi]
-        if f is not None:
-            columns.append(f[:, sl] * wi)
-        columns.append((y[:, sl] * w[:, None])[:, :, None])
-        block = np.concatenate(columns, axis=2).reshape(-1, k1)
+    # ~2 MB of rows a chunk: a tall QR runs ~2x faster on chunks that stay in cache, each
+    # reduced to its R and the R's stacked and reduced again (the same least-squares problem,
+    # to rounding). A small table is one chunk, factored as a whole.
+    per = max(1, (_QR_CHUNK_BYTES // (8 * k1)) // nj)
+
+    def reduced(block: np.ndarray) -> np.ndarray:
         # Fewer rows than columns (a grid of few instants): the rows are their own factor.
         return np.linalg.qr(block, mode="r") if block.shape[0] >= k1 else block
+
+    def factor(i):
+        sl = slice(i * nj, (i + 1) * nj)
+        parts = []
+        for start in range(0, n, per):
+            at = slice(start, start + per)
+            wi = w[at, None, None]
+            columns = [(b[at, sl] * shapes[at, None, :]) * wi]
+            if f is not None:
+                columns.append(f[at, sl] * wi)
+            columns.append((y[at, sl] * w[at, None])[:, :, None])
+            parts.append(reduced(np.concatenate(columns, axis=2).reshape(-1, k1)))
+        return parts[0] if len(parts) == 1 else reduced(np.vstack(parts))
 
     # One motion at a time (building all motions' at once costs two more copies of B, ~150 MB
     # for a six-joint arm's table), on ``workers`` threads.
@@ -337,15 +352,23 @@ def _system(basis: BasisSet, samples: int, settings: RobustSettings, system=None
     return t, b * rw[:, :, None], y * rw, f, shapes, fading
 
 
-def _coefficient_covariance(b, shapes, w, rw, sigma):
-    """Covariance of the fitted ``c`` for independent errors ``sigma`` on every row and instant."""
-    a = b * shapes[:, None, :]  # rows already carry rw
-    a *= w[:, None, None]
-    a = a.reshape(-1, a.shape[2])
-    gram_inv = np.linalg.pinv(a.T @ a)
-    # y enters the fit as w rw y: a row's error sigma becomes w rw sigma.
-    scale = (np.repeat(w[:, None], rw.size, axis=1) * (rw * sigma)[None]).ravel()
-    middle = (a * scale[:, None] ** 2).T @ a
+def _coefficient_covariance(b, shapes, w, rw, sigma, *, workers=1):
+    """Covariance of the fitted ``c`` for independent errors ``sigma`` on every row and instant.
+
+    The two Gram matrices are summed over chunks of instants (:func:`by_instants`): one chunk,
+    and the same products, for a small table.
+    """
+
+    def grams(b, shapes, w):
+        a = b * shapes[:, None, :]  # rows already carry rw
+        a *= w[:, None, None]
+        a = a.reshape(-1, a.shape[2])
+        # y enters the fit as w rw y: a row's error sigma becomes w rw sigma.
+        scale = (np.repeat(w[:, None], rw.size, axis=1) * (rw * sigma)[None]).ravel()
+        return (a.T @ a)[None], ((a * scale[:, None] ** 2).T @ a)[None]
+
+    gram, middle = (g.sum(axis=0) for g in by_instants(grams, b, shapes, w, workers=workers))
+    gram_inv = np.linalg.pinv(gram)
     return gram_inv @ middle @ gram_inv
 
 
@@ -516,7 +539,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         sensitivity=dp_dyw if np.all(rw == 1.0) else dp_dyw * rw[None, None, :],
         row_error=sigma,
         prior_sensitivity=dp_dc,
-        coefficient_covariance=_coefficient_covariance(b, shapes, w, rw, sigma),
+        coefficient_covariance=_coefficient_covariance(b, shapes, w, rw, sigma, workers=workers),
         model_t=t_cv,
         model_error=model_error,
         form_misfit=p - shapes * c,

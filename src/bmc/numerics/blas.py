@@ -105,7 +105,8 @@ def by_instants(fn: Callable, *arrays: np.ndarray, workers: int):
     Parameters
     ----------
     fn : callable
-        Of the arrays, returning an array or a tuple of arrays, each with one row per instant.
+        Of the arrays, returning an array or a tuple of arrays, each joined along axis 0 (a
+        row per instant, or per chunk for a partial sum).
     *arrays : numpy.ndarray
         Of equal length along axis 0.
     workers : int
