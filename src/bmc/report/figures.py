@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import os
+import re
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -391,17 +392,51 @@ def smallest_text_px(fig) -> float:
 
 
 def _decade_ticks(fig) -> None:
-    """Log axes spanning two decades or more: ticks at the decades only.
+    """Log axes: plain-text tick labels, and ticks at the decades only over two or more.
 
     Eight minor ticks a decade, each laid out at every drawing, were half of a log figure's
     drawing time (a six-panel Fig. 8: 1.5-2.9 -> 0.65-0.8 s over two runs); over two decades or
-    more the decades alone read well.
+    more the decades alone read well. matplotlib writes log labels as mathtext
+    (``$\\mathdefault{10^{-3}}$``); the same labels as plain text (``10⁻³``, ``2×10⁻³``) need
+    no mathtext parser: the demo report's figures 6.7 -> 5.9 s (drawn serially, profiled).
     """
     for ax in fig.axes:
         for axis, limits in ((ax.yaxis, ax.get_ylim()), (ax.xaxis, ax.get_xlim())):
+            if axis.get_scale() != "log":
+                continue
+            for formatter, setter in (
+                (axis.get_major_formatter(), axis.set_major_formatter),
+                (axis.get_minor_formatter(), axis.set_minor_formatter),
+            ):
+                if type(formatter) is matplotlib.ticker.LogFormatterSciNotation:
+                    setter(_PlainLogFormatter.like(formatter))
             low, high = sorted(limits)
-            if axis.get_scale() == "log" and low > 0 and high / low >= 100.0:
+            if low > 0 and high / low >= 100.0:
                 axis.set_minor_locator(matplotlib.ticker.NullLocator())
+
+
+_SUPERSCRIPT = str.maketrans("-−0123456789", "⁻⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+class _PlainLogFormatter(matplotlib.ticker.LogFormatterSciNotation):
+    """matplotlib's log tick labels (which ticks, which digits) written without mathtext."""
+
+    @classmethod
+    def like(cls, formatter: matplotlib.ticker.LogFormatter) -> _PlainLogFormatter:
+        return cls(
+            base=formatter._base,
+            labelOnlyBase=formatter.labelOnlyBase,
+            minor_thresholds=formatter.minor_thresholds,
+            linthresh=formatter._linthresh,
+        )
+
+    def __call__(self, x, pos=None) -> str:
+        label = super().__call__(x, pos)
+        inner = re.fullmatch(r"\$\\mathdefault\{(.*)\}\$", label)
+        if inner is None:
+            return label
+        text = inner.group(1).replace("\\times", "×")
+        return re.sub(r"\^\{([^}]*)\}", lambda m: m.group(1).translate(_SUPERSCRIPT), text)
 
 
 def _panel_grid(n: int, rows_per_panel: int, row_height_in: float, **kw):
