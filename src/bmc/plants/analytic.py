@@ -451,6 +451,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
     """Number of joints: the arm of eq. (1) has two."""
     substeps: int = 3
     _stiffness: float = field(init=False, repr=False)
+    _nominal: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.arm, TwoLinkArm):
@@ -467,6 +468,8 @@ class AnalyticPlant(OracleFromInverseDynamics):
             raise BmcError(f"AnalyticPlant.substeps: expected an integer >= 1, got {s!r}")
         set_fields(self, substeps=int(s))
         set_fields(self, _stiffness=self._friction_stiffness())
+        # Without drift every trial has the nominal parameters: built once, not once a trial.
+        set_fields(self, _nominal=self._parameters(np.ones((2, self.n_joints))))
 
     # -- parameters --------------------------------------------------------------------------
 
@@ -666,7 +669,7 @@ class AnalyticPlant(OracleFromInverseDynamics):
                 f"is stiff, {self._stiffness:.3g} 1/s), got {self.substeps}"
             )
         c = self.conditions
-        p = self._parameters(self.friction_factors(trial))
+        p = self._parameters(self.friction_factors(trial)) if c.drift else self._nominal
         noise = velocity_noise(
             c.seed, trial, n, c.velocity_noise_std if c.velocity_noise else 0.0, self.n_joints
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -60,9 +61,11 @@ class TwoLinkArm:
             value = per_joint(f"TwoLinkArm.{name}", getattr(self, name), 2, allow_zero=True)
             set_fields(self, **{name: value})
 
-    @property
+    @cached_property
     def paper_parameters(self) -> PaperParameters:
         """The constants of eq. (5) this arm has, ``a22`` without joint 2's rotor inertia.
+
+        Computed once (every inverse dynamics and every trial reads them).
 
         Returns
         -------
