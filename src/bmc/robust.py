@@ -421,7 +421,9 @@ def _prefiltered(basis: BasisSet, cutoff_hz: float) -> BasisSet:
     return replace(basis, motions=tuple(motions))
 
 
-def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> RobustTable:
+def robust_p_table(
+    basis: BasisSet, settings: RobustSettings | None = None, *, errors: bool = True
+) -> RobustTable:
     """Robust ``p(t)``: regularised toward eq. (22)'s form, weight chosen by cross-validation.
 
     Parameters
@@ -432,6 +434,10 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         motion's ``tau_error``, when given, weighs its rows.
     settings : RobustSettings, optional
         Candidate weights, rest fading, prefilter, grids.
+    errors : bool, optional
+        Build the error model a band is computed from (:class:`~bmc.basis.ErrorModel`). Without
+        it the table has ``errors = None`` and the same ``p`` to the bit; for a seven-joint arm
+        its sensitivities are ~400 MB and a sixth of the solve.
 
     Returns
     -------
@@ -532,18 +538,25 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
 
     def final(b, y, w, shapes):
         normal = _normal(b, y, w, every)
-        return _ridge(normal, shapes, w, c, scale, settings.weights[best], True)
+        return _ridge(normal, shapes, w, c, scale, settings.weights[best], errors)
 
-    p, dp_dyw, dp_dc = by_instants(final, b, y_rigid, w, shapes, workers=workers)
-    errors = ErrorModel(
-        sensitivity=dp_dyw if np.all(rw == 1.0) else dp_dyw * rw[None, None, :],
-        row_error=sigma,
-        prior_sensitivity=dp_dc,
-        coefficient_covariance=_coefficient_covariance(b, shapes, w, rw, sigma, workers=workers),
-        model_t=t_cv,
-        model_error=model_error,
-        form_misfit=p - shapes * c,
-    )
+    solved = by_instants(final, b, y_rigid, w, shapes, workers=workers)
+    model = None
+    if errors:
+        p, dp_dyw, dp_dc = solved
+        model = ErrorModel(
+            sensitivity=dp_dyw if np.all(rw == 1.0) else dp_dyw * rw[None, None, :],
+            row_error=sigma,
+            prior_sensitivity=dp_dc,
+            coefficient_covariance=_coefficient_covariance(
+                b, shapes, w, rw, sigma, workers=workers
+            ),
+            model_t=t_cv,
+            model_error=model_error,
+            form_misfit=p - shapes * c,
+        )
+    else:
+        p = solved
     coefficients = None if theta is None else theta.reshape(nj, -1)
     table = PTable.from_p(
         structure,
@@ -551,7 +564,7 @@ def robust_p_table(basis: BasisSet, settings: RobustSettings | None = None) -> R
         t,
         p,
         cond,
-        errors=errors,
+        errors=model,
         friction_coefficients=coefficients,
         hold_rate_hz=basis.hold_rate_hz,
     )

@@ -138,3 +138,24 @@ def test_file_digests_on_two_threads_are_the_files_digests_in_order(tmp_path):
         gone = [*paths[:before], tmp_path / "missingA.csv", tmp_path / "missingB.csv"]
         with pytest.raises(BmcError, match=r"missingA\.csv: cannot read it"):
             ptable_cache._file_digests([*gone, *paths[before:]])
+
+
+def test_error_model_only_when_asked(tmp_path, paper_basis, computed, monkeypatch):
+    manifest = tmp_path / "basis.toml"
+    path = cache_path(manifest, "robust")
+    lean = cached_robust_p_table(paper_basis, manifest, errors=False)
+    # The same table to the bit, no error model computed or written.
+    assert lean.table.errors is None
+    np.testing.assert_array_equal(lean.table.series, computed.table.series)
+    assert lean.weight == computed.weight
+    with np.load(path) as data:
+        assert "sensitivity" not in data.files
+    # Asked for a band, the lean file is a miss: the full table replaces it.
+    full = cached_robust_p_table(paper_basis, manifest)
+    _assert_same(full, computed)
+    with np.load(path) as data:
+        assert "sensitivity" in data.files
+    # The full file serves both, the error model left unread when not asked for.
+    _refuse_to_compute(monkeypatch)
+    assert cached_robust_p_table(paper_basis, manifest, errors=False).table.errors is None
+    _assert_same(cached_robust_p_table(paper_basis, manifest), computed)

@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         basis = load_basis(args.basis)
         refuse_overwriting(args.out, [source, *basis_files(args.basis)])
-        table, robust = solver_table(basis, args.solver, args.basis)
+        table, robust = solver_table(basis, args.solver, args.basis, errors=args.band)
         motions = [b.motion for b in basis.motions]
         level = 0.0 if robust is None else relative_cv_error(basis, robust)
         if level > INCONSISTENT_LEVEL:

@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         raise BmcError(
             f"--torque-limit: expected {program.n_joints} values (one per joint), got {len(limit)}"
         )
-    table, _ = solver_table(basis, args.solver, args.basis)
+    table, _ = solver_table(basis, args.solver, args.basis, errors=args.margin == "band")
     margin = "composed torque plus its 90 % band" if args.margin == "band" else (
         f"composed torque at most {args.margin:g} of the limit"
     )  # fmt: skip

@@ -18,7 +18,7 @@ __all__ = ["solver_table"]
 
 
 def solver_table(
-    basis: BasisSet, solver: Solver, manifest: str | os.PathLike
+    basis: BasisSet, solver: Solver, manifest: str | os.PathLike, *, errors: bool = True
 ) -> tuple[PTable, RobustTable | None]:
     """The p-table ``--solver`` asks for, and the robust table when robust composition made it.
 
@@ -35,6 +35,9 @@ def solver_table(
         p (eq. 22) and the basis more than one motion to cross-validate, plain otherwise.
     manifest : path-like
         The manifest ``basis`` was loaded from (where its cache lives).
+    errors : bool, optional
+        Whether a band will be asked of the table: without, a robust table's error model is
+        neither computed nor read (:func:`bmc.files.ptable_cache.cached_robust_p_table`).
 
     Returns
     -------
@@ -51,6 +54,6 @@ def solver_table(
     auto = solver is Solver.AUTO and has_form and len(basis.motions) > 1
     with solving():  # one BLAS thread, no huge pages (see solving)
         if solver is Solver.ROBUST or auto:
-            robust = cached_robust_p_table(basis, manifest)
+            robust = cached_robust_p_table(basis, manifest, errors=errors)
             return robust.table, robust
         return cached_p_table(basis, manifest), None

@@ -167,7 +167,11 @@ def cached_p_table(basis: BasisSet, manifest: str | os.PathLike) -> PTable:
 
 
 def cached_robust_p_table(
-    basis: BasisSet, manifest: str | os.PathLike, settings: RobustSettings | None = None
+    basis: BasisSet,
+    manifest: str | os.PathLike,
+    settings: RobustSettings | None = None,
+    *,
+    errors: bool = True,
 ) -> RobustTable:
     """:func:`bmc.robust.robust_p_table` of ``basis``, read from its cache when fresh.
 
@@ -179,6 +183,10 @@ def cached_robust_p_table(
         Its manifest; the cache lives beside it (:func:`cache_path`).
     settings : RobustSettings, optional
         The solver's settings (defaults as :func:`~bmc.robust.robust_p_table`'s).
+    errors : bool, optional
+        Whether the table needs its error model (a band). Without it the error model is
+        neither read from the cache nor computed (the table has ``errors = None``); a cache
+        written without one is a miss when it is asked for, and is replaced by one with it.
 
     Returns
     -------
@@ -187,12 +195,12 @@ def cached_robust_p_table(
     settings = settings or RobustSettings()
     key = table_key(basis, "robust", settings)
     path = cache_path(manifest, "robust")
-    found = _read(path, key, basis, robust=True)
+    found = _read(path, key, basis, robust=True, errors=errors)
     if found is not None:
         table, extra = found
         fields = {f: extra[f] for f in _ROBUST_FIELDS}
         return RobustTable(table=table, weight=float(extra["weight"]), **fields)
-    robust = robust_p_table(basis, settings)
+    robust = robust_p_table(basis, settings, errors=errors)
     extra = {f: getattr(robust, f) for f in _ROBUST_FIELDS}
     _write(path, key, robust.table, {"weight": np.array(robust.weight), **extra})
     return robust
@@ -233,20 +241,22 @@ def _bytes(array) -> bytes:
 
 
 def _read(
-    path: Path, key: str | None, basis: BasisSet, robust: bool = False
+    path: Path, key: str | None, basis: BasisSet, robust: bool = False, errors: bool = True
 ) -> tuple[PTable, dict] | None:
-    """The cached table and its extra fields, or ``None`` when absent, stale or unreadable."""
+    """The cached table and its extra fields, or ``None`` when absent, stale or unreadable, or
+    without the error model that ``errors`` asks for (which is not read when not asked for)."""
     if key is None or not path.is_file():
         return None
     try:
         with np.load(path, allow_pickle=False) as data:
-            fields = {name: data[name] for name in data.files}
-        if str(fields.pop("key")) != key:
-            return None
-        errors = None
+            if str(data["key"]) != key or (errors and "sensitivity" not in data.files):
+                return None
+            names = [n for n in data.files if n != "key" and (errors or n not in _ERROR_FIELDS)]
+            fields = {name: data[name] for name in names}
+        model = None
         if "sensitivity" in fields:
-            errors = ErrorModel(**{f: fields.pop(f, None) for f in _ERROR_FIELDS})
-            if errors.sensitivity.shape[:2] != (fields["t"].size, basis.structure.n_unknowns):
+            model = ErrorModel(**{f: fields.pop(f, None) for f in _ERROR_FIELDS})
+            if model.sensitivity.shape[:2] != (fields["t"].size, basis.structure.n_unknowns):
                 return None
         table = PTable(
             basis.structure,
@@ -254,7 +264,7 @@ def _read(
             fields.pop("t"),
             fields.pop("series"),
             fields.pop("condition"),
-            errors,
+            model,
             fields.pop("friction_coefficients", None),
             basis.hold_rate_hz,
         )

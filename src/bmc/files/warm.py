@@ -144,7 +144,7 @@ def first_feedforwards(
     basis = load_basis(path)
     has_form = basis.structure.shapes(basis.primitive, np.zeros(1)) is not None
     if has_form and len(basis.motions) > 1:
-        robust = cached_robust_p_table(basis, path)
+        robust = cached_robust_p_table(basis, path, errors=False)  # a feedforward, no band
         table, solver = robust.table, "robust"
     else:
         table, solver = cached_p_table(basis, path), "plain"
