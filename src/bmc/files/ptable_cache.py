@@ -21,6 +21,9 @@ Design:
   cache must not stop a composition.
 - **Writing.** Whole or not at all: a temporary file in the same folder, then a rename. A folder
   that cannot be written (a read-only basis) leaves the composition uncached.
+- **Error model.** A robust table's error model (what a band is computed from, ~400 MB for a
+  seven-joint arm) is computed, written and read only where a band is asked for: a file without
+  one serves compositions, and is a miss (recomputed and replaced by a full one) for a band.
 - **Scope.** Bases whose reprs are exact: the quintic primitive, linear and polynomial time
   scales, the ``paper_two_link`` and ``time_scale_only`` structures, and the ``model`` structure
   read from a file (keyed by the SHA-256 of the model file's bytes, its switches and friction
