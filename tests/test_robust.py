@@ -183,3 +183,34 @@ def test_cross_validation_shortcuts_equal_the_direct_solves():
     # scaling or sign would be off by O(1).
     for weight, p in zip(weights, _ridge_path(fold, shapes, c, scale, weights), strict=True):
         np.testing.assert_allclose(p, _ridge(fold, shapes, w, c, scale, weight), rtol=1e-10)
+
+
+def test_threads_and_qr_chunks_give_the_serial_table(paper_basis, monkeypatch):
+    """The large-table path (threads, chunked QR) on a small basis, forced: the same table."""
+    import bmc.robust as robust
+
+    serial = robust_p_table(paper_basis)
+    monkeypatch.setattr(robust, "_THREADED_BYTES", 0)
+    threaded = robust_p_table(paper_basis, workers=2)
+    # Threads run the serial arithmetic on each item and instant: equal to the bit.
+    np.testing.assert_array_equal(threaded.table.series, serial.table.series)
+    np.testing.assert_array_equal(threaded.cv_error, serial.cv_error)
+    for name in ("sensitivity", "prior_sensitivity", "coefficient_covariance", "model_error"):
+        np.testing.assert_array_equal(
+            getattr(threaded.table.errors, name), getattr(serial.table.errors, name)
+        )
+    # Chunks of 50 instants (100 rows of 9 columns), each reduced to its R, and a last one of
+    # one instant (2 rows, fewer than the columns) kept as it is: 41 factors, reduced again.
+    monkeypatch.setattr(robust, "_QR_CHUNK_BYTES", 8 * 9 * 2 * 50)
+    chunked = robust_p_table(paper_basis, workers=2)
+    assert chunked.weight == serial.weight
+    # The same least-squares problem factored in another order: rounding of the fitted
+    # constants times the factors' condition (~1e3), measured ~1e-15 of the series' peak.
+    scale = np.abs(serial.table.series).max()
+    assert np.abs(chunked.table.series - serial.table.series).max() < 1e-12 * scale
+
+
+def test_no_error_model_when_not_asked(paper_basis):
+    full, lean = robust_p_table(paper_basis), robust_p_table(paper_basis, errors=False)
+    assert lean.table.errors is None and full.table.errors is not None
+    np.testing.assert_array_equal(lean.table.series, full.table.series)

@@ -332,6 +332,7 @@ def basis_system(
         ``basis.hold_rate_hz`` shifted by half a period in real time).
     """
     structure = basis.structure
+    t = np.asarray(t, dtype=float)
     nj, nu = structure.n_joints, structure.n_unknowns
     b_all = np.empty((t.size, len(basis.motions) * nj, nu))
     y_all = np.empty((t.size, len(basis.motions) * nj))

@@ -26,7 +26,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 
 from threadpoolctl import threadpool_limits
 
-__all__ = ["TaskPool", "usable_cores"]
+__all__ = ["TaskPool", "thread_cores", "usable_cores"]
 
 # Set in each worker by the pool's initializer (inherited through fork, never pickled).
 _WORKER: dict = {}
@@ -44,6 +44,18 @@ def usable_cores() -> int:
     if hasattr(os, "sched_getaffinity"):
         return max(1, len(os.sched_getaffinity(0)))
     return max(1, os.cpu_count() or 1)
+
+
+def thread_cores() -> int:
+    """The threads this process's own work may spread over: 1 in a :class:`TaskPool` worker
+    (the pool's workers already use the cores), else :func:`usable_cores`.
+
+    Returns
+    -------
+    int
+        >= 1.
+    """
+    return 1 if _WORKER else usable_cores()
 
 
 class TaskPool:

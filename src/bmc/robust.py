@@ -58,7 +58,7 @@ from bmc.compose import PTable
 from bmc.errors import BmcError, DegenerateBasisError
 from bmc.numerics.blas import by_instants, parallel_map
 from bmc.numerics.filtering import zero_phase_lowpass
-from bmc.parallel import usable_cores
+from bmc.parallel import thread_cores
 from bmc.validation import finite_array, integer, set_fields
 
 __all__ = [
@@ -81,8 +81,9 @@ INCONSISTENT_LEVEL = 0.1
 # Size of B (bytes) from which a robust table is solved on threads (bmc.numerics.blas).
 _THREADED_BYTES = 16 << 20
 
-# Bytes of a motion's weighted rows factored at once by _fit_factors (measured on 14,007 x 108
-# rows, one thread: 1,000-2,000-row chunks 0.031 s, the whole 0.065 s).
+# Bytes of a motion's weighted rows factored at once by _fit_factors: ~2,400 rows of 108
+# columns (measured on 14,007 x 108 rows, one thread: chunks of 1,000-2,000 rows 0.031 s, of
+# 4,000 0.041-0.046 s, the whole 0.065 s).
 _QR_CHUNK_BYTES = 2 << 20
 
 
@@ -422,7 +423,11 @@ def _prefiltered(basis: BasisSet, cutoff_hz: float) -> BasisSet:
 
 
 def robust_p_table(
-    basis: BasisSet, settings: RobustSettings | None = None, *, errors: bool = True
+    basis: BasisSet,
+    settings: RobustSettings | None = None,
+    *,
+    errors: bool = True,
+    workers: int | None = None,
 ) -> RobustTable:
     """Robust ``p(t)``: regularised toward eq. (22)'s form, weight chosen by cross-validation.
 
@@ -438,6 +443,10 @@ def robust_p_table(
         Build the error model a band is computed from (:class:`~bmc.basis.ErrorModel`). Without
         it the table has ``errors = None`` and the same ``p`` to the bit; for a seven-joint arm
         its sensitivities are ~400 MB and a sixth of the solve.
+    workers : int, optional
+        Threads a large table is solved on (:mod:`bmc.numerics.blas`; the same result to the
+        bit); by default :func:`bmc.parallel.thread_cores`. A small table (the paper's
+        structure) is solved in this thread whatever it says.
 
     Returns
     -------
@@ -470,9 +479,11 @@ def robust_p_table(
     every = np.arange(len(basis.motions) * nj)
     t = np.linspace(0.0, basis.primitive.duration, settings.samples)
     # Threads pay for a large table only: a seven-joint arm's B takes ~200 MB, the paper's
-    # structure's 0.3 MB, where starting them costs more than the work.
+    # structure's 1 MB, where starting them costs more than the work.
     large = t.size * every.size * structure.n_unknowns * 8 > _THREADED_BYTES
-    workers = usable_cores() if large else 1
+    if workers is None:
+        workers = thread_cores()
+    workers = integer("robust_p_table: workers", workers, low=1) if large else 1
     system = basis_system(basis, t, workers=workers)  # the table's grid: solved on below too
     s = by_instants(lambda b: np.linalg.svd(b, compute_uv=False), system[0], workers=workers)
     with np.errstate(divide="ignore"):
@@ -486,7 +497,8 @@ def robust_p_table(
     t_cv, b, y, f, shapes, w = _system(basis, settings.cv_samples, settings, workers=workers)
     motions = np.arange(len(basis.motions))
     factors, n_rows = _fit_factors(b, y, shapes, w, nj, f, workers=workers)
-    whole = None if f is not None else _normal(b, y, w, every)
+    # Gram matrix and Bᵀy of every row (not its weighted copy of B): the folds subtract theirs.
+    whole = None if f is not None else _normal(b, y, w, every)[:2]
 
     def fold(i):
         """Motion ``i``'s residuals (N·m of the raw torque) composed from the others:
@@ -497,22 +509,23 @@ def robust_p_table(
         scale = _scale(c, shapes)
         rest = np.setdiff1d(every, held)
 
-        def at(b, y_rigid, w, shapes, *whole):
-            if whole:
-                normal = _normal_without(whole, b, y_rigid, w, held)
+        def at(b_k, y_k, w_k, shapes_k, *whole_k):
+            """The residuals at a chunk of instants (``_k``), from ``whole``'s rows there."""
+            if whole_k:
+                normal = _normal_without(whole_k, b_k, y_k, w_k, held)
             else:  # the friction constants change y with each left-out motion
-                normal = _normal(b, y_rigid, w, rest)
+                normal = _normal(b_k, y_k, w_k, rest)
             # The rows carry their weights: divided out, residuals in N·m of the raw torque.
             return np.stack(
                 [
-                    ((b[:, held] @ p[:, :, None])[:, :, 0] - y_rigid[:, held]) / rw[held]
-                    for p in _ridge_path(normal, shapes, c, scale, settings.weights)
+                    ((b_k[:, held] @ p[:, :, None])[:, :, 0] - y_k[:, held]) / rw[held]
+                    for p in _ridge_path(normal, shapes_k, c, scale, settings.weights)
                 ],
                 axis=1,
             )
 
         # A chunk of instants at a time (by_instants): the folds are the threads.
-        arrays = (b, y_rigid, w, shapes) + (whole[:2] if theta is None else ())
+        arrays = (b, y_rigid, w, shapes) + (whole if theta is None else ())
         return held, np.swapaxes(by_instants(at, *arrays, workers=1), 0, 1)
 
     sq = np.zeros(len(settings.weights))

@@ -377,3 +377,29 @@ def test_friction_keys_are_refused_when_wrong(tmp_path, paper_basis, table, fiel
     manifest = tmp_path / "basis.toml"
     manifest.write_text(manifest.read_text() + f"\n[structure]\n{table}\n")
     _refused(lambda: load_basis(manifest), "structure", *fields)
+
+
+def test_csv_with_a_short_row_is_refused_whatever_is_required(tmp_path):
+    (tmp_path / "c.csv").write_text("t_s,tau1_Nm\n0.0,1.0\n0.001\n")
+    for required in ([], ["t_s"]):
+        _refused(lambda r=required: read_csv(tmp_path / "c.csv", r), "line 3 has 1 fields")
+
+
+def test_a_streamed_write_is_whole_or_absent(tmp_path):
+    from bmc.files.atomic import atomic_write
+
+    path = tmp_path / "t.npz"
+    atomic_write(path, lambda fh: np.savez(fh, a=np.arange(3.0)))
+    with np.load(path) as data:
+        np.testing.assert_array_equal(data["a"], np.arange(3.0))
+
+    def fails(fh):
+        fh.write(b"half")
+        raise ValueError("the writer failed")
+
+    with pytest.raises(ValueError, match="the writer failed"):
+        atomic_write(path, fails)
+    # The old file stands, and no temporary is left beside it.
+    with np.load(path) as data:
+        np.testing.assert_array_equal(data["a"], np.arange(3.0))
+    assert [p.name for p in tmp_path.iterdir()] == ["t.npz"]

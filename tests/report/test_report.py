@@ -491,3 +491,22 @@ def test_demo_report_html_embeds_every_figure_and_table(report):
     rules = re.findall(r"^\| --- +\|", md, flags=re.M)
     assert len(parsed.text["table"]) == len(rules) == 1 + 1 + 1 + 2 * 2 + 1 + 1
     assert parsed.text["h1"] == ["bmc demo: the paper's experiment in simulation"]
+
+
+def test_log_tick_labels_are_plain_text(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from bmc.report.figures import save_figure
+
+    fig, ax = plt.subplots()
+    ax.semilogy([0.0, 1.0], [2e-5, 3e-2])
+    ax.set_ylim(1e-4, 3e-3)  # under two decades: minor ticks keep their labels
+    drawn = []
+
+    def keep(event):
+        drawn.extend(t.get_text() for t in ax.get_yticklabels(which="both") if t.get_text())
+
+    fig.canvas.mpl_connect("draw_event", keep)
+    save_figure(fig, tmp_path / "log")
+    assert "10⁻³" in drawn and any("×10⁻" in label for label in drawn)
+    assert not any("$" in label for label in drawn)

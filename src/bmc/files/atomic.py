@@ -70,7 +70,7 @@ def atomic_write(
         os.replace(tmp, final)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
-        raise OSError(exc.errno, exc.strerror, str(path)) from None
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -98,6 +98,7 @@ def refuse_overwriting(out: str | os.PathLike, inputs, *, flag: str = "--out") -
 
 
 def _put(fh, content) -> None:
+    """Write ``content`` (text, bytes, or a function that writes to ``fh``) to ``fh``."""
     if callable(content):
         content(fh)
     else:

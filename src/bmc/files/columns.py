@@ -165,14 +165,14 @@ def read_csv(path: str | os.PathLike, required: Iterable[str]) -> dict[str, np.n
     if len(rows) < 2:
         raise FileFormatError(f"{path}: no data rows")
     data = rows[1:]
-    out = {}
+    out = None
     if all(len(row) == len(header) for row in data):
         try:
             # numpy reads each field as float() does (one call per column, not per field).
             out = {c: np.array([row[i] for row in data], dtype=float) for c, i in index.items()}
         except ValueError:
-            out = {}
-    if len(out) != len(index) or not all(np.isfinite(v).all() for v in out.values()):
+            out = None
+    if out is None or not all(np.isfinite(v).all() for v in out.values()):
         _refuse_fields(path, rows, header, index)
     return out
 
@@ -195,6 +195,8 @@ def _refuse_fields(path: Path, rows: list[list[str]], header: list[str], index: 
                 raise FileFormatError(
                     f"{path}: line {r}, column {c}: expected a finite number, got {row[i]!r}"
                 )
+    # numpy refused a field that float() reads (none known): name the file, never return.
+    raise FileFormatError(f"{path}: expected finite numbers in columns {', '.join(index)}")
 
 
 def read_header(path: str | os.PathLike) -> list[str]:

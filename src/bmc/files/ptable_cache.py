@@ -63,7 +63,7 @@ from bmc.files.toml import _load_toml, _toml_text
 from bmc.motion import primitive, time_scale
 from bmc.motion.primitive import Quintic
 from bmc.motion.time_scale import Linear, Polynomial
-from bmc.numerics import interp, poly
+from bmc.numerics import blas, interp, poly
 from bmc.robust import RobustSettings, RobustTable, robust_p_table
 from bmc.structure import ModelStructure, PaperTwoLink, TimeScaleOnly, friction, two_link
 from bmc.structure import base as structure_base
@@ -319,7 +319,7 @@ def _code_digest() -> str:
         friction,
         structure_model,
     )
-    for module in (*modules, time_scale, primitive, interp, poly):
+    for module in (*modules, time_scale, primitive, interp, poly, blas):
         digest.update(Path(module.__file__).read_bytes())
     return digest.hexdigest()
 

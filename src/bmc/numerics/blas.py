@@ -46,12 +46,16 @@ def solving() -> Iterator[None]:
 
 
 def parallel_map(fn: Callable, items: Iterable, *, workers: int) -> list:
-    """``[fn(x) for x in items]`` on ``workers`` threads, each with one BLAS thread; in order.
+    """``[fn(x) for x in items]`` on ``workers`` threads, in order.
 
     numpy releases the interpreter's lock in its LAPACK and BLAS calls, so the batched
     factorisations of independent items (a table's cross-validation folds, its instants) run
     on separate cores: 1.7-1.8x on two for ``eigh``, ``svd``, ``inv`` and ``matmul`` of
     ~100 x 100 matrices. Each item's arithmetic is the serial run's, so the results are too.
+    With more than one thread, BLAS is limited to one thread meanwhile (``threadpoolctl``; the
+    limit is process-wide, so two such maps at once from threads of their own may restore it
+    out of order), and the items run under numpy's default error state, not the caller's
+    ``numpy.errstate``. With one, the items run here, as the caller has set both.
 
     Parameters
     ----------
@@ -118,6 +122,8 @@ def by_instants(fn: Callable, *arrays: np.ndarray, workers: int):
         As ``fn(*arrays)``.
     """
     n = arrays[0].shape[0]
+    if n == 0:
+        return fn(*arrays)
     chunk = chunk_instants(sum(a[:1].nbytes for a in arrays))
     starts = range(0, n, chunk)
     parts = parallel_map(lambda k: fn(*(a[k : k + chunk] for a in arrays)), starts, workers=workers)

@@ -469,7 +469,9 @@ class AnalyticPlant(OracleFromInverseDynamics):
         set_fields(self, substeps=int(s))
         set_fields(self, _stiffness=self._friction_stiffness())
         # Without drift every trial has the nominal parameters: built once, not once a trial.
-        set_fields(self, _nominal=self._parameters(np.ones((2, self.n_joints))))
+        nominal = self._parameters(np.ones((2, self.n_joints)))
+        nominal.flags.writeable = False  # shared by every trial's loop arguments
+        set_fields(self, _nominal=nominal)
 
     # -- parameters --------------------------------------------------------------------------
 

@@ -423,6 +423,8 @@ class _PlainLogFormatter(matplotlib.ticker.LogFormatterSciNotation):
 
     @classmethod
     def like(cls, formatter: matplotlib.ticker.LogFormatter) -> _PlainLogFormatter:
+        """One with ``formatter``'s settings (its base and threshold are private attributes,
+        matplotlib 3.11's names: a later version that renames them fails here, visibly)."""
         return cls(
             base=formatter._base,
             labelOnlyBase=formatter.labelOnlyBase,
@@ -431,6 +433,7 @@ class _PlainLogFormatter(matplotlib.ticker.LogFormatterSciNotation):
         )
 
     def __call__(self, x, pos=None) -> str:
+        """matplotlib's label of ``x``, ``$\\mathdefault{2\\times10^{-3}}$`` as ``2×10⁻³``."""
         label = super().__call__(x, pos)
         inner = re.fullmatch(r"\$\\mathdefault\{(.*)\}\$", label)
         if inner is None:

@@ -247,8 +247,9 @@ class ModelStructure(Structure):
 
     Notes
     -----
-    The structure keeps Pinocchio work data: one instance must not be evaluated from several
-    threads at once.
+    The structure keeps Pinocchio work data for :meth:`torque_regressor`: it must not run from
+    several threads at once. :meth:`stacked_regressors` and :meth:`regressors` make their own
+    (a basis' motions are evaluated on threads, :func:`bmc.basis.basis_system`).
     """
 
     model: object
