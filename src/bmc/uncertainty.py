@@ -128,10 +128,20 @@ def _grid_terms(table: PTable) -> _GridTerms:
     j = j_int = drift = None
     if errors.prior_sensitivity is not None:
         j = errors.prior_sensitivity
-        j_int = cumulative_simpson(j, x=table.t, axis=0, initial=0.0)
+        j_int = _running_integral(j, table)
     if errors.form_misfit is not None:
-        drift = cumulative_simpson(errors.form_misfit, x=table.t, axis=0, initial=0.0)
+        drift = _running_integral(errors.form_misfit, table)
     return _GridTerms(k, walk, j, j_int, drift)
+
+
+def _running_integral(y: np.ndarray, table: PTable) -> np.ndarray:
+    """``∫_0^t y`` on the table's grid (axis 0) by composite Simpson, by the grid's step when it
+    is uniform: scipy's path for a spacing array is ~10x slower on a seven-joint table's
+    (2001, 107, 107) ``∂p/∂c`` (10.5 against 1.0 s; the results agree to 6e-15)."""
+    if table._uniform:
+        step = (table.t[-1] - table.t[0]) / (table.t.size - 1)
+        return cumulative_simpson(y, dx=step, axis=0, initial=0.0)
+    return cumulative_simpson(y, x=table.t, axis=0, initial=0.0)
 
 
 def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
