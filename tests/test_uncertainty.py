@@ -129,3 +129,18 @@ def test_bad_coverage(paper_table):
     comp = compose(paper_table, table_ii()[0])
     with pytest.raises(BmcError, match="coverage"):
         band(paper_table, comp, 1.5)
+
+
+def test_band_by_chunks_on_threads_is_the_whole_band(paper_basis, monkeypatch):
+    """The band is evaluated a chunk of samples at a time on threads: the same doubles."""
+    import bmc.numerics.blas as blas
+    import bmc.uncertainty as uncertainty
+
+    table = robust_p_table(noisy_basis(paper_basis, 0.05, 0)).table
+    comp = compose(table, table_ii()[2])
+    monkeypatch.setattr(blas, "_CHUNK_BYTES", 1 << 40)  # one chunk
+    monkeypatch.setattr(uncertainty, "thread_cores", lambda: 1)
+    whole = band(table, comp)
+    monkeypatch.setattr(blas, "_CHUNK_BYTES", 1)  # 16 samples a chunk
+    monkeypatch.setattr(uncertainty, "thread_cores", lambda: 2)
+    np.testing.assert_array_equal(band(table, comp), whole)

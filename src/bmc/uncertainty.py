@@ -37,7 +37,9 @@ from scipy.integrate import cumulative_simpson
 from bmc.basis import BasisSet, basis_system
 from bmc.compose import Composition, ProgramComposition, PTable
 from bmc.errors import BmcError
+from bmc.numerics.blas import by_instants
 from bmc.numerics.interp import stencil
+from bmc.parallel import thread_cores
 
 __all__ = ["amplification", "band", "program_band", "scaled_condition"]
 
@@ -124,7 +126,15 @@ def _grid_terms(table: PTable) -> _GridTerms:
     k = errors.sensitivity * errors.row_error[None, None, :]
     # Independent errors from grid instant to instant add up in ∫p as a random walk.
     h = np.gradient(table.t)
-    walk = np.cumsum(np.einsum("n,nur,nvr->nuv", h**2, k, k), axis=0)
+    # K Kᵀ at each instant as batched BLAS products on threads (einsum does not use BLAS:
+    # 3.4 s of a seven-joint table's 6.6 s here).
+    step = by_instants(
+        lambda k, h: (k @ np.swapaxes(k, 1, 2)) * (h**2)[:, None, None],
+        k,
+        h,
+        workers=thread_cores(),
+    )
+    walk = np.cumsum(step, axis=0)
     j = j_int = drift = None
     if errors.prior_sensitivity is not None:
         j = errors.prior_sensitivity
@@ -137,11 +147,15 @@ def _grid_terms(table: PTable) -> _GridTerms:
 def _running_integral(y: np.ndarray, table: PTable) -> np.ndarray:
     """``∫_0^t y`` on the table's grid (axis 0) by composite Simpson, by the grid's step when it
     is uniform: scipy's path for a spacing array is ~10x slower on a seven-joint table's
-    (2001, 107, 107) ``∂p/∂c`` (10.5 against 1.0 s; the results agree to 6e-15)."""
+    (2001, 107, 107) ``∂p/∂c`` (10.5 against 1.0 s; the results agree to 6e-15). Returned
+    C-contiguous (scipy's is a transposed view), so that a chunk of it is read without a copy
+    of the whole."""
     if table._uniform:
         step = (table.t[-1] - table.t[0]) / (table.t.size - 1)
-        return cumulative_simpson(y, dx=step, axis=0, initial=0.0)
-    return cumulative_simpson(y, x=table.t, axis=0, initial=0.0)
+        out = cumulative_simpson(y, dx=step, axis=0, initial=0.0)
+    else:
+        out = cumulative_simpson(y, x=table.t, axis=0, initial=0.0)
+    return np.ascontiguousarray(out)
 
 
 def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
@@ -166,21 +180,41 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
     errors = _errors(table)
     terms = _grid_terms(table)
     n1, n2 = table.structure.regressors(comp.target, comp.primitive_time)
-    direct = np.einsum("mju,mur->mjr", n1, _at(table, comp, terms.k))
-    var = np.sum(direct**2, axis=2)
-    var += np.einsum("mju,muv,mjv->mj", n2, _at(table, comp, terms.walk), n2)
-    if terms.j is not None:
-        m = np.einsum("mju,muv->mjv", n1, _at(table, comp, terms.j)) + np.einsum(
-            "mju,muv->mjv", n2, _at(table, comp, terms.j_int)
-        )
-        var += np.einsum("mjv,vw,mjw->mj", m, errors.coefficient_covariance, m)
-    if errors.model_error is not None:
-        model = np.column_stack(
-            [np.interp(comp.primitive_time, errors.model_t, col) for col in errors.model_error.T]
-        )
-        var += model**2
-    if terms.drift is not None:
-        var += np.einsum("mju,mu->mj", n2, _at(table, comp, terms.drift)) ** 2
+
+    def variance(prim, n1, n2):
+        """The variance at a chunk of samples, (m, n_joints)."""
+        at = stencil(table.t, prim)
+
+        def grid(x):
+            return at(x.reshape(x.shape[0], -1)).reshape((-1, *x.shape[1:]))
+
+        direct = np.einsum("mju,mur->mjr", n1, grid(terms.k))
+        var = np.sum(direct**2, axis=2)
+        var += np.einsum("mju,muv,mjv->mj", n2, grid(terms.walk), n2)
+        if terms.j is not None:
+            m = np.einsum("mju,muv->mjv", n1, grid(terms.j)) + np.einsum(
+                "mju,muv->mjv", n2, grid(terms.j_int)
+            )
+            var += np.einsum("mjv,vw,mjw->mj", m, errors.coefficient_covariance, m)
+        if errors.model_error is not None:
+            model = np.column_stack(
+                [np.interp(prim, errors.model_t, col) for col in errors.model_error.T]
+            )
+            var += model**2
+        if terms.drift is not None:
+            var += np.einsum("mju,mu->mj", n2, grid(terms.drift)) ** 2
+        return var
+
+    # A chunk of samples at a time, on threads: the sensitivities interpolated at all of a 3 s
+    # target's samples are ~0.3 GB for seven joints, and were a gigabyte of temporaries.
+    var = by_instants(
+        variance,
+        comp.primitive_time,
+        n1,
+        n2,
+        workers=thread_cores(),
+        bytes_per_instant=terms.k[0].nbytes + terms.walk[0].nbytes,
+    )
     # The Gaussian quantile from the standard library: scipy.stats costs ~0.25 s to import.
     return NormalDist().inv_cdf(0.5 + coverage / 2.0) * np.sqrt(var)
 

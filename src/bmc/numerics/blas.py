@@ -98,7 +98,7 @@ def chunk_instants(bytes_per_instant: int) -> int:
     return max(16, _CHUNK_BYTES // max(bytes_per_instant, 1))
 
 
-def by_instants(fn: Callable, *arrays: np.ndarray, workers: int):
+def by_instants(fn: Callable, *arrays: np.ndarray, workers: int, bytes_per_instant: int = 0):
     """``fn(*arrays)`` for a function of independent instants (axis 0), run a chunk of
     instants at a time on ``workers`` threads (:func:`parallel_map`), its outputs joined.
 
@@ -115,6 +115,9 @@ def by_instants(fn: Callable, *arrays: np.ndarray, workers: int):
         Of equal length along axis 0.
     workers : int
         Threads.
+    bytes_per_instant : int, optional
+        What ``fn`` touches per instant, where more than ``arrays`` (the rows of a table it
+        interpolates there); by default the arrays' own.
 
     Returns
     -------
@@ -124,7 +127,7 @@ def by_instants(fn: Callable, *arrays: np.ndarray, workers: int):
     n = arrays[0].shape[0]
     if n == 0:
         return fn(*arrays)
-    chunk = chunk_instants(sum(a[:1].nbytes for a in arrays))
+    chunk = chunk_instants(max(bytes_per_instant, sum(a[:1].nbytes for a in arrays)))
     starts = range(0, n, chunk)
     parts = parallel_map(lambda k: fn(*(a[k : k + chunk] for a in arrays)), starts, workers=workers)
     if len(parts) == 1:
