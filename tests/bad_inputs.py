@@ -216,7 +216,12 @@ _FLAGS = [
     ("compose rate nan", [*COMPOSE, "--rate", "nan"], 2, "--rate"),
     ("compose rate text", [*COMPOSE, "--rate", "fast"], 2, "--rate"),
     ("compose rate 1e-9", [*COMPOSE, "--rate", "1e-9"], 2, "samples"),
-    ("compose rate 1e7", [*COMPOSE, "--rate", "1e7"], 2, "rate_hz"),
+    (
+        "compose rate 1e7",
+        [*COMPOSE, "--rate", "1e7"],
+        2,
+        "--rate: expected a number in (0, 100000] Hz",
+    ),
     ("compose out is the target", [*COMPOSE[:-1], "case1.toml"], 2, "is an input"),
     ("compose out is the manifest", [*COMPOSE[:-1], "basis/basis.toml"], 2, "is an input"),
     ("compose out is a basis csv", [*COMPOSE[:-1], "basis/a.csv"], 2, "is an input"),
