@@ -103,9 +103,16 @@ DEEP = "x = " + "[" * 5000 + "]" * 5000 + "\n"
 GARBAGE = bytes(range(256)) * 4
 BOM = b"\xef\xbb\xbf"
 
+
 # Edits of a target TOML, for compose and check alike: (id, edit, message).
+def _three_joints(parsed):
+    parsed["scales"] = [*parsed["scales"], 0.5]
+    parsed["start_deg"] = [*parsed["start_deg"], 10.0]
+
+
 _TARGET = [
     ("missing scales", setting("scales", None), "missing key 'scales'"),
+    ("of three joints", doc(_three_joints), "case1.toml: target: has 3 joints, the basis set 2"),
     ("scales too short", setting("scales", [0.8]), "scales"),
     ("scales as strings", setting("scales", ["a", "b"]), "scales"),
     ("scale nan", setting("scales", [float("nan"), 1.2]), "scales"),
@@ -301,7 +308,9 @@ def _cases():
             code, text = 2, message
             if name == "degrees typed as scales":  # composable, far outside: check flags it
                 code, text = (0, "out.csv") if command is COMPOSE else (1, None)
-            elif name in ("scale 1e300", "linear rate 1e-4") and command is CHECK:
+            elif (
+                name in ("scale 1e300", "linear rate 1e-4", "of three joints") and command is CHECK
+            ):
                 code, text = 1, None  # check: "not composable", exit 1
             cases.append(
                 (f"{command[0]}: target {name}", command, {"case1.toml": edit}, code, text)

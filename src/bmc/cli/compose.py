@@ -6,7 +6,7 @@ import argparse
 import os
 import sys
 
-from bmc.errors import BmcError
+from bmc.errors import BmcError, OutsideClassError
 
 __all__ = ["INTERPRETED_MAX_RATE_HZ", "run"]
 
@@ -90,7 +90,10 @@ def run(args: argparse.Namespace) -> int:
         comp, half, what = _program(args, motions, table)
     else:
         target = load_target(args.target, table.primitive)
-        comp = compose(table, target, args.rate)
+        try:
+            comp = compose(table, target, args.rate)
+        except OutsideClassError as exc:  # a target the basis cannot compose: name its file
+            raise OutsideClassError(f"{args.target}: {exc}") from None
         _warn_beyond(motions, target, f"target {target.name!r}")
         half, what = None, ""
         if args.band:
