@@ -37,7 +37,7 @@ from scipy.integrate import cumulative_simpson
 from bmc.basis import BasisSet, basis_system
 from bmc.compose import Composition, ProgramComposition, PTable
 from bmc.errors import BmcError
-from bmc.numerics.blas import by_instants
+from bmc.numerics.blas import by_instants, chunk_instants, parallel_map
 from bmc.numerics.interp import stencil
 from bmc.parallel import thread_cores
 
@@ -147,15 +147,25 @@ def _grid_terms(table: PTable) -> _GridTerms:
 def _running_integral(y: np.ndarray, table: PTable) -> np.ndarray:
     """``∫_0^t y`` on the table's grid (axis 0) by composite Simpson, by the grid's step when it
     is uniform: scipy's path for a spacing array is ~10x slower on a seven-joint table's
-    (2001, 107, 107) ``∂p/∂c`` (10.5 against 1.0 s; the results agree to 6e-15). Returned
-    C-contiguous (scipy's is a transposed view), so that a chunk of it is read without a copy
-    of the whole."""
+    (2001, 107, 107) ``∂p/∂c`` (10.5 against 1.0 s; the results agree to 6e-15). Each column is
+    integrated apart, so blocks of ~4 MB of columns run on threads, their temporaries reused;
+    returned C-contiguous (scipy's is a transposed view), so that a chunk of it is read without
+    a copy of the whole."""
+    flat = y.reshape(y.shape[0], -1)
     if table._uniform:
         step = (table.t[-1] - table.t[0]) / (table.t.size - 1)
-        out = cumulative_simpson(y, dx=step, axis=0, initial=0.0)
+        options = {"dx": step}
     else:
-        out = cumulative_simpson(y, x=table.t, axis=0, initial=0.0)
-    return np.ascontiguousarray(out)
+        options = {"x": table.t}
+    width = max(1, chunk_instants(8 * flat.shape[0]))  # columns of ~4 MB
+
+    def block(start: int) -> np.ndarray:
+        part = flat[:, start : start + width]
+        return cumulative_simpson(part, axis=0, initial=0.0, **options)
+
+    starts = range(0, flat.shape[1], width)
+    parts = parallel_map(block, starts, workers=thread_cores())
+    return np.ascontiguousarray(np.hstack(parts)).reshape(y.shape)
 
 
 def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
