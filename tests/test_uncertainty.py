@@ -141,6 +141,7 @@ def test_band_by_chunks_on_threads_is_the_whole_band(paper_basis, monkeypatch):
     monkeypatch.setattr(blas, "_CHUNK_BYTES", 1 << 40)  # one chunk
     monkeypatch.setattr(uncertainty, "thread_cores", lambda: 1)
     whole = band(table, comp)
-    monkeypatch.setattr(blas, "_CHUNK_BYTES", 1)  # 16 samples a chunk
+    monkeypatch.setattr(blas, "_CHUNK_BYTES", 1)  # 16 samples (and grid columns) a chunk
     monkeypatch.setattr(uncertainty, "thread_cores", lambda: 2)
+    uncertainty._grid_terms.cache_clear()  # the grid terms by chunks too
     np.testing.assert_array_equal(band(table, comp), whole)

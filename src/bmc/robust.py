@@ -630,7 +630,8 @@ def inconsistent_motion(basis: BasisSet, settings: RobustSettings | None = None)
     for i in range(len(basis.motions)):
         rest = replace(basis, motions=basis.motions[:i] + basis.motions[i + 1 :])
         try:
-            levels.append(relative_cv_error(rest, robust_p_table(rest, settings)))
+            # The cross-validation error only: no error model.
+            levels.append(relative_cv_error(rest, robust_p_table(rest, settings, errors=False)))
         except BmcError:  # the others alone are degenerate: this motion is needed
             levels.append(np.inf)
     best = int(np.argmin(levels))

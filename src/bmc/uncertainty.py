@@ -134,7 +134,7 @@ def _grid_terms(table: PTable) -> _GridTerms:
         h,
         workers=thread_cores(),
     )
-    walk = np.cumsum(step, axis=0)
+    walk = np.cumsum(step, axis=0, out=step)
     j = j_int = drift = None
     if errors.prior_sensitivity is not None:
         j = errors.prior_sensitivity
@@ -149,23 +149,25 @@ def _running_integral(y: np.ndarray, table: PTable) -> np.ndarray:
     is uniform: scipy's path for a spacing array is ~10x slower on a seven-joint table's
     (2001, 107, 107) ``∂p/∂c`` (10.5 against 1.0 s; the results agree to 6e-15). Each column is
     integrated apart, so blocks of ~4 MB of columns run on threads, their temporaries reused;
-    returned C-contiguous (scipy's is a transposed view), so that a chunk of it is read without
-    a copy of the whole."""
+    written into one C-contiguous array (scipy's is a transposed view), so that a chunk of it
+    is read without a copy of the whole."""
     flat = y.reshape(y.shape[0], -1)
     if table._uniform:
         step = (table.t[-1] - table.t[0]) / (table.t.size - 1)
         options = {"dx": step}
     else:
         options = {"x": table.t}
-    width = max(1, chunk_instants(8 * flat.shape[0]))  # columns of ~4 MB
+    width = chunk_instants(8 * flat.shape[0])  # columns of ~4 MB
+    out = np.empty(flat.shape)
 
-    def block(start: int) -> np.ndarray:
+    def block(start: int) -> None:
+        # Disjoint columns of one C-ordered output: scipy's blocks are F-ordered, and joining
+        # them cost two more copies of the whole.
         part = flat[:, start : start + width]
-        return cumulative_simpson(part, axis=0, initial=0.0, **options)
+        out[:, start : start + width] = cumulative_simpson(part, axis=0, initial=0.0, **options)
 
-    starts = range(0, flat.shape[1], width)
-    parts = parallel_map(block, starts, workers=thread_cores())
-    return np.ascontiguousarray(np.hstack(parts)).reshape(y.shape)
+    parallel_map(block, range(0, flat.shape[1], width), workers=thread_cores())
+    return out.reshape(y.shape)
 
 
 def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
@@ -223,7 +225,10 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
         n1,
         n2,
         workers=thread_cores(),
-        bytes_per_instant=terms.k[0].nbytes + terms.walk[0].nbytes,
+        # The rows of the grid terms each sample interpolates.
+        bytes_per_instant=sum(
+            x[0].nbytes for x in (terms.k, terms.walk, terms.j, terms.j_int) if x is not None
+        ),
     )
     # The Gaussian quantile from the standard library: scipy.stats costs ~0.25 s to import.
     return NormalDist().inv_cdf(0.5 + coverage / 2.0) * np.sqrt(var)

@@ -115,7 +115,10 @@ def _program(args: argparse.Namespace, motions, table):
     from bmc.files.program import load_program
 
     program = load_program(args.program, table.primitive)
-    comp = compose_program(table, program, args.rate)
+    try:
+        comp = compose_program(table, program, args.rate)
+    except OutsideClassError as exc:  # a segment the basis cannot compose: name the file
+        raise OutsideClassError(f"{args.program}: {exc}") from None
     for i, seg in enumerate(program.segments, start=1):
         _warn_beyond(motions, seg.motion, f"segment {i} ({seg.motion.name!r})")
     half = None
