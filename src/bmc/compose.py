@@ -38,6 +38,7 @@ __all__ = [
     "compose",
     "compose_many",
     "compose_program",
+    "output_rate",
     "p_table",
 ]
 
@@ -380,9 +381,31 @@ def compose(table: PTable, target: Motion, rate_hz: float = 1000.0) -> Compositi
     return Composition(target, real, prim, tau, condition)
 
 
+def output_rate(rate_hz, *, name: str = "rate_hz") -> float:
+    """An output rate :func:`compose` accepts: a number in ``(0, MAX_RATE_HZ]``, Hz.
+
+    Parameters
+    ----------
+    rate_hz : float
+        The rate, Hz.
+    name : str, optional
+        What the message calls it (a command's flag, ``--rate``).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    BmcError
+        Naming ``name`` and the range.
+    """
+    return number(name, rate_hz, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+
+
 def _output_grid(duration: float, rate_hz, what: str) -> np.ndarray:
     """The control instants of an output, its rate and size within what a controller uses."""
-    rate_hz = number("rate_hz", rate_hz, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+    rate_hz = output_rate(rate_hz)
     samples = math.floor(duration * rate_hz) + 1
     if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
         raise BmcError(

@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
         os.environ["NUMBA_DISABLE_JIT"] = "1"
     try:
         from bmc.cli.solver import solver_table
-        from bmc.compose import MAX_RATE_HZ, compose
+        from bmc.compose import compose, output_rate
         from bmc.files.atomic import refuse_overwriting
         from bmc.files.basis import basis_files, load_basis
         from bmc.files.columns import write_torque
@@ -55,10 +55,7 @@ def run(args: argparse.Namespace) -> int:
         if interpret:  # read at import; a process this one starts decides for itself
             del os.environ["NUMBA_DISABLE_JIT"]
 
-    from bmc.validation import number
-
-    # The composition's own bound, named by the flag (its message would say rate_hz).
-    number("--rate", args.rate, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+    output_rate(args.rate, name="--rate")  # before any solve, named by the flag
     source = args.target if args.target is not None else args.program
     if args.table is not None:
         from bmc.files.ptable_cache import load_table

@@ -29,18 +29,16 @@ def run(args: argparse.Namespace) -> int:
     """
     from bmc.basis import beyond_basis
     from bmc.cli.solver import solver_table
-    from bmc.compose import MAX_RATE_HZ
+    from bmc.compose import output_rate
     from bmc.files.atomic import refuse_overwriting
     from bmc.files.basis import basis_files, load_basis
     from bmc.files.program import load_program, save_program
     from bmc.motion.program import Program, Segment
     from bmc.retime import retime_segment
-    from bmc.validation import number
 
     if args.out.is_dir():
         raise BmcError(f"--out: expected a program file path (TOML), got the folder {args.out}")
-    # Before any solve, named by the flag (the composition's own message would say rate_hz).
-    number("--rate", args.rate, low=0.0, low_open=True, high=MAX_RATE_HZ, unit="Hz")
+    output_rate(args.rate, name="--rate")  # before any solve, named by the flag
     basis = load_basis(args.basis)
     refuse_overwriting(args.out, [args.program, *basis_files(args.basis)])
     program = load_program(args.program, basis.primitive)
