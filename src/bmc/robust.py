@@ -541,8 +541,6 @@ def robust_p_table(
     scored = (w[:, None] * residuals[best] * rw[None, :]) ** 2
     motion_cv = np.sqrt(scored.reshape(w.size, -1, nj).mean(axis=(0, 2)))
 
-    model_error = _unexplained(residuals[best], sigma, nj)
-
     t, b, y, f, shapes, w = _system(basis, settings.samples, settings, system)
     factors, n_rows = _fit_factors(b, y, shapes, w, nj, f, workers=workers)
     c, theta = _fit(factors, motions >= 0, structure.n_unknowns, n_rows, f is not None)
@@ -565,7 +563,7 @@ def robust_p_table(
                 b, shapes, w, rw, sigma, workers=workers
             ),
             model_t=t_cv,
-            model_error=model_error,
+            model_error=_unexplained(residuals[best], sigma, nj),
             form_misfit=p - shapes * c,
         )
     else:

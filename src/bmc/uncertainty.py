@@ -38,7 +38,7 @@ from bmc.basis import BasisSet, basis_system
 from bmc.compose import Composition, ProgramComposition, PTable
 from bmc.errors import BmcError
 from bmc.numerics.blas import by_instants, chunk_instants, parallel_map
-from bmc.numerics.interp import stencil
+from bmc.numerics.interp import Stencil, stencil
 from bmc.parallel import thread_cores
 
 __all__ = ["amplification", "band", "program_band", "scaled_condition"]
@@ -69,10 +69,9 @@ def scaled_condition(basis: BasisSet, t: np.ndarray, scale: np.ndarray) -> np.nd
         return np.where(s[:, -1] > 0, s[:, 0] / s[:, -1], np.inf)
 
 
-def _at(table: PTable, comp: Composition, x: np.ndarray) -> np.ndarray:
-    """``x`` (grid-major) at the composition's primitive times, by the table's stencil."""
-    flat = x.reshape(x.shape[0], -1)
-    return stencil(table.t, comp.primitive_time)(flat).reshape((-1, *x.shape[1:]))
+def _at(at: Stencil, x: np.ndarray) -> np.ndarray:
+    """``x`` (grid-major, any trailing shape) interpolated by the stencil ``at``."""
+    return at(x.reshape(x.shape[0], -1)).reshape((-1, *x.shape[1:]))
 
 
 def _errors(table: PTable):
@@ -101,7 +100,8 @@ def amplification(table: PTable, comp: Composition) -> np.ndarray:
     """
     errors = _errors(table)
     n1, _ = table.structure.regressors(comp.target, comp.primitive_time)
-    gain = np.einsum("mju,mur->mjr", n1, _at(table, comp, errors.sensitivity))
+    at = stencil(table.t, comp.primitive_time)
+    gain = np.einsum("mju,mur->mjr", n1, _at(at, errors.sensitivity))
     return np.sqrt(np.sum(gain**2, axis=2))
 
 
@@ -195,11 +195,7 @@ def band(table: PTable, comp: Composition, coverage: float = 0.9) -> np.ndarray:
 
     def variance(prim, n1, n2):
         """The variance at a chunk of samples, (m, n_joints)."""
-        at = stencil(table.t, prim)
-
-        def grid(x):
-            return at(x.reshape(x.shape[0], -1)).reshape((-1, *x.shape[1:]))
-
+        grid = functools.partial(_at, stencil(table.t, prim))
         direct = np.einsum("mju,mur->mjr", n1, grid(terms.k))
         var = np.sum(direct**2, axis=2)
         var += np.einsum("mju,muv,mjv->mj", n2, grid(terms.walk), n2)
