@@ -126,8 +126,9 @@ def _grid_terms(table: PTable) -> _GridTerms:
     k = errors.sensitivity * errors.row_error[None, None, :]
     # Independent errors from grid instant to instant add up in ∫p as a random walk.
     h = np.gradient(table.t)
-    # K Kᵀ at each instant as batched BLAS products on threads (einsum does not use BLAS:
-    # 3.4 s of a seven-joint table's 6.6 s here).
+    # K Kᵀ at each instant as batched BLAS products on threads: einsum does not use BLAS (a
+    # seven-joint table's (2001, 107, 126), one thread: einsum 2.6-2.7 s, matmul 1.0-1.6 s,
+    # agreeing to 1.5e-15 of the peak).
     step = by_instants(
         lambda k, h: (k @ np.swapaxes(k, 1, 2)) * (h**2)[:, None, None],
         k,
