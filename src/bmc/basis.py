@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bmc.errors import BmcError, DegenerateBasisError
+from bmc.motion.limits import JointLimits
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.numerics.blas import chunk_instants, parallel_map
@@ -205,12 +206,16 @@ class BasisSet:
     torque_limit_nm : array_like, shape (n_joints,), optional
         The largest torque each joint's drive gives, N·m, > 0: what a composed torque (plus
         its band) must stay within (``bmc check --program``, :mod:`bmc.retime`).
+    joint_limits : JointLimits, optional
+        The arm's joint range: targets and programs composed from the set must stay within it
+        (``bmc compose``, ``bmc check --program``, ``bmc retime``).
     """
 
     motions: tuple[BasisMotion, ...]
     structure: Structure = field(default_factory=PaperTwoLink)
     hold_rate_hz: float | None = None
     torque_limit_nm: np.ndarray | None = None
+    joint_limits: JointLimits | None = None
 
     def __post_init__(self) -> None:
         motions = tuple(self.motions)
@@ -224,6 +229,14 @@ class BasisSet:
                 "basis set: torque_limit_nm", self.torque_limit_nm, self.structure.n_joints
             )
             object.__setattr__(self, "torque_limit_nm", limit)
+        limits = self.joint_limits
+        if limits is not None and (
+            not isinstance(limits, JointLimits) or limits.n_joints != self.structure.n_joints
+        ):
+            raise BmcError(
+                f"basis set: joint_limits: expected JointLimits of {self.structure.n_joints} "
+                f"joints, got {limits!r:.60}"
+            )
         if not motions:
             raise BmcError("basis set: expected at least one motion, got none")
         names = [b.motion.name for b in motions]

@@ -170,7 +170,7 @@ def _program(args, basis, plain, solved) -> int:
     from bmc.files.program import load_program
     from bmc.uncertainty import program_band
 
-    program = load_program(args.program, basis.primitive)
+    program = load_program(args.program, basis.primitive, joint_limits=basis.joint_limits)
     table = solved if solved is not None else plain
     comp = compose_program(table, program)
     half = program_band(table, comp)

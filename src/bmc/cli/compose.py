@@ -63,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
         refuse_overwriting(args.out, [source, args.table])
         saved = load_table(args.table, manifest=args.basis, errors=args.band)
         table, motions = saved.table, saved.motions
+        limits = _manifest_limits(args.basis if args.basis is not None else saved.manifest)
         solver = (
             "plain eq. (26)" if saved.weight is None else f"robust (weight {saved.weight:.3g} N·m)"
         )
@@ -72,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         basis = load_basis(args.basis)
         refuse_overwriting(args.out, [source, *basis_files(args.basis)])
+        limits = basis.joint_limits
         table, robust = solver_table(basis, args.solver, args.basis, errors=args.band)
         motions = [b.motion for b in basis.motions]
         level = 0.0 if robust is None else relative_cv_error(basis, robust)
@@ -84,9 +86,14 @@ def run(args: argparse.Namespace) -> int:
             )
         solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
     if args.program is not None:
-        comp, half, what = _program(args, motions, table)
+        comp, half, what = _program(args, motions, table, limits)
     else:
         target = load_target(args.target, table.primitive)
+        if limits is not None:
+            try:
+                limits.check(target, f"target {target.name!r}")
+            except BmcError as exc:
+                raise BmcError(f"{args.target}: {exc}") from None
         try:
             comp = compose(table, target, args.rate)
         except OutsideClassError as exc:  # a target the basis cannot compose: name its file
@@ -106,12 +113,12 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _program(args: argparse.Namespace, motions, table):
+def _program(args: argparse.Namespace, motions, table, limits):
     """``--program``: the whole program's composition, its band if asked, and its summary."""
     from bmc.compose import compose_program
     from bmc.files.program import load_program
 
-    program = load_program(args.program, table.primitive)
+    program = load_program(args.program, table.primitive, joint_limits=limits)
     try:
         comp = compose_program(table, program, args.rate)
     except OutsideClassError as exc:  # a segment the basis cannot compose: name the file
@@ -124,6 +131,15 @@ def _program(args: argparse.Namespace, motions, table):
 
         half = program_band(table, comp)
     return comp, half, f", {len(program.segments)} segments"
+
+
+def _manifest_limits(manifest):
+    """The joint limits of a saved table's basis manifest, when it is still there to read."""
+    from pathlib import Path
+
+    from bmc.files.basis import manifest_joint_limits
+
+    return manifest_joint_limits(manifest) if Path(manifest).is_file() else None
 
 
 def _warn_beyond(motions, motion, label: str) -> None:

@@ -41,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     output_rate(args.rate, name="--rate")  # before any solve, named by the flag
     basis = load_basis(args.basis)
     refuse_overwriting(args.out, [args.program, *basis_files(args.basis)])
-    program = load_program(args.program, basis.primitive)
+    program = load_program(args.program, basis.primitive, joint_limits=basis.joint_limits)
     limit = args.torque_limit if args.torque_limit is not None else basis.torque_limit_nm
     if limit is None:
         raise BmcError(

@@ -392,7 +392,11 @@ def learn_basis(name, motions, plant, spec, learner, log_line, *, label="basis",
         )
     # ILC learns the torque that works when held over each control period.
     basis = BasisSet(
-        tuple(records), structure or PaperTwoLink(), spec.rate_hz, spec.controller.torque_limit
+        tuple(records),
+        structure or PaperTwoLink(),
+        spec.rate_hz,
+        spec.controller.torque_limit,
+        spec.joint_limits,
     )
     return basis, results, logs
 

@@ -372,8 +372,9 @@ def run(
         return LearnRun(results, metrics, None, notes)
     basis_path = out / "basis.toml"
     # Learned under the controller's hold: the manifest says so (hold_rate_Hz).
-    # The drives' limits travel with the basis, for the torque margins of programs.
+    # The drives' limits and the joint range travel with the basis, for the programs.
     limit = spec.controller.torque_limit
-    save_basis(basis_path, BasisSet(tuple(records), spec.structure, spec.rate_hz, limit))
+    basis = BasisSet(tuple(records), spec.structure, spec.rate_hz, limit, spec.joint_limits)
+    save_basis(basis_path, basis)
     atomic_write(out / "learning.json", json.dumps(metrics, indent=1) + "\n")
     return LearnRun(results, metrics, basis_path, notes)

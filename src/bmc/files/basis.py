@@ -17,9 +17,11 @@ from bmc.files.columns import (
     read_csv,
     write_csv,
 )
+from bmc.files.limits import joint_limit_keys, read_joint_limits
 from bmc.files.names import file_stem
 from bmc.files.target import _motion, _motion_table, _primitive, _primitive_table
 from bmc.files.toml import _FILE_DIGITS, _load_toml, _Table, _toml_text
+from bmc.motion.limits import JointLimits
 from bmc.motion.motion import Motion
 from bmc.numerics.rounding import significant
 from bmc.structure import (
@@ -30,7 +32,14 @@ from bmc.structure import (
     TimeScaleOnly,
 )
 
-__all__ = ["basis_files", "file_reference", "listed_files", "load_basis", "save_basis"]
+__all__ = [
+    "basis_files",
+    "file_reference",
+    "listed_files",
+    "load_basis",
+    "manifest_joint_limits",
+    "save_basis",
+]
 
 
 def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
@@ -56,6 +65,7 @@ def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:
         doc["hold_rate_Hz"] = basis.hold_rate_hz
     if basis.torque_limit_nm is not None:
         doc["torque_limit_Nm"] = [float(x) for x in basis.torque_limit_nm]
+    doc |= joint_limit_keys(basis.joint_limits)
     doc["primitive"] = _primitive_table(basis.primitive)
     structure = _structure_table(basis.structure, path)
     if structure is not None:
@@ -195,7 +205,9 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         says the records were held at that control rate, each sample over one period (as ILC
         learns them): :attr:`~bmc.basis.BasisSet.hold_rate_hz`; absent, the samples are
         instantaneous torques. An optional top-level ``torque_limit_Nm`` (one number > 0 per
-        joint) is the drives' limit (:attr:`~bmc.basis.BasisSet.torque_limit_nm`).
+        joint) is the drives' limit (:attr:`~bmc.basis.BasisSet.torque_limit_nm`); optional
+        top-level ``joint_min_deg`` and ``joint_max_deg`` (both or neither, one number per joint)
+        are the arm's joint range (:attr:`~bmc.basis.BasisSet.joint_limits`).
 
     Returns
     -------
@@ -210,6 +222,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
             f"were held at), got {hold:g}"
         )
     limit = doc.get("torque_limit_Nm", "numbers", "N·m, one per joint", required=False)
+    limits = read_joint_limits(doc, None, str(path))
     primitive = _primitive(doc.get("primitive", "table"))
     structure_table = doc.get("structure", "table", required=False)
     tables = doc.get("motion", "tables")
@@ -245,9 +258,26 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         except BmcError as exc:
             raise FileFormatError(f"{data}: {exc}") from None
     try:
-        return BasisSet(tuple(basis), structure, hold, limit)
+        return BasisSet(tuple(basis), structure, hold, limit, limits)
     except BmcError as exc:
         raise FileFormatError(f"{path}: {exc}") from None
+
+
+def manifest_joint_limits(path: str | os.PathLike) -> JointLimits | None:
+    """The joint limits a basis manifest gives, read without its records (for a saved table).
+
+    Parameters
+    ----------
+    path : path-like
+        The manifest.
+
+    Returns
+    -------
+    JointLimits or None
+        ``None`` when it gives none.
+    """
+    path = Path(path)
+    return read_joint_limits(_Table(_load_toml(path), str(path)), None, str(path))
 
 
 def _structure(

@@ -11,6 +11,7 @@ from bmc.errors import BmcError, FileFormatError
 from bmc.files.atomic import atomic_write
 from bmc.files.target import _time_scale, _time_scale_table
 from bmc.files.toml import _FILE_DIGITS, _load_toml, _Table, _toml_text
+from bmc.motion.limits import JointLimits
 from bmc.motion.primitive import Primitive
 from bmc.motion.program import Program, Segment, move
 from bmc.motion.time_scale import Linear
@@ -19,7 +20,9 @@ from bmc.numerics.rounding import significant
 __all__ = ["load_program", "save_program"]
 
 
-def load_program(path: str | os.PathLike, primitive: Primitive) -> Program:
+def load_program(
+    path: str | os.PathLike, primitive: Primitive, *, joint_limits: JointLimits | None = None
+) -> Program:
     """Read a program: ``name``, ``start_deg`` and one ``[[segment]]`` table per move.
 
     Each segment has ``to_deg`` (the posture it moves to, at rest) and either ``duration_s``
@@ -33,6 +36,8 @@ def load_program(path: str | os.PathLike, primitive: Primitive) -> Program:
         The program TOML.
     primitive : Primitive
         The basis set's primitive, which every move shares.
+    joint_limits : JointLimits, optional
+        The arm's joint range (a basis manifest's): a move that leaves it is refused.
 
     Returns
     -------
@@ -69,9 +74,12 @@ def load_program(path: str | os.PathLike, primitive: Primitive) -> Program:
             raise FileFormatError(f"{where}: {exc}") from None
         here = to
     try:
-        return Program(tuple(segments), name)
+        program = Program(tuple(segments), name)
+        if joint_limits is not None:
+            joint_limits.check_program(program, "program")
     except BmcError as exc:
         raise FileFormatError(f"{path}: {exc}") from None
+    return program
 
 
 def save_program(path: str | os.PathLike, program: Program) -> None:

@@ -11,6 +11,7 @@ import numpy as np
 from bmc.control import HybridController
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.basis import _structure
+from bmc.files.limits import read_joint_limits
 from bmc.files.target import _motion, _primitive
 from bmc.files.text import read_text
 from bmc.files.toml import _parse_toml, _Table
@@ -90,6 +91,7 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
             limit,
         )
         rate = ctl.get("rate_Hz", "number", "Hz", default=1000.0, required=False)
+        limits = read_joint_limits(ctl, n, f"{path} [controller]")
         ctl.done()
         law = _law(law_t, controller, folder)
         settings = {}
@@ -102,7 +104,7 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
         learner = Learner(law, LearnerSettings(torque_limit=limit, **settings))
         structure = _structure(structure_table, motions, path, folder)
         return IlcSpec(
-            primitive, tuple(motions), controller, rate, learner, _source(text), structure
+            primitive, tuple(motions), controller, rate, learner, _source(text), structure, limits
         )
     except FileFormatError:
         raise

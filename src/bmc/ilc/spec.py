@@ -10,6 +10,7 @@ from bmc.ilc.laws import (
     _check_type,
 )
 from bmc.ilc.learner import Learner
+from bmc.motion.limits import JointLimits
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.structure import PaperTwoLink, Structure
@@ -43,6 +44,9 @@ class IlcSpec:
     structure : Structure, optional
         The structure the learned basis set is composed under (the spec's ``[structure]``
         table, as in a basis manifest); the paper's by default.
+    joint_limits : JointLimits, optional
+        The arm's joint range; every motion must stay within it. The learned basis set
+        carries it (its manifest), for the programs composed from it. None: no limits given.
     """
 
     primitive: Primitive
@@ -52,6 +56,7 @@ class IlcSpec:
     learner: Learner
     source: str = ""
     structure: Structure = field(default_factory=PaperTwoLink)
+    joint_limits: JointLimits | None = None
 
     def __post_init__(self) -> None:
         names = [m.name for m in self.motions]
@@ -75,6 +80,10 @@ class IlcSpec:
         _check_type("IlcSpec", "structure", self.structure, Structure)
         for m in self.motions:
             self.structure.check_motion(m, f"IlcSpec motion {m.name!r}")
+        if self.joint_limits is not None:
+            _check_type("IlcSpec", "joint_limits", self.joint_limits, JointLimits)
+            for m in self.motions:
+                self.joint_limits.check(m, f"motion {m.name!r}")
 
     def reference(self, motion: Motion) -> Reference:
         """The reference of a motion at the control rate (``Motion.sample``).

@@ -1,5 +1,10 @@
-"""The motions of the class: primitives, time scales, motions, and the paper's Tables I and II."""
+"""The motions of the class: primitives, time scales, motions, programs, joint limits, and the
+paper's Tables I and II."""
 
+from bmc.motion.limits import (
+    JointLimits,
+    joint_range,
+)
 from bmc.motion.motion import (
     Motion,
     Trajectory,
@@ -35,6 +40,7 @@ __all__ = [
     "PRIMITIVE",
     "CallablePrimitive",
     "CallableTimeScale",
+    "JointLimits",
     "Linear",
     "Motion",
     "Polynomial",
@@ -44,6 +50,7 @@ __all__ = [
     "Segment",
     "TimeScale",
     "Trajectory",
+    "joint_range",
     "move",
     "real_time_grid",
     "table_i",

@@ -1,0 +1,210 @@
+"""Joint limits (issue 14): specs and manifests give them; motions and programs beyond are refused."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bmc.cli import main
+from bmc.errors import BmcError, FileFormatError
+from bmc.files.basis import load_basis, manifest_joint_limits, save_basis
+from bmc.files.spec import default_spec_path, load_spec
+from bmc.files.target import save_target
+from bmc.motion.limits import JointLimits, joint_range
+from bmc.motion.motion import Motion
+from bmc.motion.paper import PRIMITIVE, table_ii
+from bmc.motion.program import move
+from bmc.motion.time_scale import Linear
+
+#: Three moves; joint 2 goes down to -20 deg in segment 2.
+PICK = """name = "pick"
+start_deg = [-40.0, 10.0]
+
+[[segment]]
+to_deg = [20.0, 45.0]
+duration_s = 1.6
+dwell_s = 0.3
+
+[[segment]]
+to_deg = [-10.0, -20.0]
+duration_s = 1.4
+
+[[segment]]
+to_deg = [-40.0, 10.0]
+duration_s = 2.0
+"""
+
+LIMITS = JointLimits.from_degrees([-90.0, -15.0], [90.0, 90.0], source="test")
+
+
+def test_a_quintic_moves_between_its_postures_at_rest():
+    m = move(PRIMITIVE, np.deg2rad([-40.0, 10.0]), np.deg2rad([20.0, -30.0]), Linear(0.8))
+    lowest, highest = joint_range(m)
+    np.testing.assert_allclose(np.rad2deg(lowest), [-40.0, -30.0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.rad2deg(highest), [20.0, 10.0], rtol=0, atol=1e-12)
+
+
+def test_a_motion_within_the_limits_passes_and_one_beyond_is_named():
+    inside = move(PRIMITIVE, np.deg2rad([-40.0, 10.0]), np.deg2rad([20.0, -15.0]), Linear(0.8))
+    LIMITS.check(inside, "move")  # reaches -15 deg, the limit itself: within
+    beyond = move(PRIMITIVE, np.deg2rad([-40.0, 10.0]), np.deg2rad([20.0, -15.5]), Linear(0.8))
+    with pytest.raises(BmcError) as info:
+        LIMITS.check(beyond, "move")
+    assert str(info.value) == (
+        "move: joint 2 reaches -15.5 deg, below its lowest angle -15 deg (test)"
+    )
+    up = move(PRIMITIVE, np.deg2rad([0.0, 0.0]), np.deg2rad([95.0, 0.0]), Linear(0.8))
+    with pytest.raises(
+        BmcError, match=r"^move: joint 1 reaches 95 deg, above its highest angle 90"
+    ):
+        LIMITS.check(up, "move")
+    with pytest.raises(BmcError, match="has 3 joints, the joint limits 2"):
+        LIMITS.check(Motion(PRIMITIVE, [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], Linear(1.0)), "m")
+
+
+@pytest.mark.parametrize(
+    "low, high, message",
+    [
+        ([0.0, 10.0], [5.0, 10.0], "joint 2: expected its lowest angle below its highest"),
+        ([0.0, 10.0], [5.0], "high"),
+        ([], [], "one pair per joint"),
+        ([0.0, np.nan], [5.0, 10.0], "low"),
+    ],
+)
+def test_bad_limits_are_refused(low, high, message):
+    with pytest.raises(BmcError, match=message):
+        JointLimits.from_degrees(low, high)
+
+
+def _spec_with(tmp_path, keys: str):
+    """The shipped spec with ``keys`` added to its ``[controller]`` table."""
+    lines = default_spec_path().read_text().splitlines(keepends=True)
+    at = next(i for i, line in enumerate(lines) if line.startswith("[controller]"))
+    path = tmp_path / "spec.toml"
+    path.write_text("".join([*lines[: at + 1], keys, *lines[at + 1 :]]))
+    return path
+
+
+def test_a_spec_gives_the_limits_and_refuses_its_motions_beyond(tmp_path):
+    keys = "joint_min_deg = [-170, -150]\njoint_max_deg = [170, 150]\n"
+    spec = load_spec(_spec_with(tmp_path, keys))
+    np.testing.assert_allclose(np.rad2deg(spec.joint_limits.high), [170.0, 150.0])
+    # Table I's motions start joint 1 at -50 deg: a lowest angle of -40 deg refuses them.
+    path = _spec_with(tmp_path, "joint_min_deg = [-40, -150]\njoint_max_deg = [170, 150]\n")
+    with pytest.raises(FileFormatError) as info:
+        load_spec(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: motion 'a': joint 1 reaches -50 deg, below its lowest")
+    assert f"({path} [controller] joint_min_deg, joint_max_deg)" in message and "\n" not in message
+
+
+@pytest.mark.parametrize(
+    "keys, message",
+    [
+        ("joint_min_deg = [-170, -150]\n", "joint_min_deg without joint_max_deg; expected both"),
+        ("joint_max_deg = [170, 150]\n", "joint_max_deg without joint_min_deg; expected both"),
+        ("joint_min_deg = [-170]\njoint_max_deg = [170, 150]\n", "joint_min_deg"),
+        ("joint_min_deg = [10, -150]\njoint_max_deg = [0, 150]\n", "joint 1: expected its lowest"),
+        ("joint_min_deg = ['a', 0]\njoint_max_deg = [1, 150]\n", "joint_min_deg"),
+    ],
+)
+def test_bad_limit_keys_of_a_spec_are_one_line(tmp_path, keys, message):
+    with pytest.raises(FileFormatError) as info:
+        load_spec(_spec_with(tmp_path, keys))
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_manifest_keeps_the_limits(tmp_path, paper_basis):
+    limits = JointLimits.from_degrees([-170.0, -150.5], [170.0, 150.25])
+    save_basis(tmp_path / "basis.toml", replace(paper_basis, joint_limits=limits))
+    text = (tmp_path / "basis.toml").read_text()
+    assert "joint_min_deg = [\n" in text or "joint_min_deg = [-170.0, -150.5]" in text
+    for read in (load_basis(tmp_path / "basis.toml").joint_limits,
+                 manifest_joint_limits(tmp_path / "basis.toml")):  # fmt: skip
+        # Written in degrees and read back: the same angles to rounding.
+        np.testing.assert_allclose(read.low, limits.low, rtol=1e-15)
+        np.testing.assert_allclose(read.high, limits.high, rtol=1e-15)
+    save_basis(tmp_path / "none" / "basis.toml", paper_basis)
+    assert load_basis(tmp_path / "none" / "basis.toml").joint_limits is None
+
+
+@pytest.fixture()
+def limited(tmp_path, paper_basis):
+    manifest = tmp_path / "basis" / "basis.toml"
+    save_basis(manifest, replace(paper_basis, joint_limits=LIMITS))
+    (tmp_path / "pick.toml").write_text(PICK)
+    return manifest, tmp_path / "pick.toml"
+
+
+def _refused(capsys, argv, *parts):
+    assert main([str(a) for a in argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    for part in parts:
+        assert part in err, err
+
+
+def test_compose_check_and_retime_refuse_a_program_beyond_the_manifests_limits(
+    tmp_path, limited, capsys
+):
+    manifest, program = limited
+    out = tmp_path / "out.csv"
+    named = (
+        f"{program}: program segment 2 ('2'): joint 2 reaches -20 deg, below its lowest angle "
+        f"-15 deg ({manifest} joint_min_deg, joint_max_deg)"
+    )
+    _refused(capsys, ["compose", "--basis", manifest, "--program", program, "--out", out], named)
+    _refused(capsys, ["check", "--basis", manifest, "--program", program], named)
+    fast = tmp_path / "fast.toml"
+    _refused(
+        capsys,
+        [
+            "retime",
+            "--basis",
+            manifest,
+            "--program",
+            program,
+            "--out",
+            fast,
+            "--torque-limit",
+            "60,20",
+        ],
+        named,
+    )
+    assert not out.exists() and not fast.exists()
+    # Within the limits the same program composes.
+    (tmp_path / "inside.toml").write_text(PICK.replace("-20.0", "-15.0"))
+    inside = tmp_path / "inside.toml"
+    assert (
+        main(["compose", "--basis", str(manifest), "--program", str(inside), "--out", str(out)])
+        == 0
+    )
+
+
+def test_compose_refuses_a_target_beyond_the_limits_from_a_manifest_or_its_saved_table(
+    tmp_path, limited, capsys
+):
+    manifest, _ = limited
+    # Table II case 1 moves joint 2 from its start down past -15 deg.
+    target = next(m for m in table_ii() if joint_range(m)[0][1] < np.deg2rad(-15.0))
+    save_target(tmp_path / "t.toml", target)
+    out = tmp_path / "tau.csv"
+    part = f"{tmp_path / 't.toml'}: target {target.name!r}: joint 2 reaches"
+    _refused(capsys, ["compose", "--basis", manifest, "--target", tmp_path / "t.toml", "--out", out],
+             part)  # fmt: skip
+    assert main(["table", "--basis", str(manifest), "--out", str(tmp_path / "table.npz")]) == 0
+    _refused(capsys, ["compose", "--table", tmp_path / "table.npz", "--target", tmp_path / "t.toml",
+                      "--out", out], part)  # fmt: skip
+    assert not out.exists()
+
+
+def test_bmc_learn_writes_the_specs_limits_into_the_manifest(tmp_path, capsys):
+    spec = _spec_with(tmp_path, "joint_min_deg = [-170, -150]\njoint_max_deg = [170, 150]\n")
+    out = tmp_path / "out"
+    assert main(["learn", str(spec), "--out", str(out), "--trials", "3"]) == 0
+    capsys.readouterr()
+    limits = load_basis(out / "basis.toml").joint_limits
+    np.testing.assert_allclose(np.rad2deg(limits.low), [-170.0, -150.0], rtol=1e-15)
+    np.testing.assert_allclose(np.rad2deg(limits.high), [170.0, 150.0], rtol=1e-15)
