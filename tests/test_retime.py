@@ -22,6 +22,7 @@ from bmc.plants.analytic import demo_plant
 from bmc.plants.two_link import TwoLinkArm
 from bmc.retime import composed_need, fastest, retime_program, retime_segment, with_duration
 from bmc.robust import robust_p_table
+from helpers import EXTRA_MOTIONS
 from retime_reference import run_on_plant, topp_ra, true_need
 
 #: The docs' worked example: three moves on the default arm, two dwells.
@@ -62,13 +63,13 @@ def exact_table():
     return p_table(exact_basis(TwoLinkArm(), table_i()))
 
 
-def _learn(condition: str, designed: bool = False):
+def _learn(condition: str, designed: bool = False, extra: tuple = ()):
     """The demo's learned basis of one condition (the demo's seed and learner: the same torques
     `bmc demo --conditions paper,stribeck` writes to basis/<condition>[_designed_rotor]), its
-    robust table, the plant and the spec."""
+    robust table, the plant and the spec; ``extra`` motions are learned after Table I's."""
     spec = load_spec(default_spec_path())
     plant = condition_plant(condition)
-    motions, structure = table_i(), None
+    motions, structure = (*table_i(), *extra), None
     if designed:
         rotor = load_spec(designed_rotor_spec_path())
         motions, structure = rotor.motions, rotor.structure
@@ -89,6 +90,13 @@ def learned_designed():
     """The learned designed basis of the model structure with rotor and friction columns, under
     Stribeck friction (on ``paper`` the Table I basis is within 0.15 % already)."""
     return _learn("stribeck", designed=True)
+
+
+@pytest.fixture(scope="module")
+def learned_six():
+    """Table I and two more motions (``e``, ``f``), learned under Stribeck friction, composed
+    under the paper's structure: equations to spare for eq. (22)'s eight unknowns."""
+    return _learn("stribeck", extra=EXTRA_MOTIONS)
 
 
 def _move(seconds=1.6):
@@ -180,10 +188,13 @@ def test_topp_ra_is_the_physical_limit_of_the_path():
 def test_learned_composed_optimum_is_within_3_percent_of_the_true_model(learned, pick3):
     """From the learned Table I basis (robust composition), with no margin, the same family's
     optimum as the plant's own inverse dynamics gives: linear within 3 % on both conditions, the
-    cubic on ``paper``. Under Stribeck friction, which the paper's structure lacks, the cubic
-    optimum is longer: ``p``'s misfit integrates into ``∫p``, which a nonlinear time scale weighs
-    by ``N_x2 ∝ α³β`` (bmc.uncertainty's note); measured 1.6-4.0 % (conservative, never shorter
-    than the true optimum by more than a period)."""
+    cubic on ``paper``. Under Stribeck friction the cubic optimum is longer, measured 1.5-4.1 %
+    (conservative, never shorter than the true optimum by more than a period). Not for the
+    friction the paper's structure lacks: from the stribeck plant's exact torques Table I's
+    cubic is within 0.8 %. Four motions determine eq. (22)'s eight unknowns with no equation to
+    spare, so each learned record's error reaches ``p`` whole, and ``∫p``, which a nonlinear
+    time scale weighs by ``N_x2 ∝ α³β`` (bmc.uncertainty's note), adds it up (see
+    ``test_two_more_motions_bring_both_families_within_3_percent``)."""
     name, _, table, plant, _ = learned
     need = true_need(plant)
     for seg in pick3.segments:
@@ -197,6 +208,21 @@ def test_learned_composed_optimum_is_within_3_percent_of_the_true_model(learned,
         else:
             # 5 %: the measured 4.0 % and the search's stopping point.
             assert -PERIOD / true.polynomial.duration <= cubic - 1.0 <= 0.05
+
+
+def test_two_more_motions_bring_both_families_within_3_percent(learned_six, pick3):
+    """Table I + e, f under Stribeck friction, the paper's structure without friction columns:
+    both families within 3 % of the true model's optimum (measured: within 0.2 %, against 4.1 %
+    for Table I alone), and the retimed program runs on the saturated plant within the limits."""
+    name, _, table, plant, spec = learned_six
+    need = true_need(plant)
+    for seg in pick3.segments:
+        composed = retime_segment(table, seg.motion, LIMIT, margin=1.0)
+        true = fastest(need, seg.motion, LIMIT, period_s=PERIOD)
+        for a, b in ((composed.linear, true.linear), (composed.polynomial, true.polynomial)):
+            assert abs(a.duration / b.duration - 1.0) <= WITHIN, (name, seg.motion.name)
+    run = run_on_plant(plant, table, retime_program(table, pick3, LIMIT), LIMIT, spec.controller)
+    assert run["violations"] == 0 and run["commanded_peak"] <= 1.0, run
 
 
 def test_the_designed_basis_is_within_3_percent_in_both_families(learned_designed, pick3):
