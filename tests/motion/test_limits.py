@@ -183,7 +183,7 @@ def test_compose_check_and_retime_refuse_a_program_beyond_the_manifests_limits(
     )
 
 
-def test_compose_refuses_a_target_beyond_the_limits_from_a_manifest_or_its_saved_table(
+def test_compose_and_check_refuse_a_target_beyond_the_limits_from_a_manifest_or_saved_table(
     tmp_path, limited, capsys
 ):
     manifest, _ = limited
@@ -194,6 +194,7 @@ def test_compose_refuses_a_target_beyond_the_limits_from_a_manifest_or_its_saved
     part = f"{tmp_path / 't.toml'}: target {target.name!r}: joint 2 reaches"
     _refused(capsys, ["compose", "--basis", manifest, "--target", tmp_path / "t.toml", "--out", out],
              part)  # fmt: skip
+    _refused(capsys, ["check", "--basis", manifest, "--target", tmp_path / "t.toml"], part)
     assert main(["table", "--basis", str(manifest), "--out", str(tmp_path / "table.npz")]) == 0
     _refused(capsys, ["compose", "--table", tmp_path / "table.npz", "--target", tmp_path / "t.toml",
                       "--out", out], part)  # fmt: skip

@@ -87,6 +87,11 @@ def run(args: argparse.Namespace) -> int:
         return _program(args, basis, table, solved) or (0 if consistent else 1)
     if args.target is not None:
         target = load_target(args.target, basis.primitive)
+        if basis.joint_limits is not None:
+            try:
+                basis.joint_limits.check(target, f"target {target.name!r}")
+            except BmcError as exc:  # as a program beyond them: one line, naming the file
+                raise BmcError(f"{args.target}: {exc}") from None
         if not ok:
             print(f"target {target.name!r}: not composable: the basis is degenerate")
             return 1
