@@ -19,6 +19,7 @@ from bmc.numerics.filtering import zero_phase_lowpass
 __all__ = [
     "EXTRA_MOTIONS",
     "PACKAGE_DATA",
+    "PICK3",
     "SHIPPED_ENVELOPE",
     "SRC",
     "TEST_DATA",
@@ -40,6 +41,25 @@ PACKAGE_DATA = Path(bmc.__file__).resolve().parent / "data"
 TEST_DATA = Path(__file__).resolve().parent / "data"
 #: The shipped design envelope of the paper's structure.
 SHIPPED_ENVELOPE = PACKAGE_DATA / "design_envelope.toml"
+
+#: The retime page's worked example: three moves on the default arm, two dwells.
+PICK3 = """name = "pick3"
+start_deg = [-40.0, 10.0]
+
+[[segment]]
+to_deg = [20.0, 45.0]
+duration_s = 1.6
+dwell_s = 0.3
+
+[[segment]]
+to_deg = [-10.0, -20.0]
+duration_s = 2.0
+dwell_s = 0.2
+
+[[segment]]
+to_deg = [-40.0, 10.0]
+duration_s = 2.2
+"""
 
 #: Two basis motions beyond Table I: friction columns need equations beyond p(t)'s unknowns.
 EXTRA_MOTIONS = (

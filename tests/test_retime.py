@@ -22,27 +22,8 @@ from bmc.plants.analytic import demo_plant
 from bmc.plants.two_link import TwoLinkArm
 from bmc.retime import composed_need, fastest, retime_program, retime_segment, with_duration
 from bmc.robust import robust_p_table
-from helpers import EXTRA_MOTIONS
+from helpers import EXTRA_MOTIONS, PICK3
 from retime_reference import run_on_plant, topp_ra, true_need
-
-#: The docs' worked example: three moves on the default arm, two dwells.
-PICK3 = """name = "pick3"
-start_deg = [-40.0, 10.0]
-
-[[segment]]
-to_deg = [20.0, 45.0]
-duration_s = 1.6
-dwell_s = 0.3
-
-[[segment]]
-to_deg = [-10.0, -20.0]
-duration_s = 2.0
-dwell_s = 0.2
-
-[[segment]]
-to_deg = [-40.0, 10.0]
-duration_s = 2.2
-"""
 
 LIMIT = np.array([60.0, 20.0])  # the default arm's drives (the shipped spec's torque_limit_Nm)
 PERIOD = 1e-3  # the 1 kHz control grid
@@ -189,9 +170,9 @@ def test_learned_composed_optimum_is_within_3_percent_of_the_true_model(learned,
     """From the learned Table I basis (robust composition), with no margin, the same family's
     optimum as the plant's own inverse dynamics gives: linear within 3 % on both conditions, the
     cubic on ``paper``. Under Stribeck friction the cubic optimum is longer, measured 1.5-4.1 %
-    (conservative, never shorter than the true optimum by more than a period). Not for the
-    friction the paper's structure lacks: from the stribeck plant's exact torques Table I's
-    cubic is within 0.8 %. Four motions determine eq. (22)'s eight unknowns with no equation to
+    at seed 0 (conservative there, never shorter than the true optimum by more than a period;
+    at seed 2 two moves come out 0.5-0.6 % shorter). Not for the friction the paper's structure
+    lacks: from the stribeck plant's exact torques Table I's robust table is within 0.8 %. Four motions determine eq. (22)'s eight unknowns with no equation to
     spare, so each learned record's error reaches ``p`` whole, and ``∫p``, which a nonlinear
     time scale weighs by ``N_x2 ∝ α³β`` (bmc.uncertainty's note), adds it up (see
     ``test_two_more_motions_bring_both_families_within_3_percent``)."""
@@ -214,13 +195,8 @@ def test_two_more_motions_bring_both_families_within_3_percent(learned_six, pick
     """Table I + e, f under Stribeck friction, the paper's structure without friction columns:
     both families within 3 % of the true model's optimum (measured: within 0.2 %, against 4.1 %
     for Table I alone), and the retimed program runs on the saturated plant within the limits."""
-    name, _, table, plant, spec = learned_six
-    need = true_need(plant)
-    for seg in pick3.segments:
-        composed = retime_segment(table, seg.motion, LIMIT, margin=1.0)
-        true = fastest(need, seg.motion, LIMIT, period_s=PERIOD)
-        for a, b in ((composed.linear, true.linear), (composed.polynomial, true.polynomial)):
-            assert abs(a.duration / b.duration - 1.0) <= WITHIN, (name, seg.motion.name)
+    _, _, table, plant, spec = learned_six
+    _assert_both_families_within_3_percent(learned_six, pick3)
     run = run_on_plant(plant, table, retime_program(table, pick3, LIMIT), LIMIT, spec.controller)
     assert run["violations"] == 0 and run["commanded_peak"] <= 1.0, run
 
@@ -229,9 +205,15 @@ def test_the_designed_basis_is_within_3_percent_in_both_families(learned_designe
     """The demo's designed basis under the model structure (viscous and Coulomb columns, seven
     motions): both families within 3 % of the true model's optimum under Stribeck friction too
     (measured: the same durations to one control period)."""
-    name, _, table, plant, _ = learned_designed
+    _assert_both_families_within_3_percent(learned_designed, pick3)
+
+
+def _assert_both_families_within_3_percent(learned, program) -> None:
+    """Every move's composed linear and cubic optimum (no margin) within 3 % of the true
+    model's."""
+    name, _, table, plant, _ = learned
     need = true_need(plant)
-    for seg in pick3.segments:
+    for seg in program.segments:
         composed = retime_segment(table, seg.motion, LIMIT, margin=1.0)
         true = fastest(need, seg.motion, LIMIT, period_s=PERIOD)
         for a, b in ((composed.linear, true.linear), (composed.polynomial, true.polynomial)):

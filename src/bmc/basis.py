@@ -230,12 +230,12 @@ class BasisSet:
             )
             object.__setattr__(self, "torque_limit_nm", limit)
         limits = self.joint_limits
-        if limits is not None and (
-            not isinstance(limits, JointLimits) or limits.n_joints != self.structure.n_joints
-        ):
+        if limits is not None and not isinstance(limits, JointLimits):
+            raise BmcError(f"basis set: joint_limits: expected JointLimits, got {limits!r:.60}")
+        if limits is not None and limits.n_joints != self.structure.n_joints:
             raise BmcError(
-                f"basis set: joint_limits: expected JointLimits of {self.structure.n_joints} "
-                f"joints, got {limits!r:.60}"
+                f"basis set: joint_limits: expected {self.structure.n_joints} joints (the "
+                f"structure's), got {limits.n_joints}"
             )
         if not motions:
             raise BmcError("basis set: expected at least one motion, got none")

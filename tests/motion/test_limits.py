@@ -9,7 +9,7 @@ import pytest
 
 from bmc.cli import main
 from bmc.errors import BmcError, FileFormatError
-from bmc.files.basis import load_basis, manifest_joint_limits, save_basis
+from bmc.files.basis import load_basis, save_basis
 from bmc.files.spec import default_spec_path, load_spec
 from bmc.files.target import save_target
 from bmc.motion.limits import JointLimits, joint_range
@@ -17,24 +17,9 @@ from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE, table_ii
 from bmc.motion.program import move
 from bmc.motion.time_scale import Linear
+from helpers import PICK3
 
-#: Three moves; joint 2 goes down to -20 deg in segment 2.
-PICK = """name = "pick"
-start_deg = [-40.0, 10.0]
-
-[[segment]]
-to_deg = [20.0, 45.0]
-duration_s = 1.6
-dwell_s = 0.3
-
-[[segment]]
-to_deg = [-10.0, -20.0]
-duration_s = 1.4
-
-[[segment]]
-to_deg = [-40.0, 10.0]
-duration_s = 2.0
-"""
+#: PICK3's joint 2 goes down to -20 deg in its segment 2.
 
 LIMITS = JointLimits.from_degrees([-90.0, -15.0], [90.0, 90.0], source="test")
 
@@ -67,7 +52,7 @@ def test_a_motion_within_the_limits_passes_and_one_beyond_is_named():
 @pytest.mark.parametrize(
     "low, high, message",
     [
-        ([0.0, 10.0], [5.0, 10.0], "joint 2: expected its lowest angle below its highest"),
+        ([0.0, 10.0], [5.0, 10.0], r"^joint limits\.low: expected values below joint limits\.high"),
         ([0.0, 10.0], [5.0], "high"),
         ([], [], "one pair per joint"),
         ([0.0, np.nan], [5.0, 10.0], "low"),
@@ -97,7 +82,7 @@ def test_a_spec_gives_the_limits_and_refuses_its_motions_beyond(tmp_path):
         load_spec(path)
     message = str(info.value)
     assert message.startswith(f"{path}: motion 'a': joint 1 reaches -50 deg, below its lowest")
-    assert f"({path} [controller] joint_min_deg, joint_max_deg)" in message and "\n" not in message
+    assert f"({path}.controller.joint_min_deg/joint_max_deg)" in message and "\n" not in message
 
 
 @pytest.mark.parametrize(
@@ -105,9 +90,18 @@ def test_a_spec_gives_the_limits_and_refuses_its_motions_beyond(tmp_path):
     [
         ("joint_min_deg = [-170, -150]\n", "joint_min_deg without joint_max_deg; expected both"),
         ("joint_max_deg = [170, 150]\n", "joint_max_deg without joint_min_deg; expected both"),
-        ("joint_min_deg = [-170]\njoint_max_deg = [170, 150]\n", "joint_min_deg"),
-        ("joint_min_deg = [10, -150]\njoint_max_deg = [0, 150]\n", "joint 1: expected its lowest"),
-        ("joint_min_deg = ['a', 0]\njoint_max_deg = [1, 150]\n", "joint_min_deg"),
+        (
+            "joint_min_deg = [-170]\njoint_max_deg = [170, 150]\n",
+            ".controller.joint_min_deg: expected 2 values",
+        ),
+        (
+            "joint_min_deg = [10, -150]\njoint_max_deg = [0, 150]\n",
+            ".controller.joint_min_deg: expected values below",
+        ),
+        (
+            "joint_min_deg = ['a', 0]\njoint_max_deg = [1, 150]\n",
+            ".controller.joint_min_deg: expected a list of finite numbers",
+        ),
     ],
 )
 def test_bad_limit_keys_of_a_spec_are_one_line(tmp_path, keys, message):
@@ -117,24 +111,44 @@ def test_bad_limit_keys_of_a_spec_are_one_line(tmp_path, keys, message):
 
 
 def test_the_manifest_keeps_the_limits(tmp_path, paper_basis):
-    limits = JointLimits.from_degrees([-170.0, -150.5], [170.0, 150.25])
+    limits = JointLimits.from_degrees([-170.75, -150.5], [170.0, 150.25])
     save_basis(tmp_path / "basis.toml", replace(paper_basis, joint_limits=limits))
     text = (tmp_path / "basis.toml").read_text()
-    assert "joint_min_deg = [\n" in text or "joint_min_deg = [-170.0, -150.5]" in text
-    for read in (load_basis(tmp_path / "basis.toml").joint_limits,
-                 manifest_joint_limits(tmp_path / "basis.toml")):  # fmt: skip
-        # Written in degrees and read back: the same angles to rounding.
-        np.testing.assert_allclose(read.low, limits.low, rtol=1e-15)
-        np.testing.assert_allclose(read.high, limits.high, rtol=1e-15)
+    # Written to the files' digits: the degrees given, not their radians' rounding.
+    assert "joint_min_deg = [\n    -170.75,\n    -150.5,\n]" in text
+    assert "joint_max_deg = [\n    170.0,\n    150.25,\n]" in text
+    read = load_basis(tmp_path / "basis.toml").joint_limits
+    np.testing.assert_allclose(read.low, limits.low, rtol=1e-15)
+    np.testing.assert_allclose(read.high, limits.high, rtol=1e-15)
     save_basis(tmp_path / "none" / "basis.toml", paper_basis)
     assert load_basis(tmp_path / "none" / "basis.toml").joint_limits is None
+    # Three limits for the two joints of the structure: named by the key.
+    three = text.replace("    -150.5,\n]", "    -150.5,\n    0.0,\n]", 1)
+    (tmp_path / "basis.toml").write_text(
+        three.replace("    150.25,\n]", "    150.25,\n    1.0,\n]", 1)
+    )
+    with pytest.raises(FileFormatError) as info:
+        load_basis(tmp_path / "basis.toml")
+    assert str(info.value) == (
+        f"{tmp_path / 'basis.toml'}.joint_min_deg: expected 2 numbers (one per joint of the "
+        "paper_two_link structure), got 3"
+    )
+
+
+def test_three_joints():
+    limits = JointLimits.from_degrees([-90.0, -90.0, -10.0], [90.0, 90.0, 10.0])
+    inside = Motion.from_degrees(PRIMITIVE, (0.5, -0.5, 0.1), (0.0, 0.0, 0.0), Linear(1.0))
+    limits.check(inside, "m")  # joint 3 reaches 8 deg
+    beyond = Motion.from_degrees(PRIMITIVE, (0.5, -0.5, -0.2), (0.0, 0.0, 0.0), Linear(1.0))
+    with pytest.raises(BmcError, match=r"^m: joint 3 reaches -16 deg, below its lowest angle -10"):
+        limits.check(beyond, "m")
 
 
 @pytest.fixture()
 def limited(tmp_path, paper_basis):
     manifest = tmp_path / "basis" / "basis.toml"
     save_basis(manifest, replace(paper_basis, joint_limits=LIMITS))
-    (tmp_path / "pick.toml").write_text(PICK)
+    (tmp_path / "pick.toml").write_text(PICK3)
     return manifest, tmp_path / "pick.toml"
 
 
@@ -153,7 +167,7 @@ def test_compose_check_and_retime_refuse_a_program_beyond_the_manifests_limits(
     out = tmp_path / "out.csv"
     named = (
         f"{program}: program segment 2 ('2'): joint 2 reaches -20 deg, below its lowest angle "
-        f"-15 deg ({manifest} joint_min_deg, joint_max_deg)"
+        f"-15 deg ({manifest}.joint_min_deg/joint_max_deg)"
     )
     _refused(capsys, ["compose", "--basis", manifest, "--program", program, "--out", out], named)
     _refused(capsys, ["check", "--basis", manifest, "--program", program], named)
@@ -174,9 +188,10 @@ def test_compose_check_and_retime_refuse_a_program_beyond_the_manifests_limits(
         named,
     )
     assert not out.exists() and not fast.exists()
-    # Within the limits the same program composes.
-    (tmp_path / "inside.toml").write_text(PICK.replace("-20.0", "-15.0"))
+    # Within the limits the same program composes and checks.
+    (tmp_path / "inside.toml").write_text(PICK3.replace("-20.0", "-15.0"))
     inside = tmp_path / "inside.toml"
+    assert main(["check", "--basis", str(manifest), "--program", str(inside)]) == 0
     assert (
         main(["compose", "--basis", str(manifest), "--program", str(inside), "--out", str(out)])
         == 0
@@ -196,9 +211,25 @@ def test_compose_and_check_refuse_a_target_beyond_the_limits_from_a_manifest_or_
              part)  # fmt: skip
     _refused(capsys, ["check", "--basis", manifest, "--target", tmp_path / "t.toml"], part)
     assert main(["table", "--basis", str(manifest), "--out", str(tmp_path / "table.npz")]) == 0
-    _refused(capsys, ["compose", "--table", tmp_path / "table.npz", "--target", tmp_path / "t.toml",
-                      "--out", out], part)  # fmt: skip
+    table = ["compose", "--table", tmp_path / "table.npz", "--target", tmp_path / "t.toml"]
+    _refused(capsys, [*table, "--out", out], part)
+    # The table carries the limits: refused still where its manifest has gone.
+    manifest.rename(manifest.with_name("moved.toml"))
+    _refused(capsys, [*table, "--out", out], part)
     assert not out.exists()
+
+
+def test_a_warm_start_refuses_a_motion_beyond_the_basis_limits(tmp_path, limited, capsys):
+    manifest, _ = limited
+    # The shipped spec (no limits of its own) learns Table I, whose motions start joint 1 at
+    # -50 deg and move joint 2 down to 5 deg only; a basis whose arm stops joint 1 at -40 deg:
+    text = manifest.read_text().replace("    -90.0,\n", "    -40.0,\n", 1)
+    manifest.write_text(text)
+    state = tmp_path / "s"
+    argv = ["ilc", "init", default_spec_path(), "--state", state, "--motion", "a"]
+    argv += ["--from-basis", manifest]
+    _refused(capsys, argv, f"{manifest}: motion 'a' of ", "joint 1 reaches -50 deg, below its")
+    assert not state.exists()
 
 
 def test_bmc_learn_writes_the_specs_limits_into_the_manifest(tmp_path, capsys):

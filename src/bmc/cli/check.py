@@ -81,10 +81,14 @@ def run(args: argparse.Namespace) -> int:
             )
             consistent = _consistent(basis, robust)
     if getattr(args, "program", None) is not None:
+        from bmc.files.program import load_program
+
+        # Read (and refused beyond the joint limits) first, as a target is.
+        program = load_program(args.program, basis.primitive, joint_limits=basis.joint_limits)
         if not ok:
             print("program: not composable: the basis is degenerate")
             return 1
-        return _program(args, basis, table, solved) or (0 if consistent else 1)
+        return _program(args, basis, program, table, solved) or (0 if consistent else 1)
     if args.target is not None:
         target = load_target(args.target, basis.primitive)
         if basis.joint_limits is not None:
@@ -165,17 +169,15 @@ def _consistent(basis, robust) -> bool:
     return False
 
 
-def _program(args, basis, plain, solved) -> int:
+def _program(args, basis, program, plain, solved) -> int:
     """``bmc check --program``: each segment's conditioning, band and torque margin.
 
     Returns 1 where the composed torque plus its band leaves the torque limits (naming the
     segment, joint and time), 0 otherwise.
     """
     from bmc.compose import compose_program
-    from bmc.files.program import load_program
     from bmc.uncertainty import program_band
 
-    program = load_program(args.program, basis.primitive, joint_limits=basis.joint_limits)
     table = solved if solved is not None else plain
     comp = compose_program(table, program)
     half = program_band(table, comp)

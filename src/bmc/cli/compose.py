@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         refuse_overwriting(args.out, [source, args.table])
         saved = load_table(args.table, manifest=args.basis, errors=args.band)
         table, motions = saved.table, saved.motions
-        limits = _manifest_limits(args.basis if args.basis is not None else saved.manifest)
+        limits = saved.joint_limits
         solver = (
             "plain eq. (26)" if saved.weight is None else f"robust (weight {saved.weight:.3g} N·m)"
         )
@@ -131,15 +131,6 @@ def _program(args: argparse.Namespace, motions, table, limits):
 
         half = program_band(table, comp)
     return comp, half, f", {len(program.segments)} segments"
-
-
-def _manifest_limits(manifest):
-    """The joint limits of a saved table's basis manifest, when it is still there to read."""
-    from pathlib import Path
-
-    from bmc.files.basis import manifest_joint_limits
-
-    return manifest_joint_limits(manifest) if Path(manifest).is_file() else None
 
 
 def _warn_beyond(motions, motion, label: str) -> None:

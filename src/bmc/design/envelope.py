@@ -13,6 +13,7 @@ from bmc.design.objective import (
     start_dependence,
 )
 from bmc.errors import BmcError
+from bmc.motion.limits import joint_range
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive
 from bmc.motion.time_scale import Linear, TimeScale
@@ -65,10 +66,9 @@ def _start_interval(scale, lo_start, hi_start, joint_min, joint_max, eta_min, et
 
 def _outside_joint_range(motion: Motion, joint_min, joint_max) -> str:
     """A one-line reason why ``motion`` leaves the joint range, or an empty string."""
-    t = np.linspace(0.0, motion.primitive.duration, 2001)
-    q = motion.at_primitive_time(t).q
+    lowest, highest = joint_range(motion)
     for j in range(motion.n_joints):
-        low, high = float(q[:, j].min()), float(q[:, j].max())
+        low, high = float(lowest[j]), float(highest[j])
         if low < joint_min[j] - 1e-9 or high > joint_max[j] + 1e-9:
             return (
                 f"joint {j + 1} spans [{math.degrees(low):.4g}, {math.degrees(high):.4g}] deg, "

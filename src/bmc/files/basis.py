@@ -21,7 +21,6 @@ from bmc.files.limits import joint_limit_keys, read_joint_limits
 from bmc.files.names import file_stem
 from bmc.files.target import _motion, _motion_table, _primitive, _primitive_table
 from bmc.files.toml import _FILE_DIGITS, _load_toml, _Table, _toml_text
-from bmc.motion.limits import JointLimits
 from bmc.motion.motion import Motion
 from bmc.numerics.rounding import significant
 from bmc.structure import (
@@ -37,7 +36,6 @@ __all__ = [
     "file_reference",
     "listed_files",
     "load_basis",
-    "manifest_joint_limits",
     "save_basis",
 ]
 
@@ -222,7 +220,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
             f"were held at), got {hold:g}"
         )
     limit = doc.get("torque_limit_Nm", "numbers", "N·m, one per joint", required=False)
-    limits = read_joint_limits(doc, None, str(path))
+    limits = read_joint_limits(doc, None)
     primitive = _primitive(doc.get("primitive", "table"))
     structure_table = doc.get("structure", "table", required=False)
     tables = doc.get("motion", "tables")
@@ -242,6 +240,11 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         motions.append(motion)
         records.append((data, cols, tau_error))
     structure = _structure(structure_table, motions, path)
+    if limits is not None and limits.n_joints != structure.n_joints:
+        raise FileFormatError(
+            f"{path}.joint_min_deg: expected {structure.n_joints} numbers (one per joint of the "
+            f"{structure.kind} structure), got {limits.n_joints}"
+        )
     basis = []
     for (data, cols, tau_error), motion in zip(records, motions, strict=True):
         n = motion.n_joints
@@ -261,23 +264,6 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         return BasisSet(tuple(basis), structure, hold, limit, limits)
     except BmcError as exc:
         raise FileFormatError(f"{path}: {exc}") from None
-
-
-def manifest_joint_limits(path: str | os.PathLike) -> JointLimits | None:
-    """The joint limits a basis manifest gives, read without its records (for a saved table).
-
-    Parameters
-    ----------
-    path : path-like
-        The manifest.
-
-    Returns
-    -------
-    JointLimits or None
-        ``None`` when it gives none.
-    """
-    path = Path(path)
-    return read_joint_limits(_Table(_load_toml(path), str(path)), None, str(path))
 
 
 def _structure(

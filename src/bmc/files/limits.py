@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from bmc.errors import BmcError, FileFormatError
-from bmc.files.toml import _Table
+from bmc.files.toml import _FILE_DIGITS, _Table
 from bmc.motion.limits import JointLimits
+from bmc.numerics.rounding import significant
+from bmc.validation import ordered_bounds
 
 __all__ = ["joint_limit_keys", "read_joint_limits"]
 
 
-def read_joint_limits(table: _Table, n_joints: int | None, where: str) -> JointLimits | None:
+def read_joint_limits(table: _Table, n_joints: int | None) -> JointLimits | None:
     """The joint limits of a TOML table: both keys, or neither.
 
     Parameters
@@ -20,8 +22,6 @@ def read_joint_limits(table: _Table, n_joints: int | None, where: str) -> JointL
         The table holding the keys (a spec's ``[controller]``, a manifest's top level).
     n_joints : int or None
         Joints expected, one number per joint in each key; any when ``None``.
-    where : str
-        The table, for the messages and the limits' ``source``.
 
     Returns
     -------
@@ -33,7 +33,7 @@ def read_joint_limits(table: _Table, n_joints: int | None, where: str) -> JointL
     FileFormatError
         One key without the other, a wrong length, or a lowest angle not below the highest.
     """
-    what = "degrees, one per joint"
+    where, what = table.where, "degrees, one per joint"
     low = table.get("joint_min_deg", "numbers", what, required=False, length=n_joints)
     high = table.get("joint_max_deg", "numbers", what, required=False, length=n_joints)
     if low is None and high is None:
@@ -50,9 +50,10 @@ def read_joint_limits(table: _Table, n_joints: int | None, where: str) -> JointL
             f"got {len(high)}"
         )
     try:
-        return JointLimits.from_degrees(low, high, source=f"{where} joint_min_deg, joint_max_deg")
+        ordered_bounds(where, "joint_min_deg", "joint_max_deg", low, high, strict=True)
+        return JointLimits.from_degrees(low, high, source=f"{where}.joint_min_deg/joint_max_deg")
     except BmcError as exc:
-        raise FileFormatError(f"{where}: {exc}") from None
+        raise FileFormatError(str(exc)) from None
 
 
 def joint_limit_keys(limits: JointLimits | None) -> dict:
@@ -69,7 +70,8 @@ def joint_limit_keys(limits: JointLimits | None) -> dict:
     """
     if limits is None:
         return {}
+    # To the files' digits: -170.75 deg read and written again is -170.75, not -170.75000000000003.
     return {
-        "joint_min_deg": [float(x) for x in np.rad2deg(limits.low)],
-        "joint_max_deg": [float(x) for x in np.rad2deg(limits.high)],
+        "joint_min_deg": significant(np.rad2deg(limits.low), _FILE_DIGITS),
+        "joint_max_deg": significant(np.rad2deg(limits.high), _FILE_DIGITS),
     }

@@ -58,9 +58,11 @@ from bmc.basis import BasisSet, ErrorModel
 from bmc.compose import PTable, p_table
 from bmc.errors import BmcError
 from bmc.files.atomic import atomic_write
+from bmc.files.limits import joint_limit_keys, read_joint_limits
 from bmc.files.target import _motion_table, _primitive_table
 from bmc.files.toml import _load_toml, _toml_text
 from bmc.motion import primitive, time_scale
+from bmc.motion.limits import JointLimits
 from bmc.motion.primitive import Quintic
 from bmc.motion.time_scale import Linear, Polynomial
 from bmc.numerics import blas, interp, poly
@@ -349,6 +351,8 @@ class SavedTable:
     manifest : str
         The basis manifest the table was made from, as :func:`save_table` was given it
         (resolved).
+    joint_limits : JointLimits or None
+        The manifest's joint range (``joint_min_deg``, ``joint_max_deg``), when it gives one.
     """
 
     table: PTable
@@ -356,6 +360,7 @@ class SavedTable:
     solver: str
     weight: float | None
     manifest: str
+    joint_limits: JointLimits | None = None
 
 
 def basis_digest(manifest: str | os.PathLike) -> str:
@@ -444,6 +449,7 @@ def save_table(
         if "model" in structure:  # wherever the table goes, the model stays where it is
             structure["model"] = Path(basis.structure.source).resolve().as_posix()
         doc["structure"] = structure
+    doc |= joint_limit_keys(basis.joint_limits)
     doc["motion"] = [_motion_table(b.motion, _EXACT_DIGITS) for b in basis.motions]
     extra = {
         "format": np.array(_SAVED_FORMAT),
@@ -563,4 +569,5 @@ def load_table(
     except BmcError as exc:
         raise BmcError(f"{where}: {exc}") from None
     weight = float(fields["weight"]) if "weight" in fields else None
-    return SavedTable(table, tuple(motions), str(fields["solver"]), weight, str(stored))
+    limits = read_joint_limits(doc, structure.n_joints)
+    return SavedTable(table, tuple(motions), str(fields["solver"]), weight, str(stored), limits)

@@ -91,7 +91,7 @@ def load_spec(path: str | os.PathLike, folder: str | os.PathLike | None = None) 
             limit,
         )
         rate = ctl.get("rate_Hz", "number", "Hz", default=1000.0, required=False)
-        limits = read_joint_limits(ctl, n, f"{path} [controller]")
+        limits = read_joint_limits(ctl, n)
         ctl.done()
         law = _law(law_t, controller, folder)
         settings = {}

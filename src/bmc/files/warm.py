@@ -97,8 +97,9 @@ def first_feedforwards(
 ) -> list[FirstFeedforward]:
     """The first feedforward of each motion: zero, the spec's guess, or a basis set's composition.
 
-    All are made before anything is written: a basis set that cannot compose a motion, or a
-    first feedforward beyond ``[controller] torque_limit_Nm``, fails leaving nothing.
+    All are made before anything is written: a basis set that cannot compose a motion, a motion
+    beyond the joint range the basis set carries, or a first feedforward beyond ``[controller]
+    torque_limit_Nm``, fails leaving nothing.
 
     Parameters
     ----------
@@ -156,6 +157,11 @@ def first_feedforwards(
     }
     out = []
     for motion, ref in zip(motions, references, strict=True):
+        if basis.joint_limits is not None:  # the arm's range as the basis set knows it
+            try:
+                basis.joint_limits.check(motion, f"motion {motion.name!r} of {where}")
+            except BmcError as exc:
+                raise BmcError(f"{path}: {exc}") from None
         try:
             tau = composed_feedforward(table, motion, ref)
         except BmcError as exc:

@@ -14,12 +14,12 @@ import numpy as np
 from bmc.errors import BmcError
 from bmc.motion.motion import Motion
 from bmc.motion.program import Program
-from bmc.validation import finite_array, set_fields
+from bmc.validation import finite_array, ordered_bounds, set_fields
 
 __all__ = ["JointLimits", "joint_range"]
 
-# Primitive times at which eta's extremes are taken: both ends exactly (a monotone primitive,
-# the quintic, has its extremes there), and a grid fine enough for any other.
+# Primitive times at which eta's extremes are taken: both ends, where a monotone primitive (the
+# quintic, the only one files give) has them exactly; for another, the extremes of this grid.
 _RANGE_SAMPLES = 2001
 
 
@@ -44,13 +44,7 @@ class JointLimits:
         high = finite_array("joint limits: high", self.high, low.shape)
         if low.size == 0:
             raise BmcError("joint limits: expected one pair per joint, got none")
-        below = np.flatnonzero(~(low < high))
-        if below.size:
-            j = int(below[0])
-            raise BmcError(
-                f"joint limits: joint {j + 1}: expected its lowest angle below its highest, got "
-                f"{np.rad2deg(low[j]):g} and {np.rad2deg(high[j]):g} deg"
-            )
+        ordered_bounds("joint limits", "low", "high", low, high, strict=True)
         set_fields(self, low=low, high=high, source=str(self.source))
 
     @classmethod
@@ -138,6 +132,9 @@ class JointLimits:
 
 def joint_range(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """The lowest and highest angle each joint reaches over a motion, rad.
+
+    Exact for a monotone primitive (the quintic): its postures at rest. For another primitive,
+    the extremes over 2001 primitive times.
 
     Parameters
     ----------
