@@ -207,8 +207,8 @@ class BasisSet:
         The largest torque each joint's drive gives, N·m, > 0: what a composed torque (plus
         its band) must stay within (``bmc check --program``, :mod:`bmc.retime`).
     joint_limits : JointLimits, optional
-        The arm's joint range: targets and programs composed from the set must stay within it
-        (``bmc compose``, ``bmc check --program``, ``bmc retime``).
+        The arm's joint range: the basis motions stay within it, and so must the targets and
+        programs composed from the set (``bmc compose``, ``bmc check``, ``bmc retime``).
     """
 
     motions: tuple[BasisMotion, ...]
@@ -256,6 +256,8 @@ class BasisSet:
                     f"{self.structure.n_joints}"
                 )
             self.structure.check_motion(b.motion, role)
+            if limits is not None:  # a range its own motions leave is a wrong range
+                limits.check(b.motion, role)
 
     @property
     def primitive(self) -> Primitive:

@@ -17,11 +17,12 @@ from bmc.motion.motion import Motion
 from bmc.motion.paper import PRIMITIVE, table_ii
 from bmc.motion.program import move
 from bmc.motion.time_scale import Linear
-from helpers import PICK3
+from helpers import PICK3, reduced_spec
 
 #: PICK3's joint 2 goes down to -20 deg in its segment 2.
 
-LIMITS = JointLimits.from_degrees([-90.0, -15.0], [90.0, 90.0], source="test")
+# Table I's motions stay within them (joint 1 from -50 to 30 deg, joint 2 from 5 to 117 deg).
+LIMITS = JointLimits.from_degrees([-90.0, -15.0], [90.0, 120.0], source="test")
 
 
 def test_a_quintic_moves_between_its_postures_at_rest():
@@ -130,8 +131,8 @@ def test_the_manifest_keeps_the_limits(tmp_path, paper_basis):
     with pytest.raises(FileFormatError) as info:
         load_basis(tmp_path / "basis.toml")
     assert str(info.value) == (
-        f"{tmp_path / 'basis.toml'}.joint_min_deg: expected 2 numbers (one per joint of the "
-        "paper_two_link structure), got 3"
+        f"{tmp_path / 'basis.toml'}.joint_min_deg: expected 2 values (degrees, one per joint), "
+        "got [-170.75, -150.5, 0.0]"
     )
 
 
@@ -221,15 +222,22 @@ def test_compose_and_check_refuse_a_target_beyond_the_limits_from_a_manifest_or_
 
 def test_a_warm_start_refuses_a_motion_beyond_the_basis_limits(tmp_path, limited, capsys):
     manifest, _ = limited
-    # The shipped spec (no limits of its own) learns Table I, whose motions start joint 1 at
-    # -50 deg and move joint 2 down to 5 deg only; a basis whose arm stops joint 1 at -40 deg:
-    text = manifest.read_text().replace("    -90.0,\n", "    -40.0,\n", 1)
-    manifest.write_text(text)
+    # A spec of its own (no limits) with a motion that starts joint 1 at -95 deg.
+    spec = reduced_spec(tmp_path / "spec.toml", ())
+    spec.write_text(
+        spec.read_text()
+        + '[[motion]]\nname = "far"\nscales = [1.0, 1.0]\nstart_deg = [-95.0, 5.0]\n'
+        + 'time_scale = { kind = "linear", rate = 1.0 }\n'
+    )
     state = tmp_path / "s"
-    argv = ["ilc", "init", default_spec_path(), "--state", state, "--motion", "a"]
-    argv += ["--from-basis", manifest]
-    _refused(capsys, argv, f"{manifest}: motion 'a' of ", "joint 1 reaches -50 deg, below its")
+    argv = ["ilc", "init", spec, "--state", state, "--from-basis", manifest]
+    _refused(capsys, argv, f"{manifest}: motion 'far' of ", "joint 1 reaches -95 deg, below its")
     assert not state.exists()
+
+
+def test_a_manifest_whose_own_motions_leave_its_range_is_refused(tmp_path, paper_basis):
+    with pytest.raises(BmcError, match=r"basis motion 'a': joint 2 reaches 117 deg, above its"):
+        replace(paper_basis, joint_limits=JointLimits.from_degrees([-90, -90], [90, 90]))
 
 
 def test_bmc_learn_writes_the_specs_limits_into_the_manifest(tmp_path, capsys):

@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
         ``--strict``, beyond them at all).
     """
     basis = load_basis(args.basis)
+    program, target = _read_wanted(args, basis)  # refused before any figure is printed
     table = p_table(basis, max_condition=np.inf)
     cond = table.condition
     worst = int(np.argmax(cond))
@@ -80,22 +81,12 @@ def run(args: argparse.Namespace) -> int:
                 f"cross-validation (error {robust.cv_error.min():.3g} N·m){edge}"
             )
             consistent = _consistent(basis, robust)
-    if getattr(args, "program", None) is not None:
-        from bmc.files.program import load_program
-
-        # Read (and refused beyond the joint limits) first, as a target is.
-        program = load_program(args.program, basis.primitive, joint_limits=basis.joint_limits)
+    if program is not None:
         if not ok:
             print("program: not composable: the basis is degenerate")
             return 1
         return _program(args, basis, program, table, solved) or (0 if consistent else 1)
-    if args.target is not None:
-        target = load_target(args.target, basis.primitive)
-        if basis.joint_limits is not None:
-            try:
-                basis.joint_limits.check(target, f"target {target.name!r}")
-            except BmcError as exc:  # as a program beyond them: one line, naming the file
-                raise BmcError(f"{args.target}: {exc}") from None
+    if target is not None:
         if not ok:
             print(f"target {target.name!r}: not composable: the basis is degenerate")
             return 1
@@ -129,6 +120,20 @@ def run(args: argparse.Namespace) -> int:
         if far:
             return 1
     return 0 if ok and consistent else 1
+
+
+def _read_wanted(args: argparse.Namespace, basis):
+    """``(program, target)``, either or both None: read, and refused beyond the joint range the
+    basis set carries (one line naming the file, as ``bmc compose`` does)."""
+    limits = basis.joint_limits
+    program = target = None
+    if getattr(args, "program", None) is not None:
+        from bmc.files.program import load_program
+
+        program = load_program(args.program, basis.primitive, joint_limits=limits)
+    if args.target is not None:
+        target = load_target(args.target, basis.primitive, joint_limits=limits)
+    return program, target
 
 
 def _friction_line(basis, t: np.ndarray) -> None:

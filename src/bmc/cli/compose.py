@@ -49,7 +49,6 @@ def run(args: argparse.Namespace) -> int:
         from bmc.files.atomic import refuse_overwriting
         from bmc.files.basis import basis_files, load_basis
         from bmc.files.columns import write_torque
-        from bmc.files.target import load_target
         from bmc.robust import INCONSISTENT_LEVEL, relative_cv_error
     finally:
         if interpret:  # read at import; a process this one starts decides for itself
@@ -63,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         refuse_overwriting(args.out, [source, args.table])
         saved = load_table(args.table, manifest=args.basis, errors=args.band)
         table, motions = saved.table, saved.motions
-        limits = saved.joint_limits
+        wanted = _read_wanted(args, table.primitive, saved.joint_limits)
         solver = (
             "plain eq. (26)" if saved.weight is None else f"robust (weight {saved.weight:.3g} N·m)"
         )
@@ -73,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         basis = load_basis(args.basis)
         refuse_overwriting(args.out, [source, *basis_files(args.basis)])
-        limits = basis.joint_limits
+        # The target or program first: refused (its joint range, its format) before a solve.
+        wanted = _read_wanted(args, basis.primitive, basis.joint_limits)
         table, robust = solver_table(basis, args.solver, args.basis, errors=args.band)
         motions = [b.motion for b in basis.motions]
         level = 0.0 if robust is None else relative_cv_error(basis, robust)
@@ -86,14 +86,9 @@ def run(args: argparse.Namespace) -> int:
             )
         solver = "plain eq. (26)" if robust is None else f"robust (weight {robust.weight:.3g} N·m)"
     if args.program is not None:
-        comp, half, what = _program(args, motions, table, limits)
+        comp, half, what = _program(args, motions, table, wanted)
     else:
-        target = load_target(args.target, table.primitive)
-        if limits is not None:
-            try:
-                limits.check(target, f"target {target.name!r}")
-            except BmcError as exc:
-                raise BmcError(f"{args.target}: {exc}") from None
+        target = wanted
         try:
             comp = compose(table, target, args.rate)
         except OutsideClassError as exc:  # a target the basis cannot compose: name its file
@@ -113,12 +108,21 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _program(args: argparse.Namespace, motions, table, limits):
+def _read_wanted(args: argparse.Namespace, primitive, limits):
+    """The ``--target`` motion or the ``--program``, refused beyond the basis' joint range."""
+    from bmc.files.target import load_target
+
+    if args.program is not None:
+        from bmc.files.program import load_program
+
+        return load_program(args.program, primitive, joint_limits=limits)
+    return load_target(args.target, primitive, joint_limits=limits)
+
+
+def _program(args: argparse.Namespace, motions, table, program):
     """``--program``: the whole program's composition, its band if asked, and its summary."""
     from bmc.compose import compose_program
-    from bmc.files.program import load_program
 
-    program = load_program(args.program, table.primitive, joint_limits=limits)
     try:
         comp = compose_program(table, program, args.rate)
     except OutsideClassError as exc:  # a segment the basis cannot compose: name the file

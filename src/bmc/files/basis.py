@@ -241,10 +241,7 @@ def load_basis(path: str | os.PathLike) -> BasisSet:
         records.append((data, cols, tau_error))
     structure = _structure(structure_table, motions, path)
     if limits is not None and limits.n_joints != structure.n_joints:
-        raise FileFormatError(
-            f"{path}.joint_min_deg: expected {structure.n_joints} numbers (one per joint of the "
-            f"{structure.kind} structure), got {limits.n_joints}"
-        )
+        read_joint_limits(doc, structure.n_joints)  # refused, as a spec's, naming the key
     basis = []
     for (data, cols, tau_error), motion in zip(records, motions, strict=True):
         n = motion.n_joints

@@ -13,7 +13,9 @@ from bmc.validation import ordered_bounds
 __all__ = ["joint_limit_keys", "read_joint_limits"]
 
 
-def read_joint_limits(table: _Table, n_joints: int | None) -> JointLimits | None:
+def read_joint_limits(
+    table: _Table, n_joints: int | None, *, source: str | None = None
+) -> JointLimits | None:
     """The joint limits of a TOML table: both keys, or neither.
 
     Parameters
@@ -22,6 +24,9 @@ def read_joint_limits(table: _Table, n_joints: int | None) -> JointLimits | None
         The table holding the keys (a spec's ``[controller]``, a manifest's top level).
     n_joints : int or None
         Joints expected, one number per joint in each key; any when ``None``.
+    source : str, optional
+        The file the keys were written in, when not the table's own (a saved table's
+        manifest), for the limits' messages.
 
     Returns
     -------
@@ -51,7 +56,9 @@ def read_joint_limits(table: _Table, n_joints: int | None) -> JointLimits | None
         )
     try:
         ordered_bounds(where, "joint_min_deg", "joint_max_deg", low, high, strict=True)
-        return JointLimits.from_degrees(low, high, source=f"{where}.joint_min_deg/joint_max_deg")
+        return JointLimits.from_degrees(
+            low, high, source=f"{source or where}.joint_min_deg/joint_max_deg"
+        )
     except BmcError as exc:
         raise FileFormatError(str(exc)) from None
 

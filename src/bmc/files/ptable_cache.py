@@ -569,5 +569,5 @@ def load_table(
     except BmcError as exc:
         raise BmcError(f"{where}: {exc}") from None
     weight = float(fields["weight"]) if "weight" in fields else None
-    limits = read_joint_limits(doc, structure.n_joints)
+    limits = read_joint_limits(doc, structure.n_joints, source=str(stored))  # the manifest's
     return SavedTable(table, tuple(motions), str(fields["solver"]), weight, str(stored), limits)

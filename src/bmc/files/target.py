@@ -11,6 +11,7 @@ import numpy as np
 from bmc.errors import BmcError, FileFormatError
 from bmc.files.atomic import atomic_write
 from bmc.files.toml import _FILE_DIGITS, _load_toml, _Table, _toml_text
+from bmc.motion.limits import JointLimits
 from bmc.motion.motion import Motion
 from bmc.motion.primitive import Primitive, Quintic
 from bmc.motion.time_scale import Linear, Polynomial, TimeScale
@@ -125,7 +126,9 @@ def _motion(table: _Table, primitive: Primitive, where: str, name: str = "") -> 
         raise FileFormatError(f"{where}: {exc}") from None
 
 
-def load_target(path: str | os.PathLike, primitive: Primitive) -> Motion:
+def load_target(
+    path: str | os.PathLike, primitive: Primitive, *, joint_limits: JointLimits | None = None
+) -> Motion:
     """Read a target motion: ``scales``, ``start_deg``, ``time_scale`` (and an optional ``name``).
 
     Parameters
@@ -134,6 +137,8 @@ def load_target(path: str | os.PathLike, primitive: Primitive) -> Motion:
         The target TOML.
     primitive : Primitive
         The basis set's primitive, which the target shares.
+    joint_limits : JointLimits, optional
+        The arm's joint range (a basis manifest's): a target that leaves it is refused.
 
     Returns
     -------
@@ -144,4 +149,9 @@ def load_target(path: str | os.PathLike, primitive: Primitive) -> Motion:
     name = doc.get("name", "string", default=path.stem, required=False)
     motion = _motion(doc, primitive, str(path), name)
     doc.done()
+    if joint_limits is not None:
+        try:
+            joint_limits.check(motion, f"target {name!r}")
+        except BmcError as exc:
+            raise FileFormatError(f"{path}: {exc}") from None
     return motion
