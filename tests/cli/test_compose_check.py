@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from bmc.cli import main
-from bmc.errors import BmcError
 from bmc.experiments.exact import exact_torque
 from bmc.files.basis import load_basis, save_basis
 from bmc.files.columns import read_csv
@@ -268,22 +265,20 @@ def test_missing_file(tmp_path, capsys):
     _compose_fails(capsys, tmp_path / "nope.toml", tmp_path / "t.toml", out, "file not found")
 
 
-def test_console_script_and_bench(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "bmc", "bench", "--json", "--quick"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
-    figures = json.loads(proc.stdout)
-    assert figures["compose_ms"] > 0 and figures["compose_per_s"] > 0
-    for key in ("trial_ms", "mujoco_trial_ms", "mujoco_trial3_ms", "model_regressors_ms"):
-        assert figures[key] > 0, key
-    from bmc.bench import median_seconds
+def test_bench_command_prints_the_figures_as_json_or_lines(monkeypatch, capsys):
+    """``bmc bench`` prints what :func:`bmc.bench.run` returns (the figures themselves are
+    tests/test_bench.py's, which runs the quick bench once; the console script is
+    tests/cli/test_main.py's)."""
+    from bmc import bench
 
-    with pytest.raises(BmcError, match="repeats"):
-        median_seconds(lambda: None, 0)
+    figures = {"compose_ms": 0.0757, "compose_per_s": 9225.9}
+    asked = []
+    monkeypatch.setattr(bench, "run", lambda quick=False: asked.append(quick) or figures)
+    assert main(["bench", "--json", "--quick"]) == 0
+    assert json.loads(capsys.readouterr().out) == figures
+    assert main(["bench"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["compose_ms: 0.0757", "compose_per_s: 9226"]
+    assert asked == [True, False]
 
 
 def test_compose_band_and_solvers(files, capsys, arm):
