@@ -143,6 +143,12 @@ def first_feedforwards(
         return out
     path = Path(source)
     basis = load_basis(path)
+    if basis.joint_limits is not None:  # the arm's range as the basis set knows it, before a solve
+        for motion in motions:
+            try:
+                basis.joint_limits.check(motion, f"motion {motion.name!r} of {where}")
+            except BmcError as exc:
+                raise BmcError(f"{path}: {exc}") from None
     has_form = basis.structure.shapes(basis.primitive, np.zeros(1)) is not None
     if has_form and len(basis.motions) > 1:
         robust = cached_robust_p_table(basis, path, errors=False)  # a feedforward, no band
@@ -157,11 +163,6 @@ def first_feedforwards(
     }
     out = []
     for motion, ref in zip(motions, references, strict=True):
-        if basis.joint_limits is not None:  # the arm's range as the basis set knows it
-            try:
-                basis.joint_limits.check(motion, f"motion {motion.name!r} of {where}")
-            except BmcError as exc:
-                raise BmcError(f"{path}: {exc}") from None
         try:
             tau = composed_feedforward(table, motion, ref)
         except BmcError as exc:
