@@ -246,5 +246,6 @@ def test_bmc_learn_writes_the_specs_limits_into_the_manifest(tmp_path, capsys):
     assert main(["learn", str(spec), "--out", str(out), "--trials", "3"]) == 0
     capsys.readouterr()
     limits = load_basis(out / "basis.toml").joint_limits
+    # Degrees to radians and back, through the file's digits: the given degrees to rounding.
     np.testing.assert_allclose(np.rad2deg(limits.low), [-170.0, -150.0], rtol=1e-15)
     np.testing.assert_allclose(np.rad2deg(limits.high), [170.0, 150.0], rtol=1e-15)

@@ -31,13 +31,7 @@ from bmc.structure import (
     TimeScaleOnly,
 )
 
-__all__ = [
-    "basis_files",
-    "file_reference",
-    "listed_files",
-    "load_basis",
-    "save_basis",
-]
+__all__ = ["basis_files", "file_reference", "listed_files", "load_basis", "save_basis"]
 
 
 def save_basis(path: str | os.PathLike, basis: BasisSet) -> None:

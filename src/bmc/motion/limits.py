@@ -32,7 +32,8 @@ class JointLimits:
     low, high : array_like, shape (n_joints,)
         The limits, rad, finite, ``low < high`` for every joint.
     source : str, optional
-        Where they were given (``"spec.toml [controller]"``), for the messages.
+        Where they were given (``"spec.toml.controller.joint_min_deg/joint_max_deg"``), for
+        the messages.
     """
 
     low: np.ndarray
